@@ -1,0 +1,94 @@
+//! Domain totals of the fluid, summed in a fixed order (plane by plane, then the planes in
+//! sequence) so that they are bit-identical whatever the number of threads.
+
+use super::fields::{ScalarField, VectorField};
+use super::grid::Grid;
+use super::parallel::{map_collect, PARALLEL_MIN_NODES};
+use super::state::FluidLattice;
+use crate::lattice::{C, Q};
+
+/// Total mass and momentum of the arriving populations.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Totals {
+    /// `M = Σ_x Σ_i N_i`.
+    pub mass: f64,
+    /// `P = Σ_x Σ_i c_i N_i`.
+    pub momentum: [f64; 3],
+}
+
+/// Sums `f(idx)` over the interior nodes of each plane, then the plane sums in order.
+pub fn sum_interior<const K: usize>(grid: &Grid, f: impl Fn(usize) -> [f64; K] + Sync) -> [f64; K] {
+    let [nx, ny, nz] = grid.n();
+    let per_plane: Vec<[f64; K]> = map_collect(nz, grid.len() >= PARALLEL_MIN_NODES, |z| {
+        let mut acc = [0.0; K];
+        for y in 0..ny {
+            for x in 0..nx {
+                let v = f(grid.interior_index(x, y, z));
+                for k in 0..K {
+                    acc[k] += v[k];
+                }
+            }
+        }
+        acc
+    });
+    let mut total = [0.0; K];
+    for plane in per_plane {
+        for k in 0..K {
+            total[k] += plane[k];
+        }
+    }
+    total
+}
+
+/// Mass and momentum of the arriving populations (conserved by propagation and, without
+/// sources, by the collision).
+pub fn totals(lattice: &FluidLattice) -> Totals {
+    let pops = lattice.populations();
+    let t = sum_interior(lattice.grid(), |idx| {
+        let mut v = [0.0; 4];
+        for i in 0..Q {
+            let n = pops.dir(i)[idx];
+            v[0] += n;
+            for a in 0..3 {
+                v[1 + a] += C[i][a] as f64 * n;
+            }
+        }
+        v
+    });
+    Totals {
+        mass: t[0],
+        momentum: [t[1], t[2], t[3]],
+    }
+}
+
+/// Kinetic energy `½ Σ ρ|u|²` of node values.
+pub fn kinetic_energy(grid: &Grid, rho: &ScalarField, u: &VectorField) -> f64 {
+    sum_interior(grid, |idx| {
+        let v = u.at(idx);
+        [0.5 * rho.data[idx] * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2])]
+    })[0]
+}
+
+/// Σ over nodes of `f + u f^φ` (the momentum the collision adds, Eq. 10) and Σ `f^φ`.
+pub fn source_totals(
+    grid: &Grid,
+    u: &VectorField,
+    forcing: &super::forcing::Forcing,
+) -> (f64, [f64; 3]) {
+    let t = sum_interior(grid, |idx| {
+        let f = forcing.force_at(idx);
+        let s = forcing.mass_source_at(idx);
+        let v = u.at(idx);
+        [s, f[0] + v[0] * s, f[1] + v[1] * s, f[2] + v[2] * s]
+    });
+    (t[0], [t[1], t[2], t[3]])
+}
+
+/// Whether every interior population is finite.
+pub fn all_finite(lattice: &FluidLattice) -> bool {
+    let pops = lattice.populations();
+    sum_interior(lattice.grid(), |idx| {
+        [(0..Q).filter(|&i| !pops.dir(i)[idx].is_finite()).count() as f64]
+    })[0]
+        == 0.0
+}

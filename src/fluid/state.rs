@@ -1,0 +1,175 @@
+//! The state of the fluid: populations on a grid, the scheme parameters, the boundaries, and the
+//! node values of the last collision.
+
+use super::collision::{node_values, SchemeError, SchemeParams};
+use super::fields::{Populations, ScalarField, VectorField};
+use super::forcing::Forcing;
+use super::grid::Grid;
+use crate::lattice::equilibrium::{solution_vector_a15, NodeState, Side};
+use crate::lattice::moments::{moments_to_populations, populations_to_moments, NM};
+use crate::lattice::Q;
+use nalgebra::SVector;
+
+/// Boundaries in y (x and z are always periodic).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum YBoundary {
+    /// Periodic, like x and z (the paper's fully periodic box).
+    Periodic,
+    /// No-slip walls by half-way bounce-back: a population that would leave the domain through
+    /// a y face returns to its node with the opposite velocity in the same step. The walls
+    /// therefore lie half a spacing outside the first and last node layers, at
+    /// `y = −1/2` and `y = ny − 1/2` in node coordinates.
+    BounceBackWalls,
+}
+
+/// The fluid: arriving populations `N⁻(x, t)` plus the node values of the last collision.
+#[derive(Clone, Debug)]
+pub struct FluidLattice {
+    grid: Grid,
+    params: SchemeParams,
+    y_boundary: YBoundary,
+    halo_pairs: Vec<(usize, usize)>,
+    /// Arriving (pre-collision) populations at the current time.
+    pub(crate) pops: Populations,
+    /// Work buffer of the same layout (post-collision populations during a step).
+    pub(crate) scratch: Populations,
+    /// Node density `ρ = ρ⁻ + f^φ/2` of the last collision (or of the initial state).
+    pub rho: ScalarField,
+    /// Node velocity `u = (j⁻ + f/2)/ρ⁻` of the last collision (or of the initial state).
+    pub u: VectorField,
+    time: u64,
+}
+
+impl FluidLattice {
+    /// A fluid at rest with unit density on `grid`.
+    pub fn new(
+        grid: Grid,
+        params: SchemeParams,
+        y_boundary: YBoundary,
+    ) -> Result<Self, SchemeError> {
+        params.validate()?;
+        let halo_pairs = grid.periodic_halo_pairs();
+        let mut lattice = Self {
+            pops: Populations::zeros(&grid),
+            scratch: Populations::zeros(&grid),
+            rho: ScalarField::filled(&grid, 1.0),
+            u: VectorField::filled(&grid, [0.0; 3]),
+            grid,
+            params,
+            y_boundary,
+            halo_pairs,
+            time: 0,
+        };
+        lattice.initialise(|_| NodeState {
+            rho: 1.0,
+            ..NodeState::default()
+        });
+        Ok(lattice)
+    }
+
+    /// The node layout.
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    /// Scheme parameters.
+    pub fn params(&self) -> &SchemeParams {
+        &self.params
+    }
+
+    /// Boundary treatment in y.
+    pub fn y_boundary(&self) -> YBoundary {
+        self.y_boundary
+    }
+
+    /// Number of completed time steps.
+    pub fn time(&self) -> u64 {
+        self.time
+    }
+
+    /// The arriving populations at the current time.
+    pub fn populations(&self) -> &Populations {
+        &self.pops
+    }
+
+    /// Index pairs that fill the halo with periodic images.
+    pub fn halo_pairs(&self) -> &[(usize, usize)] {
+        &self.halo_pairs
+    }
+
+    /// Sets every interior node from a macroscopic state: `N = (m/24)·E·α⁻` with `α⁻` the lower
+    /// signs of Eq. (A15) and `T = F = 0` (scheme note §4, "To initialise"). The closure gets
+    /// global coordinates. The node values are set to the given ρ and u; the time is reset to 0.
+    pub fn initialise(&mut self, state: impl Fn([usize; 3]) -> NodeState) {
+        let p = moments_to_populations();
+        for local in self.grid.interior() {
+            let s = state(self.grid.global_coordinates(local));
+            let alpha =
+                SVector::<f64, NM>::from(solution_vector_a15(Side::Minus, &s, self.params.nu));
+            let n = p * alpha;
+            let idx = self.grid.interior_index(local[0], local[1], local[2]);
+            self.pops.set_node(idx, &std::array::from_fn(|i| n[i]));
+            self.rho.data[idx] = s.rho;
+            for a in 0..3 {
+                self.u.comp[a][idx] = s.u[a];
+            }
+        }
+        self.time = 0;
+    }
+
+    /// Overwrites the arriving populations of one interior node (local coordinates).
+    pub fn set_node_populations(&mut self, local: [usize; 3], values: &[f64; Q]) {
+        let idx = self.grid.interior_index(local[0], local[1], local[2]);
+        self.pops.set_node(idx, values);
+    }
+
+    /// Node values `ρ`, `u` of the *current* arriving populations under `forcing`, computed
+    /// with the same formulas as the collision (scheme note §4 step 2), without stepping.
+    pub fn current_node_values(&self, forcing: &Forcing) -> (ScalarField, VectorField) {
+        let d = populations_to_moments();
+        let mut rho = ScalarField::filled(&self.grid, 0.0);
+        let mut u = VectorField::filled(&self.grid, [0.0; 3]);
+        for local in self.grid.interior() {
+            let idx = self.grid.interior_index(local[0], local[1], local[2]);
+            let alpha = d * SVector::<f64, Q>::from(self.pops.node(idx));
+            let alpha: [f64; NM] = std::array::from_fn(|k| alpha[k]);
+            let nv = node_values(&alpha, forcing.force_at(idx), forcing.mass_source_at(idx));
+            rho.data[idx] = nv.rho;
+            for a in 0..3 {
+                u.comp[a][idx] = nv.u[a];
+            }
+        }
+        (rho, u)
+    }
+
+    /// Split borrow used by kernels: populations, scratch, node values and layout at once.
+    pub(crate) fn parts_mut(&mut self) -> LatticeParts<'_> {
+        LatticeParts {
+            grid: &self.grid,
+            params: &self.params,
+            y_boundary: self.y_boundary,
+            halo_pairs: &self.halo_pairs,
+            pops: &mut self.pops,
+            scratch: &mut self.scratch,
+            rho: &mut self.rho,
+            u: &mut self.u,
+        }
+    }
+
+    /// Marks one completed time step (called by kernels at the end of `step`).
+    pub(crate) fn advance_time(&mut self) {
+        self.time += 1;
+    }
+}
+
+/// Disjoint mutable views of a [`FluidLattice`] for kernels.
+pub(crate) struct LatticeParts<'a> {
+    pub grid: &'a Grid,
+    pub params: &'a SchemeParams,
+    pub y_boundary: YBoundary,
+    pub halo_pairs: &'a [(usize, usize)],
+    pub pops: &'a mut Populations,
+    pub scratch: &'a mut Populations,
+    pub rho: &'a mut ScalarField,
+    pub u: &'a mut VectorField,
+}

@@ -1,0 +1,15 @@
+//! # sedlbm
+//!
+//! A verification-first reference implementation of the Euler–Lagrange lattice-Boltzmann
+//! method of Sungkorn & Derksen (Phys. Fluids 24, 123303, 2012) for dilute sedimenting
+//! suspensions.
+//!
+//! Rooms, with imports flowing one way: [`lattice`] (velocities, moment basis) → [`fluid`]
+//! (the scheme and its kernels) → [`verification`] (the cases shared by `cargo test` and
+//! `sedlbm verify`).
+
+pub mod fluid;
+pub mod lattice;
+
+#[path = "../verification/cases/mod.rs"]
+pub mod verification;
