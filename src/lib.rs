@@ -8,6 +8,7 @@
 //! (the scheme and its kernels) → [`verification`] (the cases shared by `cargo test` and
 //! `sedlbm verify`).
 
+pub mod cli;
 pub mod fluid;
 pub mod lattice;
 

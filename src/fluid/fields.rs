@@ -126,27 +126,51 @@ impl Populations {
     }
 }
 
-/// Regroups arrays that share a grid layout into z-planes: element `p` of the result holds,
-/// for allocated plane `p`, the slice of every input array (in input order).
+/// Regroups arrays that share a grid layout into allocated x-rows and keeps the interior rows:
+/// each item holds the local `(y, z)` of the row and, for every input array (in input order),
+/// the slice of that row (the whole allocated row, so interior `x` is at offset `halo + x`).
 ///
-/// This is how kernels hand disjoint planes of many SoA arrays to parallel workers without
+/// This is how kernels hand disjoint rows of many SoA arrays to parallel workers without
 /// `unsafe`.
-pub fn split_planes<'a>(arrays: Vec<&'a mut [f64]>, plane_len: usize) -> Vec<Vec<&'a mut [f64]>> {
-    let n_planes = arrays.first().map_or(0, |a| a.len() / plane_len);
-    let mut planes: Vec<Vec<&'a mut [f64]>> = (0..n_planes)
-        .map(|_| Vec::with_capacity(arrays.len()))
+pub fn split_rows<'a>(arrays: Vec<&'a mut [f64]>, grid: &Grid) -> Vec<RowSlices<'a>> {
+    let row_len = grid.alloc()[0];
+    let rows_per_plane = grid.alloc()[1];
+    let h = grid.halo();
+    let [_, ny, nz] = grid.n();
+    let interior = |r: usize| {
+        let (y, z) = (r % rows_per_plane, r / rows_per_plane);
+        (y >= h && y < ny + h && z >= h && z < nz + h).then(|| [y - h, z - h])
+    };
+    let mut rows: Vec<RowSlices<'a>> = (0..grid.len() / row_len)
+        .filter_map(interior)
+        .map(|yz| RowSlices {
+            yz,
+            slices: Vec::with_capacity(arrays.len()),
+        })
         .collect();
     for array in arrays {
         assert_eq!(
             array.len(),
-            n_planes * plane_len,
-            "arrays must share one layout"
+            grid.len(),
+            "arrays must share the grid's layout"
         );
-        for (p, chunk) in array.chunks_mut(plane_len).enumerate() {
-            planes[p].push(chunk);
+        let mut k = 0;
+        for (r, chunk) in array.chunks_mut(row_len).enumerate() {
+            if interior(r).is_some() {
+                rows[k].slices.push(chunk);
+                k += 1;
+            }
         }
     }
-    planes
+    rows
+}
+
+/// One interior x-row of several arrays (see [`split_rows`]).
+pub struct RowSlices<'a> {
+    /// Local `(y, z)` of the row.
+    pub yz: [usize; 2],
+    /// The row's slice of every array.
+    pub slices: Vec<&'a mut [f64]>,
 }
 
 #[cfg(test)]
@@ -154,17 +178,25 @@ mod tests {
     use super::*;
 
     #[test]
-    fn split_planes_regroups_by_plane() {
-        let grid = Grid::periodic_box([2, 2, 2]);
+    fn split_rows_hands_out_each_interior_row_once() {
+        let grid = Grid::periodic_box([3, 2, 2]);
         let mut a = vec![0.0; grid.len()];
         let mut b = vec![0.0; grid.len()];
-        let planes = split_planes(vec![&mut a, &mut b], grid.plane_len());
-        assert_eq!(planes.len(), 4);
-        for (p, mut arrays) in planes.into_iter().enumerate() {
-            arrays[0][0] = p as f64;
-            arrays[1][1] = 10.0 * p as f64;
+        let rows = split_rows(vec![&mut a, &mut b], &grid);
+        assert_eq!(rows.len(), 4);
+        for mut row in rows {
+            let [y, z] = row.yz;
+            for x in 0..3 {
+                row.slices[0][grid.halo() + x] = (100 * z + 10 * y + x) as f64;
+                row.slices[1][grid.halo() + x] = 1.0;
+            }
         }
-        assert_eq!(a[2 * grid.plane_len()], 2.0);
-        assert_eq!(b[3 * grid.plane_len() + 1], 30.0);
+        for [x, y, z] in grid.interior() {
+            assert_eq!(
+                a[grid.interior_index(x, y, z)],
+                (100 * z + 10 * y + x) as f64
+            );
+        }
+        assert_eq!(b.iter().sum::<f64>(), grid.interior_len() as f64);
     }
 }

@@ -1,0 +1,115 @@
+//! `sedlbm verify`: runs the verification cases and prints the table.
+
+use crate::fluid::{kernel_by_name, FluidKernel, KERNEL_NAMES};
+use crate::verification::report::{table_header, table_row, Report};
+use crate::verification::{all_cases, run_cases, Check, Suite};
+use clap::Args;
+use std::process::ExitCode;
+use std::time::Instant;
+
+/// Arguments of `sedlbm verify`.
+#[derive(Args, Debug)]
+pub struct VerifyArgs {
+    /// Suite to run: `quick` (the default suite) or `full` (adds heavier variants).
+    #[arg(long, default_value = "quick", value_parser = ["quick", "full"])]
+    suite: String,
+    /// Fluid kernel: a kernel name, or `all` for every kernel of this build.
+    #[arg(long, default_value = "reference")]
+    kernel: String,
+    /// Run only cases whose id matches (substring, or glob with `*` and `?`).
+    #[arg(long)]
+    only: Option<String>,
+    /// Also write the results as JSON to this file.
+    #[arg(long)]
+    json: Option<std::path::PathBuf>,
+}
+
+/// Runs the command; exit code 0 when every check passes, 1 when one fails, 2 on bad input.
+pub fn run(args: VerifyArgs) -> ExitCode {
+    let suite = Suite::parse(&args.suite).expect("clap restricts the suite names");
+    let names: Vec<&str> = if args.kernel == "all" {
+        KERNEL_NAMES.to_vec()
+    } else {
+        vec![args.kernel.as_str()]
+    };
+    let mut kernels: Vec<Box<dyn FluidKernel>> = Vec::new();
+    for name in names {
+        match kernel_by_name(name) {
+            Ok(k) => kernels.push(k),
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(2);
+            }
+        }
+    }
+    if let Some(pattern) = &args.only {
+        if !all_cases()
+            .iter()
+            .any(|c| c.in_suite(suite) && c.matches(pattern))
+        {
+            eprintln!(
+                "error: no case of the {} suite matches '{pattern}' (try `--suite full`, or a shorter pattern such as 'shear_wave')",
+                suite.name()
+            );
+            return ExitCode::from(2);
+        }
+    }
+    if let Some(path) = &args.json {
+        if let Err(e) = std::fs::write(path, b"") {
+            eprintln!(
+                "error: cannot write the JSON report to {}: {e}",
+                path.display()
+            );
+            return ExitCode::from(2);
+        }
+    }
+
+    let start = Instant::now();
+    println!("{}", table_header());
+    let mut rows = Vec::new();
+    for kernel in &kernels {
+        rows.extend(run_cases(
+            suite,
+            args.only.as_deref(),
+            kernel.as_ref(),
+            |row| {
+                println!("{}", table_row(row));
+            },
+        ));
+    }
+    let checks = rows.iter().filter(|r| r.check != Check::Report).count();
+    let failed: Vec<&str> = rows
+        .iter()
+        .filter(|r| !r.pass)
+        .map(|r| r.id.as_str())
+        .collect();
+    println!(
+        "\n{} rows: {} checks, {} passed, {} failed, {} reported for information; {:.1} s",
+        rows.len(),
+        checks,
+        checks - failed.len(),
+        failed.len(),
+        rows.len() - checks,
+        start.elapsed().as_secs_f64()
+    );
+    if let Some(path) = &args.json {
+        let report = Report {
+            suite: suite.name().to_string(),
+            cases: rows.clone(),
+        };
+        let text = serde_json::to_string_pretty(&report).expect("rows serialise");
+        if let Err(e) = std::fs::write(path, text) {
+            eprintln!(
+                "error: cannot write the JSON report to {}: {e}",
+                path.display()
+            );
+            return ExitCode::from(2);
+        }
+    }
+    if failed.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        eprintln!("FAILED: {}", failed.join(", "));
+        ExitCode::from(1)
+    }
+}
