@@ -8,6 +8,9 @@
 //! (the scheme and its kernels) → [`verification`] (the cases shared by `cargo test` and
 //! `sedlbm verify`).
 
+// Index loops mirror the tensor notation of the equations (c_ia, S_ab, ...); keep them.
+#![allow(clippy::needless_range_loop)]
+
 pub mod cli;
 pub mod fluid;
 pub mod lattice;

@@ -1,1 +1,93 @@
-fn main() {}
+//! The verification harness for `cargo test`: every quick-suite case of `sedlbm verify`, run
+//! on the reference kernel, must pass; plus the goldens of `golden/`.
+
+mod golden;
+
+use sedlbm::fluid::ReferenceKernel;
+use sedlbm::verification::report::{table_header, table_row};
+use sedlbm::verification::{all_cases, run_cases, Suite};
+
+/// Case-name prefixes, one test each below.
+const FAMILIES: &[&str] = &[
+    "shear_wave/x/",
+    "shear_wave/xy/",
+    "taylor_green/",
+    "abc_flow/",
+    "kolmogorov/",
+    "poiseuille/",
+    "conservation",
+    "sources",
+    "stability/",
+];
+
+/// Runs the quick cases whose name starts with `prefix` and fails with the table if any row fails.
+fn assert_family_passes(prefix: &str) {
+    let kernel = ReferenceKernel::new();
+    let rows = run_cases(Suite::Quick, Some(&format!("{prefix}*")), &kernel, |_| {});
+    assert!(!rows.is_empty(), "no rows for {prefix}");
+    let table: Vec<String> = rows.iter().map(table_row).collect();
+    let failed = rows.iter().filter(|r| !r.pass).count();
+    assert!(
+        failed == 0,
+        "{failed} row(s) failed:\n{}\n{}",
+        table_header(),
+        table.join("\n")
+    );
+    println!("{}\n{}", table_header(), table.join("\n"));
+}
+
+#[test]
+fn every_quick_case_belongs_to_a_tested_family() {
+    for case in all_cases().iter().filter(|c| c.in_suite(Suite::Quick)) {
+        assert!(
+            FAMILIES.iter().any(|f| case.name.starts_with(f)),
+            "case {} is not covered by a test",
+            case.name
+        );
+    }
+}
+
+#[test]
+fn shear_wave_x() {
+    assert_family_passes(FAMILIES[0]);
+}
+
+#[test]
+fn shear_wave_xy() {
+    assert_family_passes(FAMILIES[1]);
+}
+
+#[test]
+fn taylor_green() {
+    assert_family_passes(FAMILIES[2]);
+}
+
+#[test]
+fn abc_flow() {
+    assert_family_passes(FAMILIES[3]);
+}
+
+#[test]
+fn kolmogorov() {
+    assert_family_passes(FAMILIES[4]);
+}
+
+#[test]
+fn poiseuille() {
+    assert_family_passes(FAMILIES[5]);
+}
+
+#[test]
+fn conservation() {
+    assert_family_passes(FAMILIES[6]);
+}
+
+#[test]
+fn sources() {
+    assert_family_passes(FAMILIES[7]);
+}
+
+#[test]
+fn stability() {
+    assert_family_passes(FAMILIES[8]);
+}

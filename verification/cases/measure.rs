@@ -70,6 +70,15 @@ pub fn id_number(v: f64) -> String {
     format!("{v}")
 }
 
+/// `max(a, b)` that keeps a NaN once one appears (a failed run must not look clean).
+pub fn sticky_max(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -82,14 +91,6 @@ mod tests {
         assert!((observed_order(&[0.04, 0.01, 0.0025]) - 2.0).abs() < 1e-12);
         assert_eq!(id_number(1e-4), "0.0001");
         assert_eq!(id_number(0.1), "0.1");
-    }
-}
-
-/// `max(a, b)` that keeps a NaN once one appears (a failed run must not look clean).
-pub fn sticky_max(a: f64, b: f64) -> f64 {
-    if a.is_nan() || b.is_nan() {
-        f64::NAN
-    } else {
-        a.max(b)
+        assert!(sticky_max(sticky_max(0.0, f64::NAN), 1.0).is_nan());
     }
 }

@@ -46,10 +46,12 @@ pub fn amplitude_ratio(kernel: &dyn FluidKernel, nu: f64, l: usize) -> f64 {
 
 /// Prototype values (scheme note §7c) at L = 32.
 fn prototype_l32(nu: f64) -> f64 {
-    match nu {
-        v if v == 0.01 => 0.99361,
-        v if v == 0.05 => 0.99378,
-        _ => 0.99400,
+    if nu == 0.01 {
+        0.99361
+    } else if nu == 0.05 {
+        0.99378
+    } else {
+        0.99400
     }
 }
 

@@ -1,0 +1,112 @@
+//! Goldens: short deterministic runs snapshotted as rounded numbers (insta, under `golden/`),
+//! so that any change to the scheme's numbers shows up in review.
+
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64;
+use sedlbm::fluid::diagnostics::{kinetic_energy, totals};
+use sedlbm::fluid::{
+    FluidKernel, FluidLattice, Forcing, Grid, ReferenceKernel, ScalarField, SchemeParams,
+    VectorField, YBoundary,
+};
+use sedlbm::lattice::equilibrium::NodeState;
+use std::f64::consts::PI;
+use std::fmt::Write;
+
+/// 10 significant digits.
+fn sig(v: f64) -> String {
+    format!("{v:.9e}")
+}
+
+fn with_golden_settings(f: impl FnOnce()) {
+    let mut settings = insta::Settings::clone_current();
+    settings.set_snapshot_path("../golden");
+    settings.set_prepend_module_to_snapshot(false);
+    settings.bind(f);
+}
+
+/// 16³ Taylor–Green vortex (U = 0.01, ν = 0.02) with a random force field and mass source,
+/// 20 steps of the reference kernel.
+fn taylor_green_forced_summary(kernel: &dyn FluidKernel) -> String {
+    let n = 16;
+    let grid = Grid::periodic_box([n, n, n]);
+    let k = 2.0 * PI / n as f64;
+    let mut rng = Pcg64::seed_from_u64(7);
+    let draws: Vec<[f64; 4]> = grid
+        .interior()
+        .map(|_| [0; 4].map(|_| 2.0 * rng.random::<f64>() - 1.0))
+        .collect();
+    let at = |x: [usize; 3]| draws[(x[2] * n + x[1]) * n + x[0]];
+    let force = VectorField::from_fn(&grid, |x| {
+        let d = at(x);
+        [1e-5 * d[0], 1e-5 * d[1], 1e-5 * d[2]]
+    });
+    let source = ScalarField::from_fn(&grid, |x| 1e-5 * at(x)[3]);
+    let forcing = Forcing {
+        force: Some(&force),
+        uniform_force: [0.0, 0.0, -1e-6],
+        mass_source: Some(&source),
+    };
+    let mut lattice =
+        FluidLattice::new(grid.clone(), SchemeParams::paper(0.02), YBoundary::Periodic)
+            .expect("valid");
+    let u0 = 0.01;
+    lattice.initialise(|x| {
+        let (sx, cx) = (k * x[0] as f64).sin_cos();
+        let (sy, cy) = (k * x[1] as f64).sin_cos();
+        let cz = (k * x[2] as f64).cos();
+        NodeState {
+            rho: 1.0,
+            u: [u0 * sx * cy * cz, -u0 * cx * sy * cz, 0.0],
+            ..NodeState::default()
+        }
+    });
+    for _ in 0..20 {
+        kernel.step(&mut lattice, &forcing);
+    }
+    let t = totals(&lattice);
+    let mut out = String::new();
+    writeln!(
+        out,
+        "case: 16^3 Taylor-Green U=0.01 nu=0.02, random f and f_phi (seed 7), 20 steps"
+    )
+    .unwrap();
+    writeln!(out, "kernel: {}", kernel.name()).unwrap();
+    writeln!(out, "mass = {}", sig(t.mass)).unwrap();
+    writeln!(
+        out,
+        "momentum = [{}, {}, {}]",
+        sig(t.momentum[0]),
+        sig(t.momentum[1]),
+        sig(t.momentum[2])
+    )
+    .unwrap();
+    writeln!(
+        out,
+        "kinetic energy (t=19) = {}",
+        sig(kinetic_energy(&grid, &lattice.rho, &lattice.u))
+    )
+    .unwrap();
+    for node in [[0, 0, 0], [3, 5, 7], [15, 8, 1]] {
+        let idx = grid.interior_index(node[0], node[1], node[2]);
+        let u = lattice.u.at(idx);
+        writeln!(
+            out,
+            "node {node:?}: rho = {}, u = [{}, {}, {}]",
+            sig(lattice.rho.data[idx]),
+            sig(u[0]),
+            sig(u[1]),
+            sig(u[2])
+        )
+        .unwrap();
+        let pops = lattice.populations().node(idx);
+        let shown: Vec<String> = pops.iter().take(6).map(|v| sig(*v)).collect();
+        writeln!(out, "node {node:?}: N_0..5 = [{}]", shown.join(", ")).unwrap();
+    }
+    out
+}
+
+#[test]
+fn golden_taylor_green_forced() {
+    let summary = taylor_green_forced_summary(&ReferenceKernel::new());
+    with_golden_settings(|| insta::assert_snapshot!("fluid_taylor_green_forced", summary));
+}
