@@ -1,7 +1,7 @@
 //! `sedlbm verify`: runs the verification cases and prints the table.
 
 use crate::fluid::{kernel_by_name, FluidKernel, KERNEL_NAMES};
-use crate::verification::report::{table_header, table_row, Report};
+use crate::verification::report::{markdown_table, table_header, table_row, Report};
 use crate::verification::{all_cases, run_cases, Check, Suite};
 use clap::Args;
 use std::process::ExitCode;
@@ -22,6 +22,9 @@ pub struct VerifyArgs {
     /// Also write the results as JSON to this file.
     #[arg(long)]
     json: Option<std::path::PathBuf>,
+    /// Also write the table as markdown to this file (as pasted in the README).
+    #[arg(long)]
+    markdown: Option<std::path::PathBuf>,
 }
 
 /// Runs the command; exit code 0 when every check passes, 1 when one fails, 2 on bad input.
@@ -101,6 +104,15 @@ pub fn run(args: VerifyArgs) -> ExitCode {
         if let Err(e) = std::fs::write(path, text) {
             eprintln!(
                 "error: cannot write the JSON report to {}: {e}",
+                path.display()
+            );
+            return ExitCode::from(2);
+        }
+    }
+    if let Some(path) = &args.markdown {
+        if let Err(e) = std::fs::write(path, markdown_table(&rows)) {
+            eprintln!(
+                "error: cannot write the markdown table to {}: {e}",
                 path.display()
             );
             return ExitCode::from(2);

@@ -194,6 +194,50 @@ mod tests {
     use crate::fluid::{Grid, ScalarField, VectorField, YBoundary};
     use crate::lattice::equilibrium::NodeState;
 
+    /// One and two worker threads give bit-identical populations and node values.
+    #[test]
+    fn results_do_not_depend_on_the_thread_count() {
+        let grid = Grid::periodic_box([20, 18, 16]);
+        let force =
+            VectorField::from_fn(&grid, |x| [1e-4 * ((x[0] * x[1]) as f64).sin(), 0.0, -1e-5]);
+        let forcing = Forcing {
+            force: Some(&force),
+            ..Forcing::none()
+        };
+        let mut start =
+            FluidLattice::new(grid, SchemeParams::paper(0.05), YBoundary::Periodic).unwrap();
+        start.initialise(|x| NodeState {
+            rho: 1.0,
+            u: [
+                0.01 * (x[2] as f64 * 0.4).sin(),
+                0.0,
+                0.01 * (x[0] as f64 * 0.3).cos(),
+            ],
+            ..NodeState::default()
+        });
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let mut lattice = start.clone();
+            pool.install(|| {
+                for _ in 0..10 {
+                    ReferenceKernel::new().step(&mut lattice, &forcing);
+                }
+            });
+            let mut bits: Vec<u64> = lattice
+                .populations()
+                .as_slice()
+                .iter()
+                .map(|v| v.to_bits())
+                .collect();
+            bits.extend(lattice.u.comp[0].iter().map(|v| v.to_bits()));
+            bits
+        };
+        assert_eq!(run(1), run(2));
+    }
+
     /// The AVX2 build and the baseline build give bit-identical populations.
     #[test]
     fn wide_build_is_bit_identical_to_baseline() {

@@ -166,6 +166,37 @@ pub fn table_row(r: &Row) -> String {
     )
 }
 
+/// The rows as a markdown table (for the README).
+pub fn markdown_table(rows: &[Row]) -> String {
+    let mut out = String::from(
+        "| case | kernel | quantity | measured | expected | check | tol | pass |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        let tol = if r.check == Check::Within {
+            format_number(r.tolerance)
+        } else {
+            "-".to_string()
+        };
+        let pass = match (r.check, r.pass) {
+            (Check::Report, _) => "info",
+            (_, true) => "ok",
+            (_, false) => "FAIL",
+        };
+        out.push_str(&format!(
+            "| `{}` | {} | {} | {} | {} | {} | {} | {} |\n",
+            r.id,
+            r.kernel,
+            r.quantity.replace('|', "\\|"),
+            format_number(r.measured),
+            format_number(r.expected),
+            r.check.label(),
+            tol,
+            pass
+        ));
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
