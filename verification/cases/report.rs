@@ -141,18 +141,24 @@ pub fn table_header() -> String {
     )
 }
 
-/// One row of the verification table.
-pub fn table_row(r: &Row) -> String {
+/// The tolerance column (`-` unless `within`) and the verdict (`ok`, `FAIL`, `info`).
+fn tolerance_and_verdict(r: &Row) -> (String, &'static str) {
     let tol = if r.check == Check::Within {
         format_number(r.tolerance)
     } else {
         "-".to_string()
     };
-    let pass = match (r.check, r.pass) {
+    let verdict = match (r.check, r.pass) {
         (Check::Report, _) => "info",
         (_, true) => "ok",
         (_, false) => "FAIL",
     };
+    (tol, verdict)
+}
+
+/// One row of the verification table.
+pub fn table_row(r: &Row) -> String {
+    let (tol, pass) = tolerance_and_verdict(r);
     format!(
         "{:<44} {:<10} {:<34} {:>12} {:>10} {:<8} {:>9} {:<4}",
         r.id,
@@ -172,16 +178,7 @@ pub fn markdown_table(rows: &[Row]) -> String {
         "| case | kernel | quantity | measured | expected | check | tol | pass |\n|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
-        let tol = if r.check == Check::Within {
-            format_number(r.tolerance)
-        } else {
-            "-".to_string()
-        };
-        let pass = match (r.check, r.pass) {
-            (Check::Report, _) => "info",
-            (_, true) => "ok",
-            (_, false) => "FAIL",
-        };
+        let (tol, pass) = tolerance_and_verdict(r);
         out.push_str(&format!(
             "| `{}` | {} | {} | {} | {} | {} | {} | {} |\n",
             r.id,
