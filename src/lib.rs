@@ -14,6 +14,7 @@
 pub mod cli;
 pub mod fluid;
 pub mod lattice;
+pub mod particles;
 
 #[path = "../verification/cases/mod.rs"]
 pub mod verification;

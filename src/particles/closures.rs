@@ -1,0 +1,530 @@
+//! The force closures of Appendix B, Table I, as pure functions.
+//!
+//! Every misprint of Table I and every modelling choice is a named option in
+//! [`ClosureOptions`], whose `Default` is the paper's reading (documented per field and in
+//! `verification/README.md`). Symbols: `d` particle diameter, `r = d/2`, `V_p = πd³/6`,
+//! `ρ_l` fluid density, `ν` kinematic viscosity, `μ = ρ_l ν`, slip `w = u − V`,
+//! `Re = |w| d/ν` (S&D's `Re_p = 2|w| r_p/ν`), drag correction `f(Re) = C_D Re/24`.
+
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+use thiserror::Error;
+
+/// The drag coefficient law `C_D(Re)` (Table I).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum DragLaw {
+    /// Table I as printed: `24/Re` below Re = 0.5, Schiller–Naumann `24/Re (1 + 0.15 Re^0.687)`
+    /// for 0.5 ≤ Re ≤ 1000, 0.44 above. `C_D` jumps by +9.32% at Re = 0.5 (validation note,
+    /// Table A), so for `0.5 ≤ Re_St < 0.5466` there is no steady state (see
+    /// [`terminal_reynolds`]).
+    #[default]
+    PaperPiecewise,
+    /// Schiller–Naumann for all Re ≤ 1000 (0.44 above): continuous, f(0.05) = 1.019.
+    SchillerNaumann,
+}
+
+/// Which density the drag prefactor of Table I carries.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum DragDensity {
+    /// `F_D = ½ ρ_l π r² C_D |w| w · g(φ) = 3πμ d f(Re) g(φ) w` (validation note Table 0.1:
+    /// Table I's `(3/8)(m_p/r_p)` carries ρ_p; only ρ_l gives Stokes drag and the paper's V_t).
+    #[default]
+    Fluid,
+    /// Table I literally: `(3/8)(m_p/r_p) g(φ) C_D |w| w`, i.e. ρ_p instead of ρ_l (drag
+    /// ρ_p/ρ_l times too large). Kept only to show what the misprint does.
+    ParticleAsPrinted,
+}
+
+/// The hindrance function `g(φ)` multiplying the drag.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Hindrance {
+    /// Table I: `(1 − φ)^−2.65` (Di Felice); drag grows with the local φ.
+    #[default]
+    TableI,
+    /// Sec. II.B text as printed: `(1 − φ)^2.65` (drag would fall with φ; a misprint).
+    TextAsPrinted,
+    /// No hindrance, `g = 1`.
+    None,
+}
+
+/// The lift closure.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum LiftModel {
+    /// Saffman–Mei with Mei's (1992) correction `f = (1 − 0.3314√β) e^{−0.1 Re} + 0.3314√β`
+    /// for Re ≤ 40 and `0.0524 √(β Re)` above (Mei 1992). Table I prints `e^{+0.1 Re}`, which
+    /// makes the correction grow as `e^{Re/10}` (×55 at Re = 40) instead of falling towards the
+    /// Re > 40 branch; the minus sign is the reading used.
+    #[default]
+    SaffmanMei,
+    /// Table I exactly as printed, with `e^{+0.1 Re}`.
+    SaffmanMeiAsPrinted,
+    /// No lift.
+    Off,
+}
+
+/// Which volume fraction the gravity term of the stress-gradient force `F_S` uses
+/// (Table I: `F_S = ρ_l V_p D_t u + φ_p (ρ_p − ρ_l) V_p g`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum StressGradientGravity {
+    /// The domain-average φ: the term comes from `F_B = −φ_{p,d}(ρ_p − ρ_l) g` of Eq. (B2)
+    /// substituted into (B3)–(B5).
+    #[default]
+    DomainAverage,
+    /// The local φ at the particle (Table I's symbol read as the local value).
+    Local,
+    /// Dropped: then only the mixture-density buoyancy of F_G remains (the Di Felice-consistent
+    /// convention of validation note D4(ii)).
+    Dropped,
+}
+
+/// Which volume fraction the mixture density of `F_G = (ρ_p − ρ̄) V_p g` uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum MixtureDensity {
+    /// The local-average mixture density `ρ̄ = (1 − φ)ρ_l + φρ_p` with φ at the particle
+    /// (Appendix B: "contribution from the local-average density of mixture").
+    #[default]
+    Local,
+    /// The domain-average φ.
+    DomainAverage,
+}
+
+/// How the fluid acceleration `D_t u` in `F_S` and `F_A` is obtained.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum FluidAcceleration {
+    /// Material derivative on the grid, `∂_t u + (u·∇)u`: `∂_t u` as the backward difference of
+    /// the node velocity over one step, `∇u` by central differences; interpolated to the
+    /// particle with the weights of Eq. (18).
+    #[default]
+    Material,
+    /// Only the local part `∂_t u` (backward difference).
+    Local,
+    /// Zero (quasi-steady fluid).
+    Zero,
+}
+
+/// All closure choices; `Default` is the paper's reading.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ClosureOptions {
+    /// `C_D(Re)`.
+    pub drag_law: DragLaw,
+    /// Density in the drag prefactor.
+    pub drag_density: DragDensity,
+    /// `g(φ)`.
+    pub hindrance: Hindrance,
+    /// Lift closure.
+    pub lift: LiftModel,
+    /// Effective added-mass coefficient `C_m` in `F_A = C_m ρ_l V_p (D_t u − dV/dt)`. Table I
+    /// writes `½ ρ_l V_p C_A ∂_t(u − V)` with `C_A = 0.5`, i.e. `C_m = 0.25` (the default,
+    /// the paper as printed); the standard sphere value is 0.5.
+    pub added_mass: f64,
+    /// Volume fraction in the gravity part of `F_S`.
+    pub stress_gradient_gravity: StressGradientGravity,
+    /// Volume fraction of the mixture density in `F_G`.
+    pub gravity_mixture: MixtureDensity,
+    /// Fluid acceleration in `F_S` and `F_A`.
+    pub fluid_acceleration: FluidAcceleration,
+}
+
+impl Default for ClosureOptions {
+    fn default() -> Self {
+        Self {
+            drag_law: DragLaw::PaperPiecewise,
+            drag_density: DragDensity::Fluid,
+            hindrance: Hindrance::TableI,
+            lift: LiftModel::SaffmanMei,
+            added_mass: 0.25,
+            stress_gradient_gravity: StressGradientGravity::DomainAverage,
+            gravity_mixture: MixtureDensity::Local,
+            fluid_acceleration: FluidAcceleration::Material,
+        }
+    }
+}
+
+/// Drag correction `f(Re) = C_D Re/24` (Table I), finite at `Re → 0`.
+pub fn drag_correction(re: f64, law: DragLaw) -> f64 {
+    if re > 1000.0 {
+        0.44 * re / 24.0
+    } else if law == DragLaw::PaperPiecewise && re < 0.5 {
+        1.0
+    } else {
+        1.0 + 0.15 * re.powf(0.687)
+    }
+}
+
+/// Drag coefficient `C_D(Re) = 24 f(Re)/Re` (Table I).
+pub fn drag_coefficient(re: f64, law: DragLaw) -> f64 {
+    24.0 * drag_correction(re, law) / re
+}
+
+/// Hindrance function `g(φ)` (Table I / Di Felice 1999).
+pub fn hindrance(phi: f64, form: Hindrance) -> f64 {
+    match form {
+        Hindrance::TableI => (1.0 - phi).powf(-2.65),
+        Hindrance::TextAsPrinted => (1.0 - phi).powf(2.65),
+        Hindrance::None => 1.0,
+    }
+}
+
+/// A spherical particle in a fluid, in consistent units.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpherePhysics {
+    /// Particle diameter `d_p`.
+    pub d: f64,
+    /// Particle density `ρ_p`.
+    pub rho_p: f64,
+    /// Fluid density `ρ_l`.
+    pub rho_l: f64,
+    /// Fluid kinematic viscosity `ν_l`.
+    pub nu: f64,
+}
+
+impl SpherePhysics {
+    /// Radius `r_p = d_p/2`.
+    pub fn radius(&self) -> f64 {
+        0.5 * self.d
+    }
+
+    /// Volume `V_p = π d³/6`.
+    pub fn volume(&self) -> f64 {
+        PI * self.d.powi(3) / 6.0
+    }
+
+    /// Mass `m_p = ρ_p V_p`.
+    pub fn mass(&self) -> f64 {
+        self.rho_p * self.volume()
+    }
+
+    /// Slip Reynolds number `Re = |w| d/ν`.
+    pub fn reynolds(&self, slip_magnitude: f64) -> f64 {
+        slip_magnitude * self.d / self.nu
+    }
+
+    /// Drag coefficient `K` with `F_D = K (u − V)` (Table I with [`DragDensity`]):
+    /// `K = 3π ρ ν d f(Re) g(φ)`, ρ = ρ_l (default) or ρ_p (as printed).
+    pub fn drag_factor(&self, slip_magnitude: f64, phi: f64, options: &ClosureOptions) -> f64 {
+        let rho = match options.drag_density {
+            DragDensity::Fluid => self.rho_l,
+            DragDensity::ParticleAsPrinted => self.rho_p,
+        };
+        3.0 * PI
+            * rho
+            * self.nu
+            * self.d
+            * drag_correction(self.reynolds(slip_magnitude), options.drag_law)
+            * hindrance(phi, options.hindrance)
+    }
+
+    /// Drag force `F_D = K (u − V)` (Table I).
+    pub fn drag_force(&self, slip: [f64; 3], phi: f64, options: &ClosureOptions) -> [f64; 3] {
+        let k = self.drag_factor(norm(slip), phi, options);
+        slip.map(|w| k * w)
+    }
+
+    /// Saffman–Mei lift `F_L = π ρ_l r³ C_L [(u − V) × ω]` (Table I), with
+    /// `C_L = 4.1126 Re_s^{−1/2} f_CL`, `Re_s = 4 r² |ω|/ν`, `β = Re_s/(2 Re)`.
+    /// Zero when the slip or the vorticity vanishes. In the limit Re → 0 it is Saffman's
+    /// `1.615 μ d² √(|ω|/ν) |w|` (f_CL → 1).
+    pub fn lift_force(
+        &self,
+        slip: [f64; 3],
+        omega: [f64; 3],
+        options: &ClosureOptions,
+    ) -> [f64; 3] {
+        let w = norm(slip);
+        let om = norm(omega);
+        if options.lift == LiftModel::Off || w == 0.0 || om == 0.0 {
+            return [0.0; 3];
+        }
+        let r = self.radius();
+        let re = self.reynolds(w);
+        let re_s = 4.0 * r * r * om / self.nu;
+        let beta = 0.5 * re_s / re;
+        let exponent = match options.lift {
+            LiftModel::SaffmanMeiAsPrinted => 0.1 * re,
+            _ => -0.1 * re,
+        };
+        let f_cl = if re <= 40.0 {
+            (1.0 - 0.3314 * beta.sqrt()) * exponent.exp() + 0.3314 * beta.sqrt()
+        } else {
+            0.0524 * (beta * re).sqrt()
+        };
+        let c_l = 4.1126 / re_s.sqrt() * f_cl;
+        let cross = cross(slip, omega);
+        let pre = PI * self.rho_l * r.powi(3) * c_l;
+        cross.map(|c| pre * c)
+    }
+
+    /// Local-average mixture density `ρ̄ = (1 − φ)ρ_l + φρ_p` (App. B).
+    pub fn mixture_density(&self, phi: f64) -> f64 {
+        (1.0 - phi) * self.rho_l + phi * self.rho_p
+    }
+
+    /// Net gravity `F_G = (ρ_p − ρ̄) V_p g` (Table I) for the mixture volume fraction `phi`.
+    pub fn gravity_force(&self, g: [f64; 3], phi: f64) -> [f64; 3] {
+        let pre = (self.rho_p - self.mixture_density(phi)) * self.volume();
+        g.map(|ga| pre * ga)
+    }
+
+    /// Stress-gradient force `F_S = ρ_l V_p D_t u + φ_S (ρ_p − ρ_l) V_p g` (Table I, Eq. B5),
+    /// where `phi_s` is the volume fraction chosen by [`StressGradientGravity`] (0 if dropped).
+    pub fn stress_gradient_force(
+        &self,
+        fluid_acceleration: [f64; 3],
+        g: [f64; 3],
+        phi_s: f64,
+    ) -> [f64; 3] {
+        let vp = self.volume();
+        std::array::from_fn(|a| {
+            self.rho_l * vp * fluid_acceleration[a] + phi_s * (self.rho_p - self.rho_l) * vp * g[a]
+        })
+    }
+
+    /// Stokes response time with added mass, `τ_m = (ρ_p + C_m ρ_l) d²/(18 μ)`.
+    pub fn response_time(&self, added_mass: f64) -> f64 {
+        (self.rho_p + added_mass * self.rho_l) * self.d * self.d / (18.0 * self.rho_l * self.nu)
+    }
+}
+
+/// Euclidean norm.
+pub fn norm(v: [f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+/// Cross product `a × b`.
+pub fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// A gravity level for which no steady settling state exists with the piecewise drag law.
+#[derive(Debug, Error, PartialEq)]
+pub enum TerminalError {
+    /// `Re_St` lies in the band `[0.5, 0.5·f(0.5))` (validation note Table A): below Re = 0.5
+    /// the Stokes branch accelerates the particle beyond 0.5, above it the Schiller–Naumann
+    /// branch decelerates it below 0.5, so it chatters about Re = 0.5.
+    #[error("Stokes Reynolds number {re_st} lies in [0.5, {upper:.4}): with the piecewise drag law of Table I there is no steady settling state (the particle chatters about Re = 0.5); choose another gravity or the continuous Schiller-Naumann law")]
+    NoSteadyState {
+        /// `Re_St = (ρ_r − 1) g d³/(18 ν²)`.
+        re_st: f64,
+        /// Upper end of the band, `0.5 f(0.5)`.
+        upper: f64,
+    },
+    /// The input is not a positive finite number.
+    #[error("Stokes Reynolds number {0} must be positive and finite")]
+    Invalid(f64),
+}
+
+/// Terminal Reynolds number for a given `Re_St = (ρ_r − 1) g d³/(18 ν²)`: the fixed point of
+/// `Re f(Re) = Re_St`, found by the iteration `Re_{k+1} = Re_St / f(Re_k)` (a contraction with
+/// factor below 0.687, validation note D1), to 1e-14 relative.
+pub fn terminal_reynolds(re_st: f64, law: DragLaw) -> Result<f64, TerminalError> {
+    if !(re_st.is_finite() && re_st > 0.0) {
+        return Err(TerminalError::Invalid(re_st));
+    }
+    if law == DragLaw::PaperPiecewise {
+        if re_st < 0.5 {
+            return Ok(re_st);
+        }
+        let upper = 0.5 * drag_correction(0.5, law);
+        if re_st < upper {
+            return Err(TerminalError::NoSteadyState { re_st, upper });
+        }
+    }
+    let mut re = re_st;
+    for _ in 0..200 {
+        let next = re_st / drag_correction(re, law);
+        if (next - re).abs() <= 1e-14 * next {
+            return Ok(next);
+        }
+        re = next;
+    }
+    Ok(re)
+}
+
+/// Gravity that gives the terminal Reynolds number `re` (validation note Table A):
+/// `(ρ_p − ρ_l) V_p g = 3π μ d V_t f(Re)` with `V_t = Re ν/d`, i.e.
+/// `g = 18 ν² Re f(Re) / ((ρ_r − 1) d³)`.
+pub fn gravity_for_reynolds(re: f64, sphere: &SpherePhysics, law: DragLaw) -> f64 {
+    let rho_r = sphere.rho_p / sphere.rho_l;
+    18.0 * sphere.nu * sphere.nu * re * drag_correction(re, law)
+        / ((rho_r - 1.0) * sphere.d.powi(3))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sphere() -> SpherePhysics {
+        SpherePhysics {
+            d: 0.25,
+            rho_p: 2.5,
+            rho_l: 1.0,
+            nu: 6.25e-4,
+        }
+    }
+
+    #[test]
+    fn drag_law_limits_and_jump() {
+        let law = DragLaw::PaperPiecewise;
+        assert_eq!(drag_correction(0.0, law), 1.0);
+        assert_eq!(drag_correction(0.4999, law), 1.0);
+        // the +9.32% jump at Re = 0.5 (validation note Table A)
+        assert!((drag_correction(0.5, law) - 1.0932).abs() < 5e-5);
+        assert!((drag_coefficient(0.1, law) - 240.0).abs() < 1e-12);
+        // C_D is continuous to 0.4% at Re = 1000 (Schiller–Naumann gives 0.4383 there, not 0.44)
+        let below = drag_coefficient(1000.0, law);
+        let above = drag_coefficient(1000.0 + 1e-9, law);
+        assert!(
+            (below - 0.4383).abs() < 1e-4 && (above - 0.44).abs() < 1e-9,
+            "{below} vs {above}"
+        );
+        // Schiller–Naumann everywhere is continuous at 0.5 and gives f(0.05) = 1.019
+        let sn = DragLaw::SchillerNaumann;
+        assert!((drag_correction(0.05, sn) - 1.019).abs() < 5e-4);
+        assert!((drag_correction(0.5 - 1e-12, sn) - drag_correction(0.5, sn)).abs() < 1e-10);
+    }
+
+    #[test]
+    fn hindrance_forms() {
+        assert_eq!(hindrance(0.0, Hindrance::TableI), 1.0);
+        assert!((hindrance(0.01, Hindrance::TableI) - 0.99f64.powf(-2.65)).abs() < 1e-15);
+        assert!(hindrance(0.05, Hindrance::TableI) > hindrance(0.01, Hindrance::TableI));
+        assert!(hindrance(0.05, Hindrance::TextAsPrinted) < 1.0);
+        assert_eq!(hindrance(0.3, Hindrance::None), 1.0);
+    }
+
+    #[test]
+    fn stokes_drag_and_density_misprint() {
+        let s = sphere();
+        let o = ClosureOptions::default();
+        let slip = [0.0, 0.0, 1e-5];
+        let f = s.drag_force(slip, 0.0, &o);
+        let stokes = 3.0 * PI * s.rho_l * s.nu * s.d * 1e-5;
+        assert!((f[2] / stokes - 1.0).abs() < 1e-14);
+        let printed = ClosureOptions {
+            drag_density: DragDensity::ParticleAsPrinted,
+            ..o
+        };
+        assert!((s.drag_force(slip, 0.0, &printed)[2] / f[2] - 2.5).abs() < 1e-14);
+        // Table I's prefactor (3/8)(m_p/r_p) C_D |w| w equals the ρ_p form
+        let re = s.reynolds(1e-5);
+        let table =
+            3.0 / 8.0 * s.mass() / s.radius() * drag_coefficient(re, o.drag_law) * 1e-5 * 1e-5;
+        assert!((table / s.drag_force(slip, 0.0, &printed)[2] - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn saffman_limit_and_mei_correction() {
+        let s = sphere();
+        let o = ClosureOptions::default();
+        // Re → 0: Saffman 1.615 μ d² √(|ω|/ν) |w|, perpendicular to w and ω
+        let slip = [1e-9, 0.0, 0.0];
+        let omega = [0.0, 0.0, 1e-3];
+        let f = s.lift_force(slip, omega, &o);
+        let saffman = 1.615 * s.rho_l * s.nu * s.d * s.d * (1e-3 / s.nu).sqrt() * 1e-9;
+        assert!(f[0].abs() < 1e-30 && f[2].abs() < 1e-30);
+        assert!(
+            (f[1].abs() / saffman - 1.0).abs() < 1e-3,
+            "{} vs {saffman}",
+            f[1]
+        );
+        // direction (u − V) × ω: x × z = −y
+        assert!(f[1] < 0.0);
+        // zero without vorticity or without slip
+        assert_eq!(s.lift_force(slip, [0.0; 3], &o), [0.0; 3]);
+        assert_eq!(s.lift_force([0.0; 3], omega, &o), [0.0; 3]);
+        // Mei's correction decreases lift at finite Re; the printed e^{+0.1Re} increases it
+        let slip = [s.nu * 5.0 / s.d, 0.0, 0.0]; // Re = 5
+        let mei = s.lift_force(slip, omega, &o)[1].abs();
+        let printed = s.lift_force(
+            slip,
+            omega,
+            &ClosureOptions {
+                lift: LiftModel::SaffmanMeiAsPrinted,
+                ..o
+            },
+        )[1]
+        .abs();
+        assert!(printed > mei);
+        // At Re = 40 and β = 0.2 (inside Mei's range 0.005–0.4) Mei's branches differ by
+        // (1 − 0.3314√β)e^{−4} = 0.0156 on f_CL = 0.148 (+10.6%); the printed plus sign makes
+        // the lower branch ~20× larger.
+        let s40 = [s.nu * 40.0 / s.d, 0.0, 0.0];
+        let omega40 = [
+            0.0,
+            0.0,
+            0.2 * 2.0 * 40.0 * s.nu / (4.0 * s.radius().powi(2)),
+        ];
+        let below = s.lift_force(s40, omega40, &o)[1];
+        let above = s.lift_force(s40.map(|v| v * (1.0 + 1e-12)), omega40, &o)[1];
+        assert!((below / above - 1.106).abs() < 2e-3, "{below} {above}");
+        let as_printed = ClosureOptions {
+            lift: LiftModel::SaffmanMeiAsPrinted,
+            ..o
+        };
+        assert!(s.lift_force(s40, omega40, &as_printed)[1] / above > 20.0);
+    }
+
+    #[test]
+    fn net_weight_in_a_uniform_suspension() {
+        // F_G + F_S(gravity) = (ρ_p − ρ_l) V_p g when the local and domain φ agree (Table 0.4)
+        let s = sphere();
+        let g = [0.0, 0.0, -1.5e-5];
+        let phi = 0.01;
+        let fg = s.gravity_force(g, phi);
+        let fs = s.stress_gradient_force([0.0; 3], g, phi);
+        let net = (s.rho_p - s.rho_l) * s.volume() * g[2];
+        assert!(((fg[2] + fs[2]) / net - 1.0).abs() < 1e-14);
+        // and F_G alone carries the mixture-density buoyancy (1 − φ)(ρ_p − ρ_l)
+        assert!((fg[2] / net - (1.0 - phi)).abs() < 1e-14);
+    }
+
+    #[test]
+    fn schiller_naumann_fixed_point() {
+        let law = DragLaw::PaperPiecewise;
+        assert_eq!(terminal_reynolds(0.3, law), Ok(0.3));
+        for re in [0.52, 1.0, 2.53, 10.0, 300.0] {
+            let re_st = re * drag_correction(re, law);
+            let found = terminal_reynolds(re_st, law).unwrap();
+            assert!((found / re - 1.0).abs() < 1e-12, "{re}: {found}");
+        }
+        assert!(matches!(
+            terminal_reynolds(0.52, law),
+            Err(TerminalError::NoSteadyState { .. })
+        ));
+        assert!(terminal_reynolds(-1.0, law).is_err());
+        // V_t/V_Stokes = 1/f(Re): 0.8696 at Re = 1 and 0.7789 at 2.53 (Table A)
+        assert!((1.0 / drag_correction(1.0, law) - 0.8696).abs() < 1e-4);
+        assert!((1.0 / drag_correction(2.53, law) - 0.7789).abs() < 1e-4);
+    }
+
+    #[test]
+    fn gravity_for_target_reynolds() {
+        let s = sphere();
+        let law = DragLaw::PaperPiecewise;
+        // Table A: at Re = 0.05, d/h = 0.25, ν = 6.25e-4: g = 1.5e-5
+        let g = gravity_for_reynolds(0.05, &s, law);
+        assert!((g / 1.5e-5 - 1.0).abs() < 1e-12, "{g}");
+        // round trip through the force balance
+        for re in [0.05, 0.52, 2.53] {
+            let s = SpherePhysics {
+                nu: 3.125e-5 / re,
+                ..s
+            };
+            let g = gravity_for_reynolds(re, &s, law);
+            let re_st = (s.rho_p / s.rho_l - 1.0) * g * s.d.powi(3) / (18.0 * s.nu * s.nu);
+            assert!((terminal_reynolds(re_st, law).unwrap() / re - 1.0).abs() < 1e-12);
+        }
+    }
+}
