@@ -100,7 +100,7 @@ fn taylor_green_forced_summary(kernel: &dyn FluidKernel) -> String {
         .unwrap();
         let pops = lattice.populations().node(idx);
         let shown: Vec<String> = pops.iter().take(6).map(|v| sig(*v)).collect();
-        writeln!(out, "node {node:?}: N_0..5 = [{}]", shown.join(", ")).unwrap();
+        writeln!(out, "node {node:?}: N_0..5 - w_i = [{}]", shown.join(", ")).unwrap();
     }
     out
 }

@@ -8,6 +8,13 @@
 use crate::lattice::moments::{F, J, NM, PI, PI_PAIRS, RHO, T};
 use thiserror::Error;
 
+/// Reference density `ρ₀` of the storage (the lattice unit of density). Populations are stored
+/// as deviations `N_i − (m_i/24)ρ₀` from the fluid at rest, and the density moment as
+/// `α_ρ − ρ₀`, so that round-off scales with the (tiny) deviations rather than with `ρ₀`: at
+/// the paper's velocities (~1e-4) this keeps the momentum budget exact to ~1e-20 per node.
+/// The rest state has `α = (ρ₀, 0, …, 0)`, so only the density moment carries the offset.
+pub const RHO0: f64 = 1.0;
+
 /// Parameters of the collision that do not vary from node to node.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SchemeParams {
@@ -83,10 +90,11 @@ pub struct NodeValues {
 /// Step 2 of the algorithm (scheme note §4): node values from the arriving moments.
 ///
 /// `ρ = ρ⁻ + f^φ/2` and `u = (j⁻ + f/2)/ρ⁻`, the exact solution of
-/// `j⁻ = ρu − f/2 − u f^φ/2` (the lower signs of Eq. A15).
+/// `j⁻ = ρu − f/2 − u f^φ/2` (the lower signs of Eq. A15). `alpha_minus[RHO]` is the density
+/// deviation `ρ⁻ − ρ₀` (see [`RHO0`]).
 #[inline]
 pub fn node_values(alpha_minus: &[f64; NM], force: [f64; 3], mass_source: f64) -> NodeValues {
-    let rho_minus = alpha_minus[RHO];
+    let rho_minus = RHO0 + alpha_minus[RHO];
     let inv = 1.0 / rho_minus;
     NodeValues {
         rho: rho_minus + 0.5 * mass_source,
@@ -99,7 +107,7 @@ pub fn node_values(alpha_minus: &[f64; NM], force: [f64; 3], mass_source: f64) -
 }
 
 /// Steps 2–5 of the algorithm (scheme note §4): maps `α⁻` to `α⁺` in place and returns the
-/// node values used.
+/// node values used. The density moment is the deviation from [`RHO0`] on entry and exit.
 ///
 /// * stress (A15, eliminating the strain between the two signs):
 ///   `α⁺_ab = q_ab − [(1−6ν)/(1+6ν)](α⁻_ab − q_ab)` with `q_ab = ρ u_a u_b`;
@@ -149,6 +157,12 @@ mod tests {
     use super::*;
     use crate::lattice::equilibrium::{solution_vector_a15, NodeState, Side};
 
+    /// (A15) with the density moment as a deviation from ρ₀, as the kernels store it.
+    fn deviation(mut alpha: [f64; NM]) -> [f64; NM] {
+        alpha[RHO] -= RHO0;
+        alpha
+    }
+
     fn sample_state() -> NodeState {
         NodeState {
             rho: 1.03,
@@ -168,13 +182,13 @@ mod tests {
     fn collision_maps_minus_onto_plus() {
         let s = sample_state();
         let params = SchemeParams::paper(0.03);
-        let mut alpha = solution_vector_a15(Side::Minus, &s, params.nu);
+        let mut alpha = deviation(solution_vector_a15(Side::Minus, &s, params.nu));
         let nv = collide(&mut alpha, s.force, s.mass_source, &params);
         assert!((nv.rho - s.rho).abs() < 1e-15);
         for a in 0..3 {
             assert!((nv.u[a] - s.u[a]).abs() < 1e-15);
         }
-        let plus = solution_vector_a15(Side::Plus, &s, params.nu);
+        let plus = deviation(solution_vector_a15(Side::Plus, &s, params.nu));
         for k in 0..NM {
             assert!(
                 (alpha[k] - plus[k]).abs() < 1e-15,
@@ -189,7 +203,7 @@ mod tests {
     fn strain_rate_is_recovered_locally() {
         let s = sample_state();
         let params = SchemeParams::paper(0.01);
-        let alpha = solution_vector_a15(Side::Minus, &s, params.nu);
+        let alpha = deviation(solution_vector_a15(Side::Minus, &s, params.nu));
         let nv = node_values(&alpha, s.force, s.mass_source);
         let strain = strain_rate(&alpha, &nv, &params);
         for (m, &(a, b)) in PI_PAIRS.iter().enumerate() {
@@ -202,7 +216,6 @@ mod tests {
     fn ghost_modes_relax_as_post_equals_factor_times_pre() {
         let params = SchemeParams::paper(0.1);
         let mut alpha = [0.0; NM];
-        alpha[RHO] = 1.0;
         for &k in &T {
             alpha[k] = 0.5;
         }

@@ -1,6 +1,7 @@
 //! Domain totals of the fluid, summed in a fixed order (plane by plane, then the planes in
 //! sequence) so that they are bit-identical whatever the number of threads.
 
+use super::collision::RHO0;
 use super::fields::{ScalarField, VectorField};
 use super::grid::Grid;
 use super::parallel::{map_collect, PARALLEL_MIN_NODES};
@@ -41,7 +42,8 @@ pub fn sum_interior<const K: usize>(grid: &Grid, f: impl Fn(usize) -> [f64; K] +
 }
 
 /// Mass and momentum of the arriving populations (conserved by propagation and, without
-/// sources, by the collision).
+/// sources, by the collision). The mass is `ρ₀·(interior nodes) + Σ deviations`; use
+/// [`mass_deviation`] for budgets, where the large constant would only add round-off.
 pub fn totals(lattice: &FluidLattice) -> Totals {
     let pops = lattice.populations();
     let t = sum_interior(lattice.grid(), |idx| {
@@ -56,9 +58,17 @@ pub fn totals(lattice: &FluidLattice) -> Totals {
         v
     });
     Totals {
-        mass: t[0],
+        mass: RHO0 * lattice.grid().interior_len() as f64 + t[0],
         momentum: [t[1], t[2], t[3]],
     }
+}
+
+/// `Σ_x Σ_i (N_i − (m_i/24)ρ₀)`: the total mass minus that of the fluid at rest.
+pub fn mass_deviation(lattice: &FluidLattice) -> f64 {
+    let pops = lattice.populations();
+    sum_interior(lattice.grid(), |idx| {
+        [(0..Q).map(|i| pops.dir(i)[idx]).sum::<f64>()]
+    })[0]
 }
 
 /// Kinetic energy `½ Σ ρ|u|²` of node values.

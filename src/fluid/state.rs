@@ -1,12 +1,12 @@
 //! The state of the fluid: populations on a grid, the scheme parameters, the boundaries, and the
 //! node values of the last collision.
 
-use super::collision::{node_values, SchemeError, SchemeParams};
+use super::collision::{node_values, SchemeError, SchemeParams, RHO0};
 use super::fields::{Populations, ScalarField, VectorField};
 use super::forcing::Forcing;
 use super::grid::Grid;
 use crate::lattice::equilibrium::{solution_vector_a15, NodeState, Side};
-use crate::lattice::moments::{moments_to_populations, populations_to_moments, NM};
+use crate::lattice::moments::{moments_to_populations, populations_to_moments, NM, RHO};
 use crate::lattice::Q;
 use nalgebra::SVector;
 
@@ -22,7 +22,8 @@ pub enum YBoundary {
     BounceBackWalls,
 }
 
-/// The fluid: arriving populations `N⁻(x, t)` plus the node values of the last collision.
+/// The fluid: arriving populations `N⁻(x, t)` (stored as deviations from the rest state
+/// `(m_i/24)ρ₀`, see [`RHO0`]) plus the node values of the last collision.
 #[derive(Clone, Debug)]
 pub struct FluidLattice {
     grid: Grid,
@@ -87,7 +88,7 @@ impl FluidLattice {
         self.time
     }
 
-    /// The arriving populations at the current time.
+    /// The arriving populations at the current time, as deviations `N_i − (m_i/24)ρ₀`.
     pub fn populations(&self) -> &Populations {
         &self.pops
     }
@@ -98,15 +99,16 @@ impl FluidLattice {
     }
 
     /// Sets every interior node from a macroscopic state: `N = (m/24)·E·α⁻` with `α⁻` the lower
-    /// signs of Eq. (A15) and `T = F = 0` (scheme note §4, "To initialise"). The closure gets
-    /// global coordinates. The node values are set to the given ρ and u; the time is reset to 0.
+    /// signs of Eq. (A15) and `T = F = 0` (scheme note §4, "To initialise"), stored as the
+    /// deviation from the rest state (see [`RHO0`]). The closure gets global coordinates. The
+    /// node values are set to the given ρ and u; the time is reset to 0.
     pub fn initialise(&mut self, state: impl Fn([usize; 3]) -> NodeState) {
         let p = moments_to_populations();
         for local in self.grid.interior() {
             let s = state(self.grid.global_coordinates(local));
-            let alpha =
-                SVector::<f64, NM>::from(solution_vector_a15(Side::Minus, &s, self.params.nu));
-            let n = p * alpha;
+            let mut alpha = solution_vector_a15(Side::Minus, &s, self.params.nu);
+            alpha[RHO] -= RHO0;
+            let n = p * SVector::<f64, NM>::from(alpha);
             let idx = self.grid.interior_index(local[0], local[1], local[2]);
             self.pops.set_node(idx, &std::array::from_fn(|i| n[i]));
             self.rho.data[idx] = s.rho;
@@ -117,7 +119,8 @@ impl FluidLattice {
         self.time = 0;
     }
 
-    /// Overwrites the arriving populations of one interior node (local coordinates).
+    /// Overwrites the arriving populations of one interior node (local coordinates), given as
+    /// deviations from the rest state.
     pub fn set_node_populations(&mut self, local: [usize; 3], values: &[f64; Q]) {
         let idx = self.grid.interior_index(local[0], local[1], local[2]);
         self.pops.set_node(idx, values);

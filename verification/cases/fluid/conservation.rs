@@ -2,7 +2,7 @@
 //! plus population noise that excites every moment) on 16³, no force, 10 000 steps.
 
 use super::random::randomise;
-use crate::fluid::diagnostics::totals;
+use crate::fluid::diagnostics::{mass_deviation, totals};
 use crate::fluid::{FluidKernel, FluidLattice, Forcing, Grid, SchemeParams, YBoundary};
 use crate::verification::measure::sticky_max;
 use crate::verification::{Case, Row, Suite};
@@ -19,18 +19,20 @@ pub fn drifts(kernel: &dyn FluidKernel) -> (f64, f64) {
     .expect("valid");
     randomise(&mut lattice, 2, 0.01, 0.01, 1e-3);
     let start = totals(&lattice);
+    let start_dev = mass_deviation(&lattice);
     let (mut dm, mut dp) = (0.0f64, 0.0f64);
     let forcing = Forcing::none();
     for step in 1..=STEPS {
         kernel.step(&mut lattice, &forcing);
         if step % 100 == 0 {
             let now = totals(&lattice);
+            let dev = mass_deviation(&lattice);
             let p: f64 = (0..3)
                 .map(|a| (now.momentum[a] - start.momentum[a]).powi(2))
                 .sum::<f64>()
                 .sqrt();
             // A NaN is kept and fails the row.
-            dm = sticky_max(dm, (now.mass - start.mass).abs() / start.mass);
+            dm = sticky_max(dm, (dev - start_dev).abs() / start.mass);
             dp = sticky_max(dp, p / start.mass);
         }
     }

@@ -2,7 +2,7 @@
 
 use crate::fluid::{FluidLattice, Grid};
 use crate::lattice::equilibrium::NodeState;
-use crate::lattice::Q;
+use crate::lattice::{M, Q};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 use std::f64::consts::PI;
@@ -17,8 +17,8 @@ pub fn symmetric(rng: &mut Pcg64, a: f64) -> f64 {
     a * (2.0 * rng.random::<f64>() - 1.0)
 }
 
-/// Sets random `ρ ∈ 1 ± drho`, `u_a ∈ ±du` at every node, then multiplies every population by
-/// `1 ± noise` (which also excites the ghost and stress moments).
+/// Sets random `ρ ∈ 1 ± drho`, `u_a ∈ ±du` at every node, then adds `±noise·(m_i/24)` to every
+/// population (which also excites the ghost and stress moments).
 pub fn randomise(lattice: &mut FluidLattice, seed: u64, drho: f64, du: f64, noise: f64) {
     let mut r = rng(seed);
     let grid = lattice.grid().clone();
@@ -39,8 +39,8 @@ pub fn randomise(lattice: &mut FluidLattice, seed: u64, drho: f64, du: f64, nois
     for local in grid.interior() {
         let idx = grid.interior_index(local[0], local[1], local[2]);
         let mut pops = lattice.populations().node(idx);
-        for p in pops.iter_mut().take(Q) {
-            *p *= 1.0 + symmetric(&mut r, noise);
+        for (i, p) in pops.iter_mut().enumerate().take(Q) {
+            *p += M[i] / 24.0 * symmetric(&mut r, noise);
         }
         lattice.set_node_populations(local, &pops);
     }

@@ -3,7 +3,7 @@
 //! collision), and a uniform injection of mass does not change a uniform stream.
 
 use super::random::{randomise, rng, symmetric};
-use crate::fluid::diagnostics::{source_totals, totals};
+use crate::fluid::diagnostics::{mass_deviation, source_totals, totals};
 use crate::fluid::{
     FluidKernel, FluidLattice, Forcing, Grid, ScalarField, SchemeParams, VectorField, YBoundary,
 };
@@ -42,10 +42,12 @@ pub fn budget_errors(kernel: &dyn FluidKernel) -> (f64, f64) {
     let (mut em, mut ep) = (0.0f64, 0.0f64);
     for _ in 0..200 {
         let before = totals(&lattice);
+        let dev_before = mass_deviation(&lattice);
         kernel.step(&mut lattice, &forcing);
         let after = totals(&lattice);
+        let dev_after = mass_deviation(&lattice);
         let (dm, dp) = source_totals(lattice.grid(), &lattice.u, &forcing);
-        em = sticky_max(em, (after.mass - before.mass - dm).abs() / before.mass);
+        em = sticky_max(em, (dev_after - dev_before - dm).abs() / before.mass);
         let p = (0..3)
             .map(|a| (after.momentum[a] - before.momentum[a] - dp[a]).powi(2))
             .sum::<f64>()
