@@ -12,6 +12,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod cli;
+pub mod coupling;
 pub mod fluid;
 pub mod lattice;
 pub mod particles;

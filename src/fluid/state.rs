@@ -6,8 +6,8 @@ use super::fields::{Populations, ScalarField, VectorField};
 use super::forcing::Forcing;
 use super::grid::Grid;
 use crate::lattice::equilibrium::{solution_vector_a15, NodeState, Side};
-use crate::lattice::moments::{moments_to_populations, populations_to_moments, NM, RHO};
-use crate::lattice::Q;
+use crate::lattice::moments::{moments_to_populations, J, NM, RHO};
+use crate::lattice::{C, Q};
 use nalgebra::SVector;
 
 /// Boundaries in y (x and z are always periodic).
@@ -129,20 +129,31 @@ impl FluidLattice {
     /// Node values `ρ`, `u` of the *current* arriving populations under `forcing`, computed
     /// with the same formulas as the collision (scheme note §4 step 2), without stepping.
     pub fn current_node_values(&self, forcing: &Forcing) -> (ScalarField, VectorField) {
-        let d = populations_to_moments();
         let mut rho = ScalarField::filled(&self.grid, 0.0);
         let mut u = VectorField::filled(&self.grid, [0.0; 3]);
+        self.node_values_into(forcing, &mut rho, &mut u);
+        (rho, u)
+    }
+
+    /// [`Self::current_node_values`] into existing fields (interior nodes only). Only `ρ⁻` and
+    /// `j⁻` are needed, whose dual rows are `1` and `c_i`.
+    pub fn node_values_into(&self, forcing: &Forcing, rho: &mut ScalarField, u: &mut VectorField) {
         for local in self.grid.interior() {
             let idx = self.grid.interior_index(local[0], local[1], local[2]);
-            let alpha = d * SVector::<f64, Q>::from(self.pops.node(idx));
-            let alpha: [f64; NM] = std::array::from_fn(|k| alpha[k]);
+            let mut alpha = [0.0; NM];
+            for i in 0..Q {
+                let n = self.pops.dir(i)[idx];
+                alpha[RHO] += n;
+                for a in 0..3 {
+                    alpha[J[a]] += C[i][a] as f64 * n;
+                }
+            }
             let nv = node_values(&alpha, forcing.force_at(idx), forcing.mass_source_at(idx));
             rho.data[idx] = nv.rho;
             for a in 0..3 {
                 u.comp[a][idx] = nv.u[a];
             }
         }
-        (rho, u)
     }
 
     /// Split borrow used by kernels: populations, scratch, node values and layout at once.

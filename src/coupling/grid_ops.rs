@@ -1,0 +1,78 @@
+//! Finite differences on the grid for what the closures need from the fluid: vorticity
+//! `ω = ∇ × u`, the advective acceleration `(u·∇)u` and `∇φ`, all by second-order central
+//! differences over the periodic images in the halo (fill it first).
+
+use crate::fluid::{Grid, ScalarField, VectorField};
+
+/// `∂_b q` at allocated index `idx` by central differences (`offsets[b]` = index step along b).
+#[inline]
+fn central(q: &[f64], idx: usize, step: usize) -> f64 {
+    0.5 * (q[idx + step] - q[idx - step])
+}
+
+fn steps(grid: &Grid) -> [usize; 3] {
+    [1, grid.alloc()[0], grid.plane_len()]
+}
+
+/// `ω = ∇ × u` at every interior node.
+pub fn vorticity(grid: &Grid, u: &VectorField, out: &mut VectorField) {
+    let s = steps(grid);
+    for [x, y, z] in grid.interior() {
+        let i = grid.interior_index(x, y, z);
+        let d = |a: usize, b: usize| central(&u.comp[a], i, s[b]); // ∂_b u_a
+        out.comp[0][i] = d(2, 1) - d(1, 2);
+        out.comp[1][i] = d(0, 2) - d(2, 0);
+        out.comp[2][i] = d(1, 0) - d(0, 1);
+    }
+}
+
+/// `(u·∇)u` at every interior node.
+pub fn advective_acceleration(grid: &Grid, u: &VectorField, out: &mut VectorField) {
+    let s = steps(grid);
+    for [x, y, z] in grid.interior() {
+        let i = grid.interior_index(x, y, z);
+        let v = u.at(i);
+        for a in 0..3 {
+            out.comp[a][i] = (0..3).map(|b| v[b] * central(&u.comp[a], i, s[b])).sum();
+        }
+    }
+}
+
+/// `∇q` at allocated index `idx` of an interior node.
+#[inline]
+pub fn gradient_at(grid: &Grid, q: &ScalarField, idx: usize) -> [f64; 3] {
+    let s = steps(grid);
+    std::array::from_fn(|b| central(&q.data, idx, s[b]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::coupling::mapping::fill_halo;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn vorticity_and_advection_of_a_shear_wave() {
+        let n = 64;
+        let grid = Grid::periodic_box([4, n, 4]);
+        let pairs = grid.periodic_halo_pairs();
+        let k = 2.0 * PI / n as f64;
+        let mut u = VectorField::from_fn(&grid, |x| [1e-3 * (k * x[1] as f64).sin(), 2e-3, 0.0]);
+        for a in 0..3 {
+            fill_halo(&mut u.comp[a], &pairs);
+        }
+        let mut w = VectorField::filled(&grid, [0.0; 3]);
+        let mut adv = VectorField::filled(&grid, [0.0; 3]);
+        vorticity(&grid, &u, &mut w);
+        advective_acceleration(&grid, &u, &mut adv);
+        // discrete derivative of sin: sin(k)/k · k cos(ky)
+        let factor = k.sin();
+        for [x, y, z] in grid.interior() {
+            let i = grid.interior_index(x, y, z);
+            let c = (k * y as f64).cos();
+            assert!((w.comp[2][i] + 1e-3 * factor * c).abs() < 1e-15);
+            assert!((adv.comp[0][i] - 2e-3 * 1e-3 * factor * c).abs() < 1e-17);
+            assert_eq!(w.comp[0][i], 0.0);
+        }
+    }
+}

@@ -1,0 +1,196 @@
+//! The Euler–Lagrange mapping of Eqs. (17)–(18): volume-weighted trilinear interpolation from
+//! the 8 nodes around a particle, and distribution to the same nodes with the same weights.
+//!
+//! With `V_l = h³` (h = 1), `ζ_j/V_l = Π_a (1 − |x_ja − x_pa|)` over the 8 corners of the cell
+//! that contains `x_p`: the weights are non-negative and sum to one, so interpolation is exact
+//! for fields linear in each coordinate, and distribution conserves what is distributed.
+//!
+//! Corners on the far side of the box lie in the halo: interpolation reads periodic images
+//! there (fill the halo first), distribution writes there and [`fold_halo`] adds the halo
+//! back onto the interior nodes it images (the same pairs a decomposed domain would exchange).
+
+use crate::fluid::{Grid, ScalarField, VectorField};
+
+/// The 8 nodes around a particle and their weights (Eq. 18).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Stencil {
+    /// Allocated indices of the corners, in the order `(dx, dy, dz)` with dx fastest.
+    pub idx: [usize; 8],
+    /// Weights `ζ_j / V_l`.
+    pub w: [f64; 8],
+}
+
+/// The stencil of a particle at global position `x` (each component in `[0, L)`).
+#[inline]
+pub fn stencil(grid: &Grid, x: [f64; 3]) -> Stencil {
+    let origin = grid.origin();
+    let mut base = [0isize; 3];
+    let mut frac = [0.0; 3];
+    for a in 0..3 {
+        let local = x[a] - origin[a] as f64;
+        let i0 = local.floor();
+        base[a] = i0 as isize;
+        frac[a] = local - i0;
+    }
+    let mut idx = [0; 8];
+    let mut w = [0.0; 8];
+    for k in 0..8 {
+        let d = [k & 1, (k >> 1) & 1, (k >> 2) & 1];
+        idx[k] = grid.index(
+            base[0] + d[0] as isize,
+            base[1] + d[1] as isize,
+            base[2] + d[2] as isize,
+        );
+        let mut weight = 1.0;
+        for a in 0..3 {
+            weight *= if d[a] == 1 { frac[a] } else { 1.0 - frac[a] };
+        }
+        w[k] = weight;
+    }
+    Stencil { idx, w }
+}
+
+impl Stencil {
+    /// Eq. (17) for a scalar field.
+    #[inline]
+    pub fn interpolate_scalar(&self, field: &ScalarField) -> f64 {
+        (0..8).map(|k| self.w[k] * field.data[self.idx[k]]).sum()
+    }
+
+    /// Eq. (17) for a vector field.
+    #[inline]
+    pub fn interpolate_vector(&self, field: &VectorField) -> [f64; 3] {
+        std::array::from_fn(|a| (0..8).map(|k| self.w[k] * field.comp[a][self.idx[k]]).sum())
+    }
+
+    /// Adds `w_j · value` to the 8 nodes of a scalar field.
+    #[inline]
+    pub fn spread_scalar(&self, field: &mut ScalarField, value: f64) {
+        for k in 0..8 {
+            field.data[self.idx[k]] += self.w[k] * value;
+        }
+    }
+
+    /// Adds `w_j · value` to the 8 nodes of a vector field.
+    #[inline]
+    pub fn spread_vector(&self, field: &mut VectorField, value: [f64; 3]) {
+        for a in 0..3 {
+            for k in 0..8 {
+                field.comp[a][self.idx[k]] += self.w[k] * value[a];
+            }
+        }
+    }
+
+    /// `Σ_j w_j²`: how much of what a particle distributes it reads back itself.
+    pub fn self_overlap(&self) -> f64 {
+        self.w.iter().map(|w| w * w).sum()
+    }
+}
+
+/// Copies the periodic images of the interior into the halo (`pairs` from
+/// [`Grid::periodic_halo_pairs`]).
+pub fn fill_halo(data: &mut [f64], pairs: &[(usize, usize)]) {
+    for &(dst, src) in pairs {
+        data[dst] = data[src];
+    }
+}
+
+/// Adds every halo value onto the interior node it images and clears the halo.
+pub fn fold_halo(data: &mut [f64], pairs: &[(usize, usize)]) {
+    for &(dst, src) in pairs {
+        data[src] += data[dst];
+        data[dst] = 0.0;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn grid() -> Grid {
+        Grid::periodic_box([5, 4, 6])
+    }
+
+    fn position() -> impl Strategy<Value = [f64; 3]> {
+        // uniform positions, plus positions exactly on nodes, on faces and next to the seam
+        let n = [5.0, 4.0, 6.0];
+        let coord = |l: f64| {
+            prop_oneof![
+                0.0..l,
+                (0..(l as i32)).prop_map(|i| i as f64),
+                Just(l - 1e-12),
+                Just(0.0),
+                (0..(l as i32)).prop_map(|i| i as f64 + 0.5),
+            ]
+        };
+        (coord(n[0]), coord(n[1]), coord(n[2])).prop_map(|(x, y, z)| [x, y, z])
+    }
+
+    proptest! {
+        #[test]
+        fn weights_are_non_negative_and_sum_to_one(x in position()) {
+            let s = stencil(&grid(), x);
+            prop_assert!(s.w.iter().all(|&w| w >= 0.0));
+            prop_assert!((s.w.iter().sum::<f64>() - 1.0).abs() < 1e-14);
+        }
+
+        #[test]
+        fn linear_fields_are_interpolated_exactly(x in position(), a in -1.0f64..1.0, b in -1.0f64..1.0, c in -1.0f64..1.0) {
+            // a field linear in each coordinate within one cell (the halo holds the continued
+            // field, which is what the periodic image of a linear field is up to the seam jump)
+            let g = grid();
+            let mut f = ScalarField::filled(&g, 0.0);
+            let h = g.halo() as isize;
+            let n = g.n();
+            for z in -h..n[2] as isize + h {
+                for y in -h..n[1] as isize + h {
+                    for xx in -h..n[0] as isize + h {
+                        f.data[g.index(xx, y, z)] = 0.3 + a * xx as f64 + b * y as f64 + c * z as f64 + a * b * (xx * y) as f64;
+                    }
+                }
+            }
+            let s = stencil(&g, x);
+            let exact = 0.3 + a * x[0] + b * x[1] + c * x[2] + a * b * x[0] * x[1];
+            prop_assert!((s.interpolate_scalar(&f) - exact).abs() < 1e-12);
+        }
+
+        #[test]
+        fn distribution_conserves_what_it_distributes(xs in proptest::collection::vec(position(), 1..20), v in proptest::array::uniform3(-1.0f64..1.0)) {
+            let g = grid();
+            let pairs = g.periodic_halo_pairs();
+            let mut f = VectorField::filled(&g, [0.0; 3]);
+            let mut vol = ScalarField::filled(&g, 0.0);
+            for x in &xs {
+                let s = stencil(&g, *x);
+                s.spread_vector(&mut f, v);
+                s.spread_scalar(&mut vol, 0.01);
+            }
+            for a in 0..3 {
+                fold_halo(&mut f.comp[a], &pairs);
+            }
+            fold_halo(&mut vol.data, &pairs);
+            let n = xs.len() as f64;
+            for a in 0..3 {
+                let total: f64 = f.comp[a].iter().sum();
+                prop_assert!((total - n * v[a]).abs() < 1e-12);
+                // nothing left in the halo
+                prop_assert!(pairs.iter().all(|&(h, _)| f.comp[a][h] == 0.0));
+            }
+            prop_assert!((vol.data.iter().sum::<f64>() - 0.01 * n).abs() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn on_a_node_all_weight_goes_to_that_node() {
+        let g = grid();
+        let s = stencil(&g, [2.0, 3.0, 0.0]);
+        assert_eq!(s.w[0], 1.0);
+        assert_eq!(s.idx[0], g.interior_index(2, 3, 0));
+        assert_eq!(s.self_overlap(), 1.0);
+        // cell centre: 8 × 1/8, overlap 1/8
+        let s = stencil(&g, [2.5, 0.5, 5.5]);
+        assert!(s.w.iter().all(|&w| (w - 0.125).abs() < 1e-15));
+        assert!((s.self_overlap() - 0.125).abs() < 1e-15);
+    }
+}

@@ -1,0 +1,12 @@
+//! Coupling of fluid and particles (Sec. II.B, Eqs. 7, 10, 17–18): the trilinear mapping, the
+//! grid operators the closures need, the volume fraction and mass source, the self-interaction
+//! correction, and the coupled time step.
+
+pub mod grid_ops;
+pub mod mapping;
+pub mod self_interaction;
+pub mod system;
+pub mod volume_fraction;
+
+pub use self_interaction::SelfInteraction;
+pub use system::{CoupledSystem, CouplingError, CouplingOptions, StepBudget};

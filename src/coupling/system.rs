@@ -1,0 +1,379 @@
+//! The two-way coupled Euler–Lagrange system and its time step.
+//!
+//! One coupled step from `t_n` to `t_{n+1}` (Δt = 1):
+//! 1. fluid velocity at `t_n` with the half force of the last step,
+//!    `u* = (j⁻ + f^{n−1}/2)/ρ⁻` (scheme note §8.9; the force of step n depends on the
+//!    particles, which need u first, so the half force is lagged one step; in a steady state
+//!    `u* = u`);
+//! 2. on the grid: `ω = ∇ × u*`, `D_t u = (u* − u*_{n−1})/Δt + (u*·∇)u*` (central differences);
+//! 3. every particle samples `u*, ω, D_t u, φ_p` with Eq. (17) at `x^n`, is advanced by its
+//!    integrator, and its interphase impulse `I_p = m_p ΔV − Δt F_G` is distributed with the
+//!    weights of Eq. (18) at `x^n`: the fluid receives exactly `−Σ I_p` (Sec. II.B: drag, lift,
+//!    added mass, pressure and stress gradients — everything but `F_G`);
+//! 4. the back-coupling force density `f = −Σ w I/Δt / (φ_l V_l)` (Eq. 10; `φ_l = 1` with the
+//!    volume-fraction terms off), and the uniform compensating force (Sec. III)
+//!    `F_c = −Σ_p F_G,p / (number of nodes)`, so that the total external force on the box
+//!    vanishes and total momentum is conserved (for a uniform suspension this is
+//!    `−φ_d(1 − φ)(ρ_p − ρ_l) g`; the paper's `(ρ̄_d − ρ_l) g` is its magnitude to O(φ²));
+//! 5. `φ_p` at `x^{n+1}` and the mass source `f^φ` of Eq. (7) over the step;
+//! 6. one fluid step with `f`, `F_c` and `f^φ`.
+
+use super::grid_ops::{advective_acceleration, vorticity};
+use super::mapping::{fill_halo, fold_halo, stencil};
+use super::self_interaction::SelfInteraction;
+use super::volume_fraction::{deposit_volume_fraction, mass_source, MassSourceInputs};
+use crate::fluid::diagnostics::source_totals;
+use crate::fluid::{FluidKernel, FluidLattice, Forcing, Grid, ScalarField, VectorField};
+use crate::particles::closures::FluidAcceleration;
+use crate::particles::motion::FluidSample;
+use crate::particles::store::wrap;
+use crate::particles::{Integrator, ParticleModel, Particles};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Switches of the coupling.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CouplingOptions {
+    /// The particles act on the fluid (back-coupling force, compensating force, mass source).
+    /// Off: one-way coupling, the fluid evolves without them.
+    pub two_way: bool,
+    /// The volume-fraction terms of the fluid equations: `φ_l` in the back-coupling
+    /// `f = −F_p/(φ_l V_l)` and the mass source `f^φ` of Eq. (7) (Sec. II.A). Off: `φ_l = 1`
+    /// and `f^φ = 0` there (Sec. III F compares both). The hindrance `g(φ)` and the mixture
+    /// density of the closures use the local φ either way.
+    pub volume_fraction_terms: bool,
+    /// Remove each particle's own disturbance from the velocity and volume fraction it samples
+    /// (not in the paper; see [`SelfInteraction`]).
+    pub self_correction: bool,
+    /// Particle time integrator.
+    pub integrator: Integrator,
+}
+
+impl Default for CouplingOptions {
+    fn default() -> Self {
+        Self {
+            two_way: true,
+            volume_fraction_terms: true,
+            self_correction: false,
+            integrator: Integrator::Exponential,
+        }
+    }
+}
+
+/// A coupled step that cannot be carried out.
+#[derive(Debug, Error, PartialEq)]
+pub enum CouplingError {
+    /// The particles fill a node completely, so `φ_l = 1 − φ_p ≤ 0`.
+    #[error("particle volume fraction {phi:.4} at node {node:?} leaves no liquid (phi_l <= 0); the suspension is too dense for this grid (lower phi_p or d_p/h)")]
+    VolumeFraction {
+        /// Global coordinates of the node.
+        node: [usize; 3],
+        /// `φ_p` there.
+        phi: f64,
+    },
+    /// A particle velocity became NaN or infinite.
+    #[error("particle {particle} has a non-finite velocity at step {step}")]
+    NonFinite {
+        /// Particle index.
+        particle: usize,
+        /// Time step.
+        step: u64,
+    },
+}
+
+/// Momentum bookkeeping of the last step (forces, i.e. impulse per Δt = 1).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepBudget {
+    /// `Σ_p F_G`: the external force on the particles.
+    pub gravity: [f64; 3],
+    /// The compensating force on the fluid, summed over the nodes.
+    pub compensation: [f64; 3],
+    /// `Σ_p I_p/Δt`: interphase force received by the particles.
+    pub interphase: [f64; 3],
+    /// `Σ_j f_j V_l`: back-coupling force received by the fluid.
+    pub back_coupling: [f64; 3],
+    /// `Σ_j φ_l f_j V_l` (equals `−interphase` by construction of Eq. 10).
+    pub back_coupling_liquid_weighted: [f64; 3],
+    /// `Σ_j f^φ_j` (mass added to the fluid).
+    pub mass_source: f64,
+    /// `Σ_j u_j f^φ_j` (momentum that comes with the added mass, Eq. 10).
+    pub source_momentum: [f64; 3],
+}
+
+/// Work fields reused every step.
+#[derive(Clone, Debug)]
+struct Work {
+    grid: Grid,
+    pairs: Vec<(usize, usize)>,
+    rho_star: ScalarField,
+    u_star: VectorField,
+    u_prev: Option<VectorField>,
+    vorticity: VectorField,
+    accel: VectorField,
+    scratch: VectorField,
+    phi_p: ScalarField,
+    phi_next: ScalarField,
+    liquid_mean: ScalarField,
+    force: VectorField,
+    mass_source: ScalarField,
+    uniform: [f64; 3],
+}
+
+/// Fluid, particles and the coupling between them.
+#[derive(Clone, Debug)]
+pub struct CoupledSystem {
+    /// The fluid.
+    pub fluid: FluidLattice,
+    /// The particles.
+    pub particles: Particles,
+    /// Particle physics.
+    pub model: ParticleModel,
+    /// Coupling switches.
+    pub options: CouplingOptions,
+    /// The self-interaction correction (used when `options.self_correction`).
+    pub self_interaction: Option<SelfInteraction>,
+    /// Bookkeeping of the last step.
+    pub budget: StepBudget,
+    work: Work,
+}
+
+impl CoupledSystem {
+    /// Couples `particles` to `fluid` (a fully periodic lattice).
+    pub fn new(
+        fluid: FluidLattice,
+        particles: Particles,
+        model: ParticleModel,
+        options: CouplingOptions,
+    ) -> Self {
+        let grid = fluid.grid().clone();
+        let pairs = grid.periodic_halo_pairs();
+        let mut phi_p = ScalarField::filled(&grid, 0.0);
+        deposit_volume_fraction(&grid, &pairs, &particles, model.sphere.volume(), &mut phi_p);
+        let zero_v = VectorField::filled(&grid, [0.0; 3]);
+        let zero_s = ScalarField::filled(&grid, 0.0);
+        let work = Work {
+            rho_star: zero_s.clone(),
+            u_star: zero_v.clone(),
+            u_prev: None,
+            vorticity: zero_v.clone(),
+            accel: zero_v.clone(),
+            scratch: zero_v.clone(),
+            phi_next: phi_p.clone(),
+            phi_p,
+            liquid_mean: zero_s.clone(),
+            force: zero_v,
+            mass_source: zero_s,
+            uniform: [0.0; 3],
+            grid,
+            pairs,
+        };
+        Self {
+            fluid,
+            particles,
+            model,
+            options,
+            self_interaction: None,
+            budget: StepBudget::default(),
+            work,
+        }
+    }
+
+    /// The particle volume fraction field at the current positions (halo filled).
+    pub fn volume_fraction(&self) -> &ScalarField {
+        &self.work.phi_p
+    }
+
+    /// The back-coupling force density applied in the last fluid step.
+    pub fn force_density(&self) -> &VectorField {
+        &self.work.force
+    }
+
+    /// The mass source applied in the last fluid step.
+    pub fn mass_source(&self) -> &ScalarField {
+        &self.work.mass_source
+    }
+
+    /// Performs one coupled step (see the module documentation).
+    pub fn step(&mut self, kernel: &dyn FluidKernel) -> Result<(), CouplingError> {
+        let dt = 1.0;
+        let w = &mut self.work;
+        let grid = &w.grid;
+
+        // 1. u* with the lagged half force.
+        {
+            let lagged = Forcing {
+                force: Some(&w.force),
+                uniform_force: w.uniform,
+                mass_source: Some(&w.mass_source),
+            };
+            self.fluid
+                .node_values_into(&lagged, &mut w.rho_star, &mut w.u_star);
+        }
+        for a in 0..3 {
+            fill_halo(&mut w.u_star.comp[a], &w.pairs);
+        }
+
+        // 2. Vorticity and fluid acceleration on the grid.
+        vorticity(grid, &w.u_star, &mut w.vorticity);
+        match self.model.options.fluid_acceleration {
+            FluidAcceleration::Zero => {
+                for c in &mut w.accel.comp {
+                    c.fill(0.0);
+                }
+            }
+            mode => {
+                if mode == FluidAcceleration::Material {
+                    advective_acceleration(grid, &w.u_star, &mut w.scratch);
+                }
+                for [x, y, z] in grid.interior() {
+                    let i = grid.interior_index(x, y, z);
+                    for a in 0..3 {
+                        let local = w
+                            .u_prev
+                            .as_ref()
+                            .map_or(0.0, |p| (w.u_star.comp[a][i] - p.comp[a][i]) / dt);
+                        let advective = if mode == FluidAcceleration::Material {
+                            w.scratch.comp[a][i]
+                        } else {
+                            0.0
+                        };
+                        w.accel.comp[a][i] = local + advective;
+                    }
+                }
+            }
+        }
+        for a in 0..3 {
+            fill_halo(&mut w.vorticity.comp[a], &w.pairs);
+            fill_halo(&mut w.accel.comp[a], &w.pairs);
+        }
+
+        // 3. Particles: sample, advance, distribute the interphase impulse.
+        let two_way = self.options.two_way;
+        let volume = self.model.sphere.volume();
+        let box_length = grid.global().map(|n| n as f64);
+        let correction = if self.options.self_correction {
+            self.self_interaction.as_ref()
+        } else {
+            None
+        };
+        for c in &mut w.force.comp {
+            c.fill(0.0);
+        }
+        let mut budget = StepBudget::default();
+        for p in 0..self.particles.len() {
+            let x = self.particles.position(p);
+            let st = stencil(grid, x);
+            let mut sample = FluidSample {
+                u: st.interpolate_vector(&w.u_star),
+                omega: st.interpolate_vector(&w.vorticity),
+                accel: st.interpolate_vector(&w.accel),
+                phi: st.interpolate_scalar(&w.phi_p),
+            };
+            if let Some(si) = correction {
+                let own = [0, 1, 2].map(|a| self.particles.fluid_force[a][p]);
+                si.correct(&st, own, volume, &mut sample);
+            }
+            let v0 = self.particles.velocity(p);
+            let step = self.model.advance(self.options.integrator, v0, &sample, dt);
+            if !step.v.iter().all(|v| v.is_finite()) {
+                return Err(CouplingError::NonFinite {
+                    particle: p,
+                    step: self.fluid.time(),
+                });
+            }
+            let fg = self.model.gravity_force(&sample);
+            let to_fluid = step.impulse.map(|i| -i / dt);
+            if two_way {
+                st.spread_vector(&mut w.force, to_fluid);
+            }
+            for a in 0..3 {
+                self.particles.fluid_force[a][p] = to_fluid[a];
+                self.particles.v[a][p] = step.v[a];
+                self.particles.x[a][p] = wrap(x[a] + step.dx[a], box_length[a]);
+                budget.gravity[a] += fg[a];
+                budget.interphase[a] -= to_fluid[a];
+            }
+        }
+        for a in 0..3 {
+            fold_halo(&mut w.force.comp[a], &w.pairs);
+        }
+
+        // 4.–5. Volume fraction at the new positions, force density, mass source.
+        deposit_volume_fraction(grid, &w.pairs, &self.particles, volume, &mut w.phi_next);
+        let vf_terms = two_way && self.options.volume_fraction_terms;
+        for [x, y, z] in grid.interior() {
+            let i = grid.interior_index(x, y, z);
+            let phi_l = 1.0 - w.phi_p.data[i];
+            if phi_l.is_nan() || phi_l <= 0.0 {
+                return Err(CouplingError::VolumeFraction {
+                    node: grid.global_coordinates([x, y, z]),
+                    phi: w.phi_p.data[i],
+                });
+            }
+            for a in 0..3 {
+                let raw = w.force.comp[a][i];
+                budget.back_coupling_liquid_weighted[a] += raw;
+                let f = if vf_terms { raw / phi_l } else { raw };
+                w.force.comp[a][i] = f;
+                budget.back_coupling[a] += f;
+            }
+        }
+        if vf_terms {
+            let inputs = MassSourceInputs {
+                phi_old: &w.phi_p,
+                phi_new: &w.phi_next,
+                rho: &w.rho_star,
+                u: &w.u_star,
+                dt,
+            };
+            mass_source(
+                grid,
+                &w.pairs,
+                &inputs,
+                &mut w.liquid_mean,
+                &mut w.mass_source,
+            );
+        } else {
+            w.mass_source.data.fill(0.0);
+        }
+        let nodes = grid.interior_len() as f64;
+        w.uniform = if two_way {
+            budget.gravity.map(|g| -g / nodes)
+        } else {
+            [0.0; 3]
+        };
+        budget.compensation = w.uniform.map(|c| c * nodes);
+
+        // 6. The fluid step.
+        let forcing = if two_way {
+            Forcing {
+                force: Some(&w.force),
+                uniform_force: w.uniform,
+                mass_source: Some(&w.mass_source),
+            }
+        } else {
+            Forcing::none()
+        };
+        kernel.step(&mut self.fluid, &forcing);
+        if two_way {
+            let source = Forcing {
+                force: None,
+                uniform_force: [0.0; 3],
+                mass_source: Some(&w.mass_source),
+            };
+            let (dm, dp) = source_totals(grid, &self.fluid.u, &source);
+            budget.mass_source = dm;
+            budget.source_momentum = dp;
+        }
+
+        // Keep u* for the next ∂_t u, and the new volume fraction.
+        match &mut w.u_prev {
+            Some(prev) => prev.clone_from(&w.u_star),
+            None => w.u_prev = Some(w.u_star.clone()),
+        }
+        std::mem::swap(&mut w.phi_p, &mut w.phi_next);
+        self.budget = budget;
+        Ok(())
+    }
+}

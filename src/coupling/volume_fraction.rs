@@ -1,0 +1,121 @@
+//! The particle volume fraction on the grid and the mass source of Eq. (7).
+
+use super::grid_ops::gradient_at;
+use super::mapping::{fill_halo, fold_halo, stencil};
+use crate::fluid::{Grid, ScalarField, VectorField};
+use crate::particles::Particles;
+
+/// Deposits the particle volume `V_p` with the weights of Eq. (18) and divides by the node
+/// volume `V_l = h³ = 1`: `φ_p(x_j) = Σ_p w_j(x_p) V_p / V_l` (Sec. II.B). On return the
+/// interior holds the field and the halo its periodic images.
+pub fn deposit_volume_fraction(
+    grid: &Grid,
+    pairs: &[(usize, usize)],
+    particles: &Particles,
+    volume: f64,
+    out: &mut ScalarField,
+) {
+    out.data.fill(0.0);
+    for p in 0..particles.len() {
+        stencil(grid, particles.position(p)).spread_scalar(out, volume);
+    }
+    fold_halo(&mut out.data, pairs);
+    fill_halo(&mut out.data, pairs);
+}
+
+/// What Eq. (7) is evaluated from over one step.
+pub struct MassSourceInputs<'a> {
+    /// Particle volume fraction at the start of the step (halo filled).
+    pub phi_old: &'a ScalarField,
+    /// Particle volume fraction at the end of the step (halo filled).
+    pub phi_new: &'a ScalarField,
+    /// Node density the particles saw.
+    pub rho: &'a ScalarField,
+    /// Node velocity the particles saw.
+    pub u: &'a VectorField,
+    /// Time step.
+    pub dt: f64,
+}
+
+/// Eq. (7), `f^φ = −(ρ_l/φ_l)[∂_t φ_l + u·∇φ_l]`, over the step from `phi_old` to `phi_new`,
+/// centred in time: `∂_t φ_l = −(φ_new − φ_old)/Δt`, and `φ_l`, `∇φ_l` from the step average
+/// `1 − (φ_old + φ_new)/2` (kept in `work`).
+pub fn mass_source(
+    grid: &Grid,
+    pairs: &[(usize, usize)],
+    inputs: &MassSourceInputs,
+    work: &mut ScalarField,
+    out: &mut ScalarField,
+) {
+    let MassSourceInputs {
+        phi_old,
+        phi_new,
+        rho,
+        u,
+        dt,
+    } = *inputs;
+    // step-average liquid fraction, with halo for the gradient
+    for (w, (a, b)) in work
+        .data
+        .iter_mut()
+        .zip(phi_old.data.iter().zip(&phi_new.data))
+    {
+        *w = 1.0 - 0.5 * (a + b);
+    }
+    fill_halo(&mut work.data, pairs);
+    for [x, y, z] in grid.interior() {
+        let i = grid.interior_index(x, y, z);
+        let dphi_l_dt = -(phi_new.data[i] - phi_old.data[i]) / dt;
+        let grad = gradient_at(grid, work, i);
+        let v = u.at(i);
+        let advect = v[0] * grad[0] + v[1] * grad[1] + v[2] * grad[2];
+        out.data[i] = -rho.data[i] / work.data[i] * (dphi_l_dt + advect);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn deposited_volume_is_conserved() {
+        let grid = Grid::periodic_box([6, 6, 6]);
+        let pairs = grid.periodic_halo_pairs();
+        let pos: Vec<[f64; 3]> = (0..50)
+            .map(|p| {
+                let t = p as f64;
+                [(t * 1.37) % 6.0, (t * 2.71) % 6.0, 5.999_999_999]
+            })
+            .collect();
+        let particles = Particles::at_rest(&pos, [6.0; 3]);
+        let mut phi = ScalarField::filled(&grid, 0.0);
+        deposit_volume_fraction(&grid, &pairs, &particles, 0.01, &mut phi);
+        let total: f64 = grid
+            .interior()
+            .map(|[x, y, z]| phi.data[grid.interior_index(x, y, z)])
+            .sum();
+        assert!((total - 0.5).abs() < 1e-14);
+    }
+
+    #[test]
+    fn a_uniform_translation_of_a_uniform_fraction_has_no_source() {
+        let grid = Grid::periodic_box([4, 4, 4]);
+        let pairs = grid.periodic_halo_pairs();
+        let phi = ScalarField::filled(&grid, 0.02);
+        let rho = ScalarField::filled(&grid, 1.0);
+        let u = VectorField::filled(&grid, [1e-3, 0.0, 2e-3]);
+        let mut work = ScalarField::filled(&grid, 0.0);
+        let mut out = ScalarField::filled(&grid, 1.0);
+        let inputs = MassSourceInputs {
+            phi_old: &phi,
+            phi_new: &phi,
+            rho: &rho,
+            u: &u,
+            dt: 1.0,
+        };
+        mass_source(&grid, &pairs, &inputs, &mut work, &mut out);
+        for [x, y, z] in grid.interior() {
+            assert_eq!(out.data[grid.interior_index(x, y, z)], 0.0);
+        }
+    }
+}
