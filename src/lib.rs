@@ -11,11 +11,14 @@
 // Index loops mirror the tensor notation of the equations (c_ia, S_ab, ...); keep them.
 #![allow(clippy::needless_range_loop)]
 
+pub mod cases;
 pub mod cli;
 pub mod coupling;
 pub mod fluid;
+pub mod io;
 pub mod lattice;
 pub mod particles;
+pub mod statistics;
 
 #[path = "../verification/cases/mod.rs"]
 pub mod verification;

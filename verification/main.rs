@@ -18,6 +18,13 @@ const FAMILIES: &[&str] = &[
     "conservation",
     "sources",
     "stability/",
+    "particles/closures",
+    "particles/mapping",
+    "particles/one_way/",
+    "particles/momentum/",
+    "particles/hasimoto",
+    "particles/self_correction/",
+    "particles/caflisch_luke",
 ];
 
 /// Runs the quick cases whose name starts with `prefix` and fails with the table if any row fails.
@@ -90,4 +97,39 @@ fn sources() {
 #[test]
 fn stability() {
     assert_family_passes(FAMILIES[8]);
+}
+
+#[test]
+fn particle_closures() {
+    assert_family_passes(FAMILIES[9]);
+}
+
+#[test]
+fn particle_mapping() {
+    assert_family_passes(FAMILIES[10]);
+}
+
+#[test]
+fn particle_one_way() {
+    assert_family_passes(FAMILIES[11]);
+}
+
+#[test]
+fn particle_momentum() {
+    assert_family_passes(FAMILIES[12]);
+}
+
+#[test]
+fn particle_hasimoto() {
+    assert_family_passes(FAMILIES[13]);
+}
+
+#[test]
+fn particle_self_correction() {
+    assert_family_passes(FAMILIES[14]);
+}
+
+#[test]
+fn particle_caflisch_luke() {
+    assert_family_passes(FAMILIES[15]);
 }

@@ -1,5 +1,7 @@
 //! The `sedlbm` command line.
 
+mod case;
+mod run;
 mod verify;
 
 use clap::{Parser, Subcommand};
@@ -21,6 +23,10 @@ pub struct Cli {
 enum Command {
     /// Run the verification suite and print measured against expected values.
     Verify(verify::VerifyArgs),
+    /// Validate a case and print its parameters in lattice units.
+    Case(case::CaseArgs),
+    /// Run a case file and write its time series and summary.
+    Run(run::RunArgs),
 }
 
 /// Parses the command line and runs the command.
@@ -41,5 +47,7 @@ pub fn main() -> ExitCode {
     }
     match cli.command {
         Command::Verify(args) => verify::run(args),
+        Command::Case(args) => case::run(args),
+        Command::Run(args) => run::run(args),
     }
 }

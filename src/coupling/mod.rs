@@ -9,4 +9,4 @@ pub mod system;
 pub mod volume_fraction;
 
 pub use self_interaction::SelfInteraction;
-pub use system::{CoupledSystem, CouplingError, CouplingOptions, StepBudget};
+pub use system::{Compensation, CoupledSystem, CouplingError, CouplingOptions, StepBudget};

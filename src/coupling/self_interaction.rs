@@ -6,19 +6,30 @@
 //! note Table B; `Λ = d_p/h`, `ξ` the position in the cell). The coefficient depends on the
 //! lattice and the collision operator, so it is calibrated here on *this* scheme:
 //!
-//! * the steady linear response of the scheme to a point force is computed exactly in Fourier
-//!   space — the one-step map of Appendix A linearised about a uniform stream `U₀` (the fluid
-//!   velocity relative to the particle; Oseen effects at finite grid Reynolds number), in a
-//!   periodic box of the run's size with the compensating uniform force (the k = 0 mode
-//!   removed) — giving the node-velocity response `R(r)` at the 27 node offsets `r ∈ {−1,0,1}³`;
+//! * **static part** — the steady linear response of the scheme to a point force, computed
+//!   exactly in Fourier space (the one-step map of Appendix A linearised about the fluid at
+//!   rest, in a periodic box of the run's size with the compensating uniform force, i.e. the
+//!   k = 0 mode removed), gives the node-velocity response `R(r)` at the 27 node offsets
+//!   `r ∈ {−1,0,1}³`, and a particle with stencil weights `w_j` sees
+//!   `M_s(ξ) = Σ_jk w_j w_k R(x_j − x_k)` per unit force;
+//! * **motion** — a particle settling at speed `v` crosses a cell in `h/v` steps while the
+//!   near field relaxes in `h²/ν`: at grid Reynolds numbers `v h/ν ≳ 1` the response is not
+//!   quasi-static (it lags, and Oseen-screens). The time average over one cell of travel of the
+//!   self-velocity of a force moving uniformly along −z is also exact in Fourier space: the
+//!   spread of a moving point is a sum of travelling waves `φ_m(k_z) e^{i(k_z − 2πm) v t}`
+//!   (the Fourier series of the hat function over the cell), each answered by the scheme's
+//!   periodic response at its frequency, `G(k, ω) = U(e^{iω} − S M)⁻¹ S B + W e^{−iω}` (the
+//!   particle samples the node velocity with the half force of the previous step). The column
+//!   average `M_d(s_x, s_y)` minus the static column average, tabulated over the horizontal
+//!   position in the cell, is added to `M_s`;
 //! * the periodic images are physics (Hasimoto), not error, so their Stokes part
-//!   `−2.8373/(6πμL)` is added back: `R_loc = R_L + 2.8373/(6πμL)`;
-//! * a particle at stencil weights `w_j` that gave the fluid the force `F` last step sees its
-//!   own disturbance `u_self = Σ_jk w_j w_k R_loc(x_j − x_k) F`, and its own volume
-//!   `φ_self = V_p Σ_j w_j²`; both are subtracted from what it samples.
+//!   `−2.8373/(6πμL)` is added back;
+//! * a particle that gave the fluid the force `F` last step sees its own disturbance
+//!   `u_self = M F` and its own volume `φ_self = V_p Σ_j w_j²`; both are subtracted from what it
+//!   samples.
 //!
-//! The correction is exact for a steady Stokes particle at a fixed position; for a settling
-//! particle it is quasi-steady (the cell position changes on the time scale h/V).
+//! Exact for a single particle settling steadily along −z at the calibration speed; for a
+//! suspension it removes the mean self-interaction of particles moving near that speed.
 
 use super::mapping::Stencil;
 use crate::fluid::collision::{collide, node_values, SchemeParams};
@@ -38,26 +49,62 @@ pub const HASIMOTO: f64 = 2.8373;
 type C18 = SMatrix<Complex<f64>, Q, Q>;
 type C18x3 = SMatrix<Complex<f64>, Q, 3>;
 
+/// Points per axis of the table of the motion correction over `(s_x, s_y) ∈ [0, 1]²`.
+pub const COLUMN_TABLE: usize = 9;
+/// Aliases `|m| ≤ M_ALIAS` of the hat function's Fourier series kept (|φ_m|² falls as m⁻⁴).
+pub const M_ALIAS: i32 = 4;
+
 /// The calibrated self-interaction of a point particle on this lattice.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SelfInteraction {
     /// `R_loc(r)` for `r = (dx, dy, dz) ∈ {−1,0,1}³`, index `(dz+1)·9 + (dy+1)·3 + (dx+1)`;
     /// `R[r][a][b]` = velocity component a per unit force component b.
     response: Vec<[[f64; 3]; 3]>,
+    /// Motion correction of the column average, on the `COLUMN_TABLE²` grid of `(s_x, s_y)`
+    /// (`s_x` fastest).
+    motion: Vec<[[f64; 3]; 3]>,
 }
 
 impl SelfInteraction {
-    /// Calibrates on a periodic box of `n` nodes per side for the scheme `params`, linearised
-    /// about the uniform fluid velocity `base_flow` relative to the particle.
-    pub fn calibrate(params: &SchemeParams, n: usize, base_flow: [f64; 3], rho_l: f64) -> Self {
-        let mut response = periodic_response(params, n, base_flow);
+    /// Calibrates on a periodic box of `n` nodes per side for the scheme `params`, for a
+    /// particle settling along −z at `settling_speed` (0 for the static response only).
+    pub fn calibrate(params: &SchemeParams, n: usize, settling_speed: f64, rho_l: f64) -> Self {
+        let cal = calibration_sums(params, n, settling_speed);
         let image = HASIMOTO / (6.0 * PI_F64 * rho_l * params.nu * n as f64);
+        let mut response = cal.response;
         for r in &mut response {
             for a in 0..3 {
                 r[a][a] += image;
             }
         }
-        Self { response }
+        Self {
+            response,
+            motion: cal.motion,
+        }
+    }
+
+    /// The motion correction at horizontal cell position `(s_x, s_y)` (bilinear in the table).
+    pub fn motion_correction(&self, s: [f64; 2]) -> [[f64; 3]; 3] {
+        let t = (COLUMN_TABLE - 1) as f64;
+        let pos = s.map(|v| (v.rem_euclid(1.0) * t).min(t));
+        let i0 = pos.map(|p| (p.floor() as usize).min(COLUMN_TABLE - 2));
+        let f = [pos[0] - i0[0] as f64, pos[1] - i0[1] as f64];
+        let at = |i: usize, j: usize| self.motion[j * COLUMN_TABLE + i];
+        let mut m = [[0.0; 3]; 3];
+        for (di, dj, w) in [
+            (0, 0, (1.0 - f[0]) * (1.0 - f[1])),
+            (1, 0, f[0] * (1.0 - f[1])),
+            (0, 1, (1.0 - f[0]) * f[1]),
+            (1, 1, f[0] * f[1]),
+        ] {
+            let c = at(i0[0] + di, i0[1] + dj);
+            for a in 0..3 {
+                for b in 0..3 {
+                    m[a][b] += w * c[a][b];
+                }
+            }
+        }
+        m
     }
 
     /// The response at node offset `r` (each component in −1..=1).
@@ -65,8 +112,21 @@ impl SelfInteraction {
         self.response[offset_index(r)]
     }
 
-    /// The self-mobility at a stencil: `M = Σ_jk w_j w_k R_loc(x_j − x_k)`.
-    pub fn mobility(&self, st: &Stencil) -> [[f64; 3]; 3] {
+    /// The self-mobility of a particle at `x` with stencil `st`: the static
+    /// `Σ_jk w_j w_k R_loc(x_j − x_k)` plus the motion correction of its column.
+    pub fn mobility(&self, st: &Stencil, x: [f64; 3]) -> [[f64; 3]; 3] {
+        let mut m = self.static_mobility(st);
+        let d = self.motion_correction([x[0], x[1]]);
+        for a in 0..3 {
+            for b in 0..3 {
+                m[a][b] += d[a][b];
+            }
+        }
+        m
+    }
+
+    /// The static self-mobility at a stencil, `Σ_jk w_j w_k R_loc(x_j − x_k)`.
+    pub fn static_mobility(&self, st: &Stencil) -> [[f64; 3]; 3] {
         let mut m = [[0.0; 3]; 3];
         for j in 0..8 {
             for k in 0..8 {
@@ -89,11 +149,12 @@ impl SelfInteraction {
     pub fn correct(
         &self,
         st: &Stencil,
+        x: [f64; 3],
         own_force: [f64; 3],
         volume: f64,
         sample: &mut FluidSample,
     ) {
-        let m = self.mobility(st);
+        let m = self.mobility(st, x);
         for a in 0..3 {
             sample.u[a] -= (0..3).map(|b| m[a][b] * own_force[b]).sum::<f64>();
         }
@@ -113,27 +174,104 @@ fn offset_index(r: [i32; 3]) -> usize {
     ((r[2] + 1) * 9 + (r[1] + 1) * 3 + (r[0] + 1)) as usize
 }
 
+/// `φ_m(k) = ∫₀¹ Φ(k, s) e^{−2πims} ds` with `Φ(k, s) = e^{iks}[(1 − s) + s e^{−ik}]`: the
+/// Fourier coefficients over the cell of the 1D hat spread of a point at `z = n + s`
+/// (`Σ_j hat(j − z) e^{−ikj} = e^{−ikz} Φ(k, s)`, periodic in s).
+pub fn hat_alias(k: f64, m: i32) -> Complex<f64> {
+    let a = k - 2.0 * PI_F64 * m as f64;
+    let e = Complex::from_polar(1.0, k);
+    let i = Complex::new(0.0, 1.0);
+    let (j0, j1) = if a.abs() < 1e-12 {
+        (Complex::new(1.0, 0.0), Complex::new(0.5, 0.0))
+    } else {
+        let ia = i * a;
+        ((e - 1.0) / ia, e / ia + (e - 1.0) / (a * a))
+    };
+    j0 + j1 * (Complex::from_polar(1.0, -k) - 1.0)
+}
+
+/// `|Σ_j hat(j − x) e^{−ikj}|² = |(1 − s) + s e^{−ik}|²` for a fixed coordinate with fraction s.
+fn hat_power(k: f64, s: f64) -> f64 {
+    (Complex::new(1.0 - s, 0.0) + Complex::from_polar(s, -k)).norm_sqr()
+}
+
 /// The exact steady node-velocity response of the periodic lattice (`n³`, compensating force,
 /// no image subtraction) to a unit point force at a node, at the 27 offsets.
-pub fn periodic_response(
-    params: &SchemeParams,
-    n: usize,
-    base_flow: [f64; 3],
-) -> Vec<[[f64; 3]; 3]> {
-    let lin = Linearisation::new(params, base_flow);
+pub fn periodic_response(params: &SchemeParams, n: usize) -> Vec<[[f64; 3]; 3]> {
+    calibration_sums(params, n, 0.0).response
+}
+
+/// The velocity variance that independent, uniformly placed point forces induce at one another
+/// on this lattice (a periodic `n³` box, compensating force, trilinear spreading and sampling):
+/// per unit force along z and per pair, `(1/n⁶) Σ_{k≠0} |G_az(k)|² P(k)²` for `a = x, y, z`,
+/// with `P(k) = Π_d (2/3 + cos k_d/3)` the position average of `|Σ_j w_j e^{ik·x_j}|²`. This
+/// is the Caflisch–Luke lattice sum of the discretised problem (validation note D7 gives its
+/// continuum value); multiply by the number of pairs per particle and by `F²`.
+pub fn pair_velocity_variance(params: &SchemeParams, n: usize) -> [f64; 3] {
+    let lin = Linearisation::new(params, [0.0; 3]);
     let nf = n as f64;
-    let per_plane: Vec<Vec<[[f64; 3]; 3]>> = (0..n)
+    let per_plane: Vec<[f64; 3]> = (0..n)
         .into_par_iter()
         .map(|kz| {
-            let mut acc = vec![[[0.0; 3]; 3]; 27];
+            let mut acc = [0.0; 3];
+            for ky in 0..n {
+                for kx in 0..n {
+                    if kx == 0 && ky == 0 && kz == 0 {
+                        continue;
+                    }
+                    let k = [kx, ky, kz].map(|m| 2.0 * PI_F64 * m as f64 / nf);
+                    let g = lin.velocity_response(k, 0.0);
+                    let p: f64 = k.iter().map(|kd| 2.0 / 3.0 + kd.cos() / 3.0).product();
+                    for a in 0..3 {
+                        acc[a] += g[a][2].norm_sqr() * p * p;
+                    }
+                }
+            }
+            acc
+        })
+        .collect();
+    let mut total = [0.0; 3];
+    for plane in per_plane {
+        for a in 0..3 {
+            total[a] += plane[a];
+        }
+    }
+    total.map(|v| v / nf.powi(6))
+}
+
+/// Results of the Fourier sums of the calibration.
+struct CalibrationSums {
+    response: Vec<[[f64; 3]; 3]>,
+    motion: Vec<[[f64; 3]; 3]>,
+}
+
+fn add_scaled(acc: &mut [[f64; 3]; 3], g: &[[Complex<f64>; 3]; 3], w: f64) {
+    for a in 0..3 {
+        for b in 0..3 {
+            acc[a][b] += w * g[a][b].re;
+        }
+    }
+}
+
+/// The static response at 27 offsets and the motion correction table (see the module docs).
+fn calibration_sums(params: &SchemeParams, n: usize, speed: f64) -> CalibrationSums {
+    let lin = Linearisation::new(params, [0.0; 3]);
+    let nf = n as f64;
+    let t = COLUMN_TABLE;
+    let s_of = |i: usize| i as f64 / (t - 1) as f64;
+    let per_plane: Vec<CalibrationSums> = (0..n)
+        .into_par_iter()
+        .map(|kz| {
+            let mut response = vec![[[0.0; 3]; 3]; 27];
+            let mut motion = vec![[[0.0; 3]; 3]; t * t];
             for ky in 0..n {
                 for kx in 0..n {
                     if kx == 0 && ky == 0 && kz == 0 {
                         continue; // removed by the compensating uniform force
                     }
                     let k = [kx, ky, kz].map(|m| 2.0 * PI_F64 * m as f64 / nf);
-                    let g = lin.velocity_response(k);
-                    for (o, out) in acc.iter_mut().enumerate() {
+                    let g = lin.velocity_response(k, 0.0);
+                    for (o, out) in response.iter_mut().enumerate() {
                         let r = [
                             (o % 3) as f64 - 1.0,
                             ((o / 3) % 3) as f64 - 1.0,
@@ -147,26 +285,62 @@ pub fn periodic_response(
                             }
                         }
                     }
+                    if speed == 0.0 {
+                        continue;
+                    }
+                    // moving minus static column averages, alias by alias
+                    let mut diff = [[Complex::new(0.0, 0.0); 3]; 3];
+                    for m in -M_ALIAS..=M_ALIAS {
+                        let w = hat_alias(k[2], m).norm_sqr();
+                        if w < 1e-300 {
+                            continue;
+                        }
+                        let omega = (k[2] - 2.0 * PI_F64 * m as f64) * speed;
+                        let gm = lin.velocity_response(k, omega);
+                        for a in 0..3 {
+                            for b in 0..3 {
+                                diff[a][b] += (gm[a][b] - g[a][b]) * w;
+                            }
+                        }
+                    }
+                    for j in 0..t {
+                        let py = hat_power(k[1], s_of(j));
+                        for i in 0..t {
+                            add_scaled(
+                                &mut motion[j * t + i],
+                                &diff,
+                                hat_power(k[0], s_of(i)) * py,
+                            );
+                        }
+                    }
                 }
             }
-            acc
+            CalibrationSums { response, motion }
         })
         .collect();
-    let mut total = vec![[[0.0; 3]; 3]; 27];
+    let norm = 1.0 / (nf * nf * nf);
+    let mut total = CalibrationSums {
+        response: vec![[[0.0; 3]; 3]; 27],
+        motion: vec![[[0.0; 3]; 3]; t * t],
+    };
     for plane in per_plane {
-        for (t, p) in total.iter_mut().zip(plane) {
+        for (acc, p) in total
+            .response
+            .iter_mut()
+            .zip(&plane.response)
+            .chain(total.motion.iter_mut().zip(&plane.motion))
+        {
             for a in 0..3 {
                 for b in 0..3 {
-                    t[a][b] += p[a][b];
+                    acc[a][b] += p[a][b];
                 }
             }
         }
     }
-    let norm = 1.0 / (nf * nf * nf);
+    for r in total.response.iter_mut().chain(total.motion.iter_mut()) {
+        *r = r.map(|row| row.map(|v| v * norm));
+    }
     total
-        .iter()
-        .map(|r| r.map(|row| row.map(|v| v * norm)))
-        .collect()
 }
 
 /// The scheme of Appendix A linearised about a uniform stream: one step maps the arriving
@@ -240,8 +414,11 @@ impl Linearisation {
         }
     }
 
-    /// Steady velocity response `G(k)` (3×3) to a force mode `f̂ e^{ik·x}`, `k ≠ 0`.
-    fn velocity_response(&self, k: [f64; 3]) -> [[Complex<f64>; 3]; 3] {
+    /// Periodic velocity response `G(k, ω)` (3×3) to a force `f̂ e^{i(k·x + ωn)}` (ω = 0: the
+    /// steady response), as sampled by a particle: the node velocity with the previous step's
+    /// half force, `U X + W e^{−iω}` with `X = (e^{iω} − S M)⁻¹ S B`.
+    fn velocity_response(&self, k: [f64; 3], omega: f64) -> [[Complex<f64>; 3]; 3] {
+        let rot = Complex::from_polar(1.0, omega);
         let shift: [Complex<f64>; Q] = std::array::from_fn(|i| {
             Complex::from_polar(
                 1.0,
@@ -249,22 +426,19 @@ impl Linearisation {
             )
         });
         let a = C18::from_fn(|r, c| {
-            let id = if r == c {
-                Complex::new(1.0, 0.0)
-            } else {
-                Complex::new(0.0, 0.0)
-            };
+            let id = if r == c { rot } else { Complex::new(0.0, 0.0) };
             id - shift[r] * self.m[(r, c)]
         });
         let rhs = C18x3::from_fn(|r, c| shift[r] * self.b[(r, c)]);
         let x = a
             .lu()
             .solve(&rhs)
-            .expect("the steady problem is regular for k ≠ 0");
+            .expect("the periodic problem is regular for k ≠ 0");
+        let lag = Complex::from_polar(1.0, -omega);
         let mut g = [[Complex::new(0.0, 0.0); 3]; 3];
         for a_ in 0..3 {
             for b_ in 0..3 {
-                let mut s = Complex::new(self.u_of_f[(a_, b_)], 0.0);
+                let mut s = lag * self.u_of_f[(a_, b_)];
                 for i in 0..Q {
                     s += self.u_of_n[(a_, i)] * x[(i, b_)];
                 }
@@ -293,7 +467,7 @@ mod tests {
     fn fourier_response_matches_time_stepping() {
         let n = 8;
         let params = SchemeParams::paper(0.2);
-        let fourier = periodic_response(&params, n, [0.0; 3]);
+        let fourier = periodic_response(&params, n);
         let grid = Grid::periodic_box([n, n, n]);
         let f0 = 1e-9; // small enough that the advective terms (∝ u²) stay below 1e-9 relative
         let mut force = VectorField::filled(&grid, [0.0; 3]);
@@ -331,12 +505,90 @@ mod tests {
         }
     }
 
+    /// The column-averaged self-velocity of a force moving uniformly along −z equals the
+    /// static column average plus the motion correction (images included on both sides).
+    #[test]
+    fn moving_force_matches_time_stepping() {
+        let n = 10;
+        let (nu, v) = (3e-3, 0.0125); // grid Reynolds number v h/ν ≈ 4
+        let params = SchemeParams::paper(nu);
+        let si = SelfInteraction::calibrate(&params, n, v, 1.0);
+        let image = HASIMOTO / (6.0 * PI_F64 * nu * n as f64);
+        let grid = Grid::periodic_box([n, n, n]);
+        let pairs = grid.periodic_halo_pairs();
+        let f0 = 1e-9;
+        let x0 = [4.5, 4.25, 9.7];
+        let kernel = ReferenceKernel::new();
+        let mut lattice = FluidLattice::new(grid.clone(), params, YBoundary::Periodic).unwrap();
+        let mut force = VectorField::filled(&grid, [0.0; 3]);
+        let mut previous = VectorField::filled(&grid, [0.0; 3]);
+        let (mut sum, mut count, mut static_col) = (0.0, 0usize, 0.0);
+        // ten e-foldings of the box mode (844 steps each) before averaging over ten cells
+        let (settle, cells) = (100.0, 10.0);
+        let total = ((cells + settle) / v) as usize;
+        for step in 0..total {
+            let x = [x0[0], x0[1], (x0[2] - v * step as f64).rem_euclid(n as f64)];
+            let st = stencil(&grid, x);
+            // the particle samples u* = (j⁻ + f_{n−1}/2)/ρ⁻
+            let lagged = Forcing {
+                force: Some(&previous),
+                uniform_force: [0.0, 0.0, -f0 / (n * n * n) as f64],
+                mass_source: None,
+            };
+            let (_, mut u) = lattice.current_node_values(&lagged);
+            for c in &mut u.comp {
+                crate::coupling::mapping::fill_halo(c, &pairs);
+            }
+            if step as f64 >= settle / v {
+                sum += st.interpolate_vector(&u)[2] / f0;
+                count += 1;
+                let m = si.static_mobility(&st)[2][2] - image;
+                static_col += m;
+            }
+            for c in &mut force.comp {
+                c.fill(0.0);
+            }
+            st.spread_vector(&mut force, [0.0, 0.0, f0]);
+            for c in &mut force.comp {
+                crate::coupling::mapping::fold_halo(c, &pairs);
+            }
+            let forcing = Forcing {
+                force: Some(&force),
+                uniform_force: [0.0, 0.0, -f0 / (n * n * n) as f64],
+                mass_source: None,
+            };
+            kernel.step(&mut lattice, &forcing);
+            previous.clone_from(&force);
+        }
+        let measured = sum / count as f64;
+        let predicted = static_col / count as f64 + si.motion_correction([x0[0], x0[1]])[2][2];
+        assert!(
+            (measured / predicted - 1.0).abs() < 1e-4,
+            "measured {measured}, predicted {predicted}, static column {}",
+            static_col / count as f64
+        );
+    }
+
+    /// The hat's aliases satisfy Parseval: Σ_m |φ_m|² = ∫|Φ|² = 2/3 + cos(k)/3.
+    #[test]
+    fn hat_aliases_satisfy_parseval() {
+        for k in [0.0, 0.3, 1.7, PI_F64] {
+            let sum: f64 = (-200..=200).map(|m| hat_alias(k, m).norm_sqr()).sum();
+            assert!(
+                (sum - (2.0 / 3.0 + k.cos() / 3.0)).abs() < 1e-8,
+                "{k}: {sum}"
+            );
+        }
+        assert!((hat_alias(0.0, 0).re - 1.0).abs() < 1e-15);
+        assert!(hat_alias(0.0, 3).norm() < 1e-15);
+    }
+
     /// The image part of the response scales like Hasimoto's −2.8373/(6πμL) in Stokes flow.
     #[test]
     fn periodic_images_follow_hasimoto() {
         let params = SchemeParams::paper(0.1);
-        let r16 = periodic_response(&params, 16, [0.0; 3])[offset_index([0, 0, 0])][0][0];
-        let r32 = periodic_response(&params, 32, [0.0; 3])[offset_index([0, 0, 0])][0][0];
+        let r16 = periodic_response(&params, 16)[offset_index([0, 0, 0])][0][0];
+        let r32 = periodic_response(&params, 32)[offset_index([0, 0, 0])][0][0];
         let predicted = -HASIMOTO / (6.0 * PI_F64 * params.nu) * (1.0 / 16.0 - 1.0 / 32.0);
         assert!(
             ((r16 - r32) / predicted - 1.0).abs() < 0.01,
@@ -348,13 +600,15 @@ mod tests {
     #[test]
     fn mobility_on_a_node_is_the_node_response() {
         let params = SchemeParams::paper(0.1);
-        let si = SelfInteraction::calibrate(&params, 8, [0.0; 3], 1.0);
+        let si = SelfInteraction::calibrate(&params, 8, 0.0, 1.0);
         let grid = Grid::periodic_box([8, 8, 8]);
-        let m = si.mobility(&stencil(&grid, [2.0, 3.0, 4.0]));
+        let x = [2.0, 3.0, 4.0];
+        let m = si.mobility(&stencil(&grid, x), x);
         assert_eq!(m, si.response([0, 0, 0]));
         // isotropic on a node in Stokes flow, symmetric in general
         assert!((m[0][0] - m[2][2]).abs() < 1e-12 * m[0][0]);
-        let m = si.mobility(&stencil(&grid, [2.3, 3.6, 4.1]));
+        let x = [2.3, 3.6, 4.1];
+        let m = si.mobility(&stencil(&grid, x), x);
         for a in 0..3 {
             for b in 0..3 {
                 assert!((m[a][b] - m[b][a]).abs() < 1e-12 * m[0][0]);

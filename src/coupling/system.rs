@@ -31,6 +31,21 @@ use crate::particles::{Integrator, ParticleModel, Particles};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+/// How the uniform compensating body force of Sec. III is set.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Compensation {
+    /// Cancels the suspension's excess weight, `F_c = −Σ_p F_G,p / (nodes)` (Sec. III): the
+    /// total external force on the box vanishes, so total momentum is conserved exactly with the
+    /// volume-fraction terms off. With them on, the scheme's own net momentum source
+    /// (`Σ(1/φ_l − 1)F` from the back-coupling and `Σ u f^φ`) remains and the box drifts.
+    #[default]
+    Weight,
+    /// Also cancels the scheme's net momentum source of the last step, so that the box never
+    /// accelerates with the volume-fraction terms on (not in the paper).
+    TotalMomentum,
+}
+
 /// Switches of the coupling.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -48,6 +63,8 @@ pub struct CouplingOptions {
     pub self_correction: bool,
     /// Particle time integrator.
     pub integrator: Integrator,
+    /// The compensating body force.
+    pub compensation: Compensation,
 }
 
 impl Default for CouplingOptions {
@@ -57,6 +74,7 @@ impl Default for CouplingOptions {
             volume_fraction_terms: true,
             self_correction: false,
             integrator: Integrator::Exponential,
+            compensation: Compensation::Weight,
         }
     }
 }
@@ -272,7 +290,7 @@ impl CoupledSystem {
             };
             if let Some(si) = correction {
                 let own = [0, 1, 2].map(|a| self.particles.fluid_force[a][p]);
-                si.correct(&st, own, volume, &mut sample);
+                si.correct(&st, x, own, volume, &mut sample);
             }
             let v0 = self.particles.velocity(p);
             let step = self.model.advance(self.options.integrator, v0, &sample, dt);

@@ -9,8 +9,9 @@
 //! * [`Integrator::Exponential`]: the drag is linear in `V` for a given drag factor `K`, so with
 //!   `K` and the other forces frozen the velocity relaxes exactly as
 //!   `V(t) = V_∞ + (V_0 − V_∞) e^{−t/τ}`, `τ = m_eff/K`, `V_∞ = u + F_other/K`. `K` is evaluated
-//!   at the slip of the step-mean velocity, iterated four times. Unconditionally stable and exact
-//!   for Stokes drag, so a step may be much longer than the response time.
+//!   at the slip of the step-mean velocity, iterated four times, on sub-steps of at most τ/20
+//!   where the drag is nonlinear. Unconditionally stable and exact for Stokes drag, so a step
+//!   may be much longer than the response time.
 //!
 //! Either way the step reports the interphase impulse `I = m_p ΔV − Δt F_G` (everything but
 //! gravity): the fluid receives exactly `−I` (Sec. II.B, momentum coupling).
@@ -142,13 +143,49 @@ impl ParticleModel {
         }
     }
 
-    /// The exponential step; lift is taken at the start velocity.
+    /// The exponential step. With Stokes drag (`f` constant over the step) one exact
+    /// relaxation covers the step; where `f` varies with the slip, the step is divided into
+    /// sub-steps of at most `τ/20` (at most 32 of them: beyond that the particle has relaxed
+    /// within the step and its end state is the self-consistent fixed point anyway), each
+    /// relaxing exactly with the drag factor iterated at its mean slip. Lift is explicit per
+    /// sub-step.
     fn exponential(
         &self,
         v0: [f64; 3],
         fixed: [f64; 3],
         sample: &FluidSample,
         dt: f64,
+    ) -> ([f64; 3], [f64; 3]) {
+        let m = self.effective_mass();
+        let slip0 = norm(sub(sample.u, v0));
+        let k0 = self.sphere.drag_factor(slip0, sample.phi, &self.options);
+        let (v_one, dx_one) = self.relax(v0, fixed, sample, dt);
+        let k1 = self
+            .sphere
+            .drag_factor(norm(sub(sample.u, v_one)), sample.phi, &self.options);
+        if k0 == k1 {
+            return (v_one, dx_one);
+        }
+        let substeps = ((dt * k0.max(k1) / (m * 0.05)).ceil() as usize).clamp(1, 32);
+        let h = dt / substeps as f64;
+        let (mut v, mut dx) = (v0, [0.0; 3]);
+        for _ in 0..substeps {
+            let (v1, d) = self.relax(v, fixed, sample, h);
+            v = v1;
+            for k in 0..3 {
+                dx[k] += d[k];
+            }
+        }
+        (v, dx)
+    }
+
+    /// One exact relaxation over `h` with the drag factor iterated at the mean slip.
+    fn relax(
+        &self,
+        v0: [f64; 3],
+        fixed: [f64; 3],
+        sample: &FluidSample,
+        h: f64,
     ) -> ([f64; 3], [f64; 3]) {
         let lift = self
             .sphere
@@ -160,14 +197,14 @@ impl ParticleModel {
         for _ in 0..4 {
             let kd = self.sphere.drag_factor(slip_ref, sample.phi, &self.options);
             let tau = m / kd;
-            let decay = (-dt / tau).exp();
+            let decay = (-h / tau).exp();
             // (1 − e^{−x})/x, accurate for small x too
-            let mean_factor = -(-dt / tau).exp_m1() * tau / dt;
+            let mean_factor = -(-h / tau).exp_m1() * tau / h;
             let v_inf: [f64; 3] = std::array::from_fn(|k| sample.u[k] + other[k] / kd);
             let v1 = std::array::from_fn(|k| v_inf[k] + (v0[k] - v_inf[k]) * decay);
             let v_mean: [f64; 3] =
                 std::array::from_fn(|k| v_inf[k] + (v0[k] - v_inf[k]) * mean_factor);
-            result = (v1, v_mean.map(|v| v * dt));
+            result = (v1, v_mean.map(|v| v * h));
             slip_ref = norm(sub(sample.u, v_mean));
         }
         result

@@ -5,6 +5,7 @@
 
 pub mod fluid;
 pub mod measure;
+pub mod particles;
 pub mod report;
 
 use crate::fluid::FluidKernel;
@@ -83,7 +84,9 @@ impl Case {
 
 /// Every verification case, in the order of the table.
 pub fn all_cases() -> Vec<Case> {
-    fluid::cases()
+    let mut cases = fluid::cases();
+    cases.extend(particles::cases());
+    cases
 }
 
 /// `pattern` with `*` (any run of characters) and `?` (one character) is a glob over the whole

@@ -1,0 +1,450 @@
+//! Cases: the dimensionless inputs of a simulation (Sec. III) and their conversion to lattice
+//! units — the one place where that conversion happens.
+//!
+//! Lattice units: grid spacing `h = 1`, time step `Δt = 1`, fluid density `ρ_l = 1`.
+//! From `(Re_p, φ_p, ρ_p/ρ_l, L/d_p, d_p/h, steps per Stokes time S)`:
+//! * `d_p = d_p/h`, `r_p = d_p/2`, box `L = round((L/d_p)(d_p/h))` nodes per side;
+//! * Stokes time `τ_s = r_p/V_t = S` steps (Sec. III: 1000 in the paper), so `V_t = r_p/S`;
+//! * `ν = V_t d_p/Re_p` (Re_p = 2V_t r_p/ν, Sec. I);
+//! * `g` from the single-particle force balance `(ρ_p − ρ_l) V_p g = K(V_t) V_t` with the drag
+//!   factor `K` of the chosen closures at φ = 0 (validation note Table A:
+//!   `g = 18 ν V_t f(Re_p)/((ρ_r − 1) d_p²)` for the default drag), checked against the
+//!   Schiller–Naumann fixed point;
+//! * `N_p = round(φ_p L³/V_p)`, `V_p = π d_p³/6` (random placement), or the nearest `4n³` (FCC).
+
+pub mod file;
+pub mod setup;
+
+use crate::coupling::CouplingOptions;
+use crate::particles::closures::{
+    terminal_reynolds, ClosureOptions, DragDensity, DragLaw, SpherePhysics,
+};
+use crate::particles::store::fcc_cells_per_side;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+use thiserror::Error;
+
+/// Lattice speed of sound, `c_s = 1/√2` (scheme note §1).
+pub const SOUND_SPEED: f64 = std::f64::consts::FRAC_1_SQRT_2;
+
+/// How the particles are placed initially.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum PlacementKind {
+    /// Statistically uniform random positions (Sec. III).
+    #[default]
+    Random,
+    /// Face-centred cubic (Sec. III F).
+    Fcc,
+}
+
+/// The dimensionless description of a case.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CaseInputs {
+    /// Particle Reynolds number `Re_p = V_t d_p/ν`.
+    pub re_p: f64,
+    /// Particle volume fraction `φ_p` (ignored when `particles` is given).
+    pub phi: f64,
+    /// Density ratio `ρ_p/ρ_l` (2.5 in the paper).
+    pub density_ratio: f64,
+    /// Box size over particle diameter `L/d_p`.
+    pub l_over_dp: f64,
+    /// Particle diameter over grid spacing `d_p/h` (0.1 and 0.25 in the paper).
+    pub dp_over_h: f64,
+    /// Time steps per Stokes time `τ_s = r_p/V_t` (1000 in the paper).
+    pub steps_per_stokes: f64,
+    /// Number of particles instead of the one `φ` gives (e.g. 1 for single-particle tests).
+    #[serde(default)]
+    pub particles: Option<usize>,
+    /// Initial placement.
+    #[serde(default)]
+    pub placement: PlacementKind,
+    /// Seed of the random placement.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Closure choices.
+    #[serde(default)]
+    pub closures: ClosureOptions,
+    /// Coupling switches.
+    #[serde(default)]
+    pub coupling: CouplingOptions,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+
+impl CaseInputs {
+    /// The paper's base case (Fig. 1): Re_p = 0.05, φ_p = 0.01, ρ_p/ρ_l = 2.5, L/d_p = 200,
+    /// d_p/h = 0.25, 1000 steps per Stokes time.
+    pub fn paper_base() -> Self {
+        Self {
+            re_p: 0.05,
+            phi: 0.01,
+            density_ratio: 2.5,
+            l_over_dp: 200.0,
+            dp_over_h: 0.25,
+            steps_per_stokes: 1000.0,
+            particles: None,
+            placement: PlacementKind::Random,
+            seed: 1,
+            closures: ClosureOptions::default(),
+            coupling: CouplingOptions::default(),
+        }
+    }
+}
+
+/// A case in lattice units (h = Δt = ρ_l = 1).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LatticeCase {
+    /// Nodes per side of the periodic box.
+    pub nodes_per_side: usize,
+    /// Number of particles.
+    pub particles: usize,
+    /// Particle diameter `d_p`.
+    pub d_p: f64,
+    /// Particle radius `r_p`.
+    pub r_p: f64,
+    /// Particle volume `V_p`.
+    pub particle_volume: f64,
+    /// Terminal velocity of a single unhindered particle `V_t`.
+    pub v_t: f64,
+    /// Kinematic viscosity `ν`.
+    pub nu: f64,
+    /// Magnitude of gravity `g` (acting along −z).
+    pub g: f64,
+    /// Steps per Stokes time `τ_s`.
+    pub stokes_time_steps: f64,
+    /// Particle response time `τ_m = (ρ_p + C_m ρ_l) d²/(18μ)` in steps.
+    pub response_time_steps: f64,
+    /// Mach number `V_t/c_s`.
+    pub mach: f64,
+    /// Grid Reynolds number `V_t h/ν = Re_p/(d_p/h)`.
+    pub grid_reynolds: f64,
+    /// Actual particle volume fraction `N_p V_p/L³`.
+    pub phi: f64,
+    /// Actual `L/d_p` after rounding the box to whole nodes.
+    pub l_over_dp: f64,
+    /// Stokes Reynolds number `(ρ_r − 1) g d³/(18ν²)` of the computed gravity.
+    pub re_stokes: f64,
+    /// Particle density `ρ_p` (with `ρ_l = 1`).
+    pub rho_p: f64,
+    /// Estimated memory (bytes): two population buffers, fields and particles.
+    pub memory_bytes: f64,
+    /// Where the scheme's or the model's limits are stretched.
+    pub warnings: Vec<String>,
+}
+
+/// Inputs that cannot make a case.
+#[derive(Debug, Error, PartialEq)]
+pub enum CaseError {
+    /// A value outside its valid range, with what would fix it.
+    #[error("{name} = {value}: {why}")]
+    OutOfRange {
+        /// Input name as in the case file.
+        name: &'static str,
+        /// The value given.
+        value: f64,
+        /// What is wrong and what would fix it.
+        why: String,
+    },
+}
+
+fn check(name: &'static str, value: f64, ok: bool, why: &str) -> Result<(), CaseError> {
+    if ok && value.is_finite() {
+        Ok(())
+    } else {
+        Err(CaseError::OutOfRange {
+            name,
+            value,
+            why: why.to_string(),
+        })
+    }
+}
+
+/// Memory the run may use before a case is refused (bytes).
+pub const MEMORY_LIMIT: f64 = 16.0 * 1024.0 * 1024.0 * 1024.0;
+
+/// Converts dimensionless inputs to lattice units, with warnings where the scheme's limits
+/// (scheme note §7d) or the point-particle assumption are stretched.
+pub fn derive(inputs: &CaseInputs) -> Result<LatticeCase, CaseError> {
+    check(
+        "re_p",
+        inputs.re_p,
+        inputs.re_p > 0.0 && inputs.re_p <= 1000.0,
+        "the particle Reynolds number must lie in (0, 1000] (the drag closure's range)",
+    )?;
+    check(
+        "density_ratio",
+        inputs.density_ratio,
+        inputs.density_ratio > 1.0,
+        "particles must be heavier than the fluid (rho_p/rho_l > 1) to settle",
+    )?;
+    check(
+        "l_over_dp",
+        inputs.l_over_dp,
+        inputs.l_over_dp > 0.0,
+        "the box must be larger than a particle",
+    )?;
+    check("dp_over_h", inputs.dp_over_h, inputs.dp_over_h > 0.0 && inputs.dp_over_h < 1.0, "point particles must be smaller than a grid cell (0 < d_p/h < 1; the paper uses 0.1 and 0.25)")?;
+    check(
+        "steps_per_stokes",
+        inputs.steps_per_stokes,
+        inputs.steps_per_stokes >= 1.0,
+        "at least one time step per Stokes time",
+    )?;
+    if inputs.particles.is_none() {
+        check(
+            "phi",
+            inputs.phi,
+            inputs.phi > 0.0 && inputs.phi <= 0.3,
+            "the particle volume fraction must lie in (0, 0.3] (dilute point-particle model)",
+        )?;
+    }
+    check(
+        "added_mass",
+        inputs.closures.added_mass,
+        inputs.closures.added_mass >= 0.0,
+        "the added-mass coefficient cannot be negative",
+    )?;
+
+    let mut warnings = Vec::new();
+    let n_exact = inputs.l_over_dp * inputs.dp_over_h;
+    let n = n_exact.round().max(1.0) as usize;
+    check(
+        "l_over_dp",
+        inputs.l_over_dp,
+        n >= 4,
+        "the box must be at least 4 nodes wide (l_over_dp * dp_over_h >= 4)",
+    )?;
+    if (n as f64 - n_exact).abs() > 1e-9 * n_exact {
+        warnings.push(format!(
+            "L/d_p * d_p/h = {n_exact} is not a whole number of nodes: the box has {n} nodes, L/d_p = {:.4}",
+            n as f64 / inputs.dp_over_h
+        ));
+    }
+    let d = inputs.dp_over_h;
+    let r = 0.5 * d;
+    let v_t = r / inputs.steps_per_stokes;
+    let nu = v_t * d / inputs.re_p;
+    let rho_p = inputs.density_ratio;
+    let sphere = SpherePhysics {
+        d,
+        rho_p,
+        rho_l: 1.0,
+        nu,
+    };
+    let vp = sphere.volume();
+    let k = sphere.drag_factor(v_t, 0.0, &inputs.closures);
+    let g = k * v_t / ((rho_p - 1.0) * vp);
+    let re_stokes = (rho_p - 1.0) * g * d.powi(3) / (18.0 * nu * nu);
+    if inputs.closures.drag_density == DragDensity::Fluid {
+        let re_back = terminal_reynolds(re_stokes, inputs.closures.drag_law).map_err(|e| {
+            CaseError::OutOfRange {
+                name: "re_p",
+                value: inputs.re_p,
+                why: e.to_string(),
+            }
+        })?;
+        debug_assert!((re_back / inputs.re_p - 1.0).abs() < 1e-9);
+    }
+    let l3 = (n * n * n) as f64;
+    let particles = match (inputs.particles, inputs.placement) {
+        (Some(count), PlacementKind::Fcc) => {
+            let c = fcc_cells_per_side(count);
+            4 * c * c * c
+        }
+        (Some(count), PlacementKind::Random) => count,
+        (None, PlacementKind::Random) => (inputs.phi * l3 / vp).round() as usize,
+        (None, PlacementKind::Fcc) => {
+            let c = fcc_cells_per_side((inputs.phi * l3 / vp).round() as usize);
+            4 * c * c * c
+        }
+    };
+    let phi = particles as f64 * vp / l3;
+    if inputs.particles.is_none() && (phi / inputs.phi - 1.0).abs() > 0.01 {
+        warnings.push(format!(
+            "the box holds {particles} particles, phi_p = {phi:.5} instead of {}",
+            inputs.phi
+        ));
+    }
+    let response = sphere.response_time(inputs.closures.added_mass);
+    let mach = v_t / SOUND_SPEED;
+    let grid_reynolds = v_t / nu;
+    // Two population buffers (18 doubles each), ~20 field doubles per node, ~16 per particle.
+    let alloc = ((n + 2) * (n + 2) * (n + 2)) as f64;
+    let memory_bytes = alloc * (2.0 * 18.0 + 20.0) * 8.0 + particles as f64 * 16.0 * 8.0;
+    if memory_bytes > MEMORY_LIMIT {
+        return Err(CaseError::OutOfRange {
+            name: "l_over_dp",
+            value: inputs.l_over_dp,
+            why: format!(
+                "the case needs about {:.1} GiB, more than the {:.0} GiB allowed; reduce l_over_dp, dp_over_h or phi",
+                memory_bytes / 1024f64.powi(3),
+                MEMORY_LIMIT / 1024f64.powi(3)
+            ),
+        });
+    }
+
+    // Scheme limits (scheme note §7d): stable at ν = 1e-4 for |u| ≲ 0.04 (Ma ≲ 0.06), at
+    // ν ≥ 1e-3 for |u| ≳ 0.1; below ν = 1e-4 nothing has been verified.
+    if nu < 1e-4 {
+        warnings.push(format!("lattice viscosity nu = {nu:.3e} is below 1e-4, the lowest viscosity whose stability is verified (scheme note 7d); use fewer steps per Stokes time or a larger d_p/h"));
+    }
+    let u_limit = if nu < 1e-3 { 0.04 } else { 0.1 };
+    if v_t > u_limit {
+        warnings.push(format!("terminal velocity {v_t:.3e} exceeds {u_limit} (Mach {mach:.3}), the stable range at nu = {nu:.2e} (scheme note 7d); use more steps per Stokes time"));
+    }
+    if d > 0.25 {
+        warnings.push(format!("d_p/h = {d} exceeds 0.25, the largest value of the paper: the point-particle and local-averaging assumptions are stretched"));
+    }
+    if response < 2.0 && inputs.coupling.integrator == crate::particles::Integrator::ExplicitRk2 {
+        warnings.push(format!("the particle response time is {response:.3} steps: the explicit integrator is unstable below about 2 steps; use integrator = \"exponential\""));
+    }
+    if inputs.closures.drag_law == DragLaw::PaperPiecewise
+        && inputs.re_p > 0.4
+        && inputs.re_p < 0.65
+    {
+        warnings.push("Re_p is near the jump of the piecewise drag law at Re = 0.5 (+9.3% in C_D): hindered or fluctuating slips cross it, and a particle whose Stokes Reynolds number falls in [0.5, 0.5466) has no steady state (validation note Table A)".to_string());
+    }
+    if particles == 0 {
+        warnings.push("the box holds no particle".to_string());
+    }
+    Ok(LatticeCase {
+        nodes_per_side: n,
+        particles,
+        d_p: d,
+        r_p: r,
+        particle_volume: vp,
+        v_t,
+        nu,
+        g,
+        stokes_time_steps: inputs.steps_per_stokes,
+        response_time_steps: response,
+        mach,
+        grid_reynolds,
+        phi,
+        l_over_dp: n as f64 / d,
+        re_stokes,
+        rho_p,
+        memory_bytes,
+        warnings,
+    })
+}
+
+/// The volume of a sphere of diameter `d`.
+pub fn sphere_volume(d: f64) -> f64 {
+    PI * d.powi(3) / 6.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Table A's lattice recipe and Table G's base case.
+    #[test]
+    fn paper_base_case_in_lattice_units() {
+        let c = derive(&CaseInputs::paper_base()).unwrap();
+        assert_eq!(c.nodes_per_side, 50);
+        assert_eq!(c.particles, 152_789);
+        assert!((c.v_t - 1.25e-4).abs() < 1e-18);
+        assert!((c.nu - 6.25e-4).abs() < 1e-15);
+        assert!((c.g / 1.5e-5 - 1.0).abs() < 1e-12);
+        assert!((c.response_time_steps - 2.75 * 0.0625 / (18.0 * 6.25e-4)).abs() < 1e-9);
+        assert!((c.re_stokes - 0.05).abs() < 1e-12);
+        assert!(c.warnings.is_empty(), "{:?}", c.warnings);
+    }
+
+    #[test]
+    fn finite_reynolds_uses_schiller_naumann() {
+        let inputs = CaseInputs {
+            re_p: 2.53,
+            ..CaseInputs::paper_base()
+        };
+        let c = derive(&inputs).unwrap();
+        // g = 7.5e-7 f/Re (Table A, d/h = 0.25, 1000 steps per τ_s)
+        let f = 1.0 + 0.15 * 2.53f64.powf(0.687);
+        assert!((c.g / (7.5e-7 * f / 2.53) - 1.0).abs() < 1e-12);
+        assert!(c.warnings.iter().any(|w| w.contains("below 1e-4")));
+    }
+
+    #[test]
+    fn bad_inputs_are_refused_with_the_input_named() {
+        for (field, inputs) in [
+            (
+                "phi",
+                CaseInputs {
+                    phi: 0.5,
+                    ..CaseInputs::paper_base()
+                },
+            ),
+            (
+                "phi",
+                CaseInputs {
+                    phi: 0.0,
+                    ..CaseInputs::paper_base()
+                },
+            ),
+            (
+                "dp_over_h",
+                CaseInputs {
+                    dp_over_h: 1.0,
+                    ..CaseInputs::paper_base()
+                },
+            ),
+            (
+                "re_p",
+                CaseInputs {
+                    re_p: f64::NAN,
+                    ..CaseInputs::paper_base()
+                },
+            ),
+            (
+                "density_ratio",
+                CaseInputs {
+                    density_ratio: 0.9,
+                    ..CaseInputs::paper_base()
+                },
+            ),
+            (
+                "l_over_dp",
+                CaseInputs {
+                    l_over_dp: 8.0,
+                    ..CaseInputs::paper_base()
+                },
+            ),
+            (
+                "l_over_dp",
+                CaseInputs {
+                    l_over_dp: 40_000.0,
+                    ..CaseInputs::paper_base()
+                },
+            ),
+        ] {
+            match derive(&inputs) {
+                Err(CaseError::OutOfRange { name, .. }) => assert_eq!(name, field),
+                other => panic!("{field}: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn fcc_rounds_to_whole_cells_and_single_particles_are_allowed() {
+        let c = derive(&CaseInputs {
+            placement: PlacementKind::Fcc,
+            l_over_dp: 40.0,
+            ..CaseInputs::paper_base()
+        })
+        .unwrap();
+        let cells = ((c.particles / 4) as f64).cbrt().round() as usize;
+        assert_eq!(4 * cells.pow(3), c.particles);
+        let single = derive(&CaseInputs {
+            particles: Some(1),
+            phi: 0.0,
+            ..CaseInputs::paper_base()
+        })
+        .unwrap();
+        assert_eq!(single.particles, 1);
+    }
+}

@@ -1,0 +1,95 @@
+//! Suspension statistics: particle velocities in the zero-volume-flux frame and their moments.
+//!
+//! The frame (validation note Table 0.5): sedimentation experiments observe velocities relative
+//! to the frame in which the total volume flux of both phases vanishes,
+//! `U = [V_p Σ_p V_p + Σ_j φ_l,j u_j V_l] / L³`. A particle's velocity in that frame is
+//! `V − U`. "Parallel" means along gravity (positive when settling), "perpendicular" pools the
+//! two horizontal components.
+
+use crate::cases::setup::GRAVITY_DIRECTION;
+use crate::coupling::CoupledSystem;
+use crate::fluid::diagnostics::{sum_interior, totals};
+use serde::{Deserialize, Serialize};
+
+/// One sample of the suspension.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Snapshot {
+    /// Time in steps.
+    pub step: u64,
+    /// `⟨V_∥⟩`, along gravity, zero-volume-flux frame.
+    pub v_par: f64,
+    /// `⟨V_⊥⟩`, both horizontal components pooled.
+    pub v_perp: f64,
+    /// `ΔV_∥ = ⟨(V_∥ − ⟨V_∥⟩)²⟩^{1/2}`.
+    pub dv_par: f64,
+    /// `ΔV_⊥`, both horizontal components pooled.
+    pub dv_perp: f64,
+    /// Frame velocity `U` (lattice frame components).
+    pub frame: [f64; 3],
+    /// Fluid momentum `Σ_x Σ_i c_i N_i` along gravity.
+    pub fluid_momentum: f64,
+    /// Particle momentum `Σ_p m_p V` along gravity.
+    pub particle_momentum: f64,
+    /// Fluid mass `Σ_x Σ_i N_i`.
+    pub mass: f64,
+}
+
+/// The velocity of the zero-volume-flux frame.
+pub fn zero_volume_flux_frame(system: &CoupledSystem) -> [f64; 3] {
+    let grid = system.fluid.grid();
+    let phi = system.volume_fraction();
+    let u = &system.fluid.u;
+    let fluid = sum_interior(grid, |i| {
+        let phi_l = 1.0 - phi.data[i];
+        [
+            phi_l * u.comp[0][i],
+            phi_l * u.comp[1][i],
+            phi_l * u.comp[2][i],
+        ]
+    });
+    let vp = system.model.sphere.volume();
+    let volume = grid.interior_len() as f64;
+    std::array::from_fn(|a| (vp * system.particles.v[a].iter().sum::<f64>() + fluid[a]) / volume)
+}
+
+/// Samples the suspension (uses the fluid's node values of its last collision).
+pub fn snapshot(system: &CoupledSystem) -> Snapshot {
+    let frame = zero_volume_flux_frame(system);
+    let p = &system.particles;
+    let n = p.len().max(1) as f64;
+    let g = GRAVITY_DIRECTION;
+    let par = |i: usize| (0..3).map(|a| (p.v[a][i] - frame[a]) * g[a]).sum::<f64>();
+    let v_par = (0..p.len()).map(par).sum::<f64>() / n;
+    let dv_par = ((0..p.len()).map(|i| (par(i) - v_par).powi(2)).sum::<f64>() / n).sqrt();
+    // horizontal axes for gravity along z
+    let horizontal = [0usize, 1usize];
+    let v_perp = horizontal
+        .iter()
+        .map(|&a| p.v[a].iter().map(|v| v - frame[a]).sum::<f64>())
+        .sum::<f64>()
+        / (2.0 * n);
+    let dv_perp = (horizontal
+        .iter()
+        .map(|&a| {
+            p.v[a]
+                .iter()
+                .map(|v| (v - frame[a] - v_perp).powi(2))
+                .sum::<f64>()
+        })
+        .sum::<f64>()
+        / (2.0 * n))
+        .sqrt();
+    let t = totals(&system.fluid);
+    let mp = system.model.sphere.mass();
+    Snapshot {
+        step: system.fluid.time(),
+        v_par,
+        v_perp,
+        dv_par,
+        dv_perp,
+        frame,
+        fluid_momentum: (0..3).map(|a| t.momentum[a] * g[a]).sum(),
+        particle_momentum: (0..3).map(|a| mp * p.v[a].iter().sum::<f64>() * g[a]).sum(),
+        mass: t.mass,
+    }
+}
