@@ -110,3 +110,72 @@ fn golden_taylor_green_forced() {
     let summary = taylor_green_forced_summary(&ReferenceKernel::new());
     with_golden_settings(|| insta::assert_snapshot!("fluid_taylor_green_forced", summary));
 }
+
+/// 50 particles, two-way coupled with the volume-fraction terms, 16³ nodes (Re_p = 0.33,
+/// d_p/h = 0.25, 50 steps per Stokes time), 40 steps of the reference kernel.
+fn coupled_summary() -> String {
+    use sedlbm::cases::setup::{build_system, initial_positions};
+    use sedlbm::cases::{derive, CaseInputs};
+    let inputs = CaseInputs {
+        re_p: 0.33,
+        l_over_dp: 64.0,
+        steps_per_stokes: 50.0,
+        particles: Some(50),
+        phi: 0.0,
+        seed: 42,
+        ..CaseInputs::paper_base()
+    };
+    let case = derive(&inputs).expect("valid");
+    let mut s = build_system(&inputs, &case, &initial_positions(&inputs, &case));
+    let kernel = ReferenceKernel::new();
+    for _ in 0..40 {
+        s.step(&kernel).expect("valid step");
+    }
+    let t = totals(&s.fluid);
+    let mut out = String::new();
+    writeln!(
+        out,
+        "case: 50 particles, 16^3, Re_p 0.33, d_p/h 0.25, 50 steps/tau_s, seed 42, 40 steps"
+    )
+    .unwrap();
+    writeln!(out, "mass = {}", sig(t.mass)).unwrap();
+    writeln!(
+        out,
+        "fluid momentum = [{}, {}, {}]",
+        sig(t.momentum[0]),
+        sig(t.momentum[1]),
+        sig(t.momentum[2])
+    )
+    .unwrap();
+    let mp = s.model.sphere.mass();
+    let pm: Vec<String> = (0..3)
+        .map(|a| sig(mp * s.particles.v[a].iter().sum::<f64>()))
+        .collect();
+    writeln!(out, "particle momentum = [{}]", pm.join(", ")).unwrap();
+    for p in [0, 17, 49] {
+        let x = s.particles.position(p).map(sig);
+        let v = s.particles.velocity(p).map(sig);
+        writeln!(
+            out,
+            "particle {p}: x = [{}], V = [{}]",
+            x.join(", "),
+            v.join(", ")
+        )
+        .unwrap();
+    }
+    let b = s.budget;
+    writeln!(
+        out,
+        "last step: sum F_G = {}, sum f^phi = {}",
+        sig(b.gravity[2]),
+        sig(b.mass_source)
+    )
+    .unwrap();
+    out
+}
+
+#[test]
+fn golden_coupled_50_particles() {
+    let summary = coupled_summary();
+    with_golden_settings(|| insta::assert_snapshot!("coupled_50_particles", summary));
+}
