@@ -6,10 +6,10 @@
 //! * `d_p = d_p/h`, `r_p = d_p/2`, box `L = round((L/d_p)(d_p/h))` nodes per side;
 //! * Stokes time `τ_s = r_p/V_t = S` steps (Sec. III: 1000 in the paper), so `V_t = r_p/S`;
 //! * `ν = V_t d_p/Re_p` (Re_p = 2V_t r_p/ν, Sec. I);
-//! * `g` from the single-particle force balance `(ρ_p − ρ_l) V_p g = K(V_t) V_t` with the drag
-//!   factor `K` of the chosen closures at φ = 0 (validation note Table A:
-//!   `g = 18 ν V_t f(Re_p)/((ρ_r − 1) d_p²)` for the default drag), checked against the
-//!   Schiller–Naumann fixed point;
+//! * `g` from the single-particle force balance `(ρ_p − ρ_l) V_p g = K(V_t) V_t` with the
+//!   physical (ρ_l) drag factor `K` of the chosen drag law at φ = 0 (validation note Table A:
+//!   `g = 18 ν V_t f(Re_p)/((ρ_r − 1) d_p²)`), checked against the terminal Reynolds number
+//!   that this gravity gives;
 //! * `N_p = round(φ_p L³/V_p)`, `V_p = π d_p³/6` (random placement), or the nearest `4n³` (FCC).
 
 pub mod file;
@@ -236,18 +236,33 @@ pub fn derive(inputs: &CaseInputs) -> Result<LatticeCase, CaseError> {
         nu,
     };
     let vp = sphere.volume();
-    let k = sphere.drag_factor(v_t, 0.0, &inputs.closures);
+    // g from the physical (ρ_l) drag, so that the misprinted ρ_p option shows its effect
+    // (a particle ρ_p/ρ_l times slower than V_t) instead of being compensated by g
+    let physical = ClosureOptions {
+        drag_density: DragDensity::Fluid,
+        ..inputs.closures
+    };
+    let k = sphere.drag_factor(v_t, 0.0, &physical);
     let g = k * v_t / ((rho_p - 1.0) * vp);
     let re_stokes = (rho_p - 1.0) * g * d.powi(3) / (18.0 * nu * nu);
-    if inputs.closures.drag_density == DragDensity::Fluid {
-        let re_back = terminal_reynolds(re_stokes, inputs.closures.drag_law).map_err(|e| {
-            CaseError::OutOfRange {
-                name: "re_p",
-                value: inputs.re_p,
-                why: e.to_string(),
-            }
-        })?;
-        debug_assert!((re_back / inputs.re_p - 1.0).abs() < 1e-9);
+    let re_back = terminal_reynolds(re_stokes, inputs.closures.drag_law).map_err(|e| {
+        CaseError::OutOfRange {
+            name: "re_p",
+            value: inputs.re_p,
+            why: e.to_string(),
+        }
+    })?;
+    if (re_back / inputs.re_p - 1.0).abs() > 1e-9 {
+        return Err(CaseError::OutOfRange {
+            name: "re_p",
+            value: inputs.re_p,
+            why: format!("the gravity for this Re_p gives a terminal Reynolds number {re_back} instead (inconsistent drag law)"),
+        });
+    }
+    if inputs.closures.drag_density == DragDensity::ParticleAsPrinted {
+        warnings.push(format!(
+            "drag_density = particle_as_printed: the drag is rho_p/rho_l = {rho_p} times the physical one, so particles settle that many times slower than V_t (the misprint of Table I)"
+        ));
     }
     let l3 = (n * n * n) as f64;
     let particles = match (inputs.particles, inputs.placement) {

@@ -10,19 +10,18 @@
 //!    integrator, and its interphase impulse `I_p = m_p ΔV − Δt F_G` is distributed with the
 //!    weights of Eq. (18) at `x^n`: the fluid receives exactly `−Σ I_p` (Sec. II.B: drag, lift,
 //!    added mass, pressure and stress gradients — everything but `F_G`);
-//! 4. the back-coupling force density `f = −Σ w I/Δt / (φ_l V_l)` (Eq. 10; `φ_l = 1` with the
-//!    volume-fraction terms off), and the uniform compensating force (Sec. III)
-//!    `F_c = −Σ_p F_G,p / (number of nodes)`, so that the total external force on the box
-//!    vanishes and total momentum is conserved (for a uniform suspension this is
-//!    `−φ_d(1 − φ)(ρ_p − ρ_l) g`; the paper's `(ρ̄_d − ρ_l) g` is its magnitude to O(φ²));
-//! 5. `φ_p` at `x^{n+1}` and the mass source `f^φ` of Eq. (7) over the step;
-//! 6. one fluid step with `f`, `F_c` and `f^φ`.
+//! 4. the back-coupling force density `f = −Σ w I/Δt / (φ_l V_l)` (Eq. 10; φ_l at `x^n`, where
+//!    the force is spread; `φ_l = 1` with the volume-fraction terms off);
+//! 5. `φ_p` at `x^{n+1}` and the mass source `f^φ` of Eq. (7) over the step (the mass that the
+//!    change of the particle volume over this step displaces is added in this step's collision);
+//! 6. the uniform compensating force (Sec. III, [`Compensation`]; by default recomputed so that
+//!    the total momentum is conserved exactly) and one fluid step with `f`, `F_c` and `f^φ`.
 
 use super::grid_ops::{advective_acceleration, vorticity};
 use super::mapping::{fill_halo, fold_halo, stencil};
 use super::self_interaction::SelfInteraction;
 use super::volume_fraction::{deposit_volume_fraction, mass_source, MassSourceInputs};
-use crate::fluid::diagnostics::source_totals;
+use crate::fluid::diagnostics::{source_totals, sum_interior};
 use crate::fluid::{FluidKernel, FluidLattice, Forcing, Grid, ScalarField, VectorField};
 use crate::particles::closures::FluidAcceleration;
 use crate::particles::motion::FluidSample;
@@ -31,19 +30,26 @@ use crate::particles::{Integrator, ParticleModel, Particles};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-/// How the uniform compensating body force of Sec. III is set.
+/// How the uniform compensating body force of Sec. III is set. It exists to "prevent an
+/// unbounded acceleration due to the periodic nature of the domain".
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Compensation {
-    /// Cancels the suspension's excess weight, `F_c = −Σ_p F_G,p / (nodes)` (Sec. III): the
-    /// total external force on the box vanishes, so total momentum is conserved exactly with the
-    /// volume-fraction terms off. With them on, the scheme's own net momentum source
-    /// (`Σ(1/φ_l − 1)F` from the back-coupling and `Σ u f^φ`) remains and the box drifts.
+    /// Recomputed every step so that the total momentum `Σ_x Σ_i c_i N_i + Σ_p m_p V_p` is
+    /// conserved exactly: it cancels the particles' net weight `Σ F_G` and, with the
+    /// volume-fraction terms on, the scheme's own net momentum source of the step (the
+    /// `Σ(1/φ_l − 1)F` of the back-coupling and the `Σ u f^φ` of the mass source; the half of
+    /// the compensating force in the node velocity is included, so the balance is exact). In a
+    /// uniform suspension it equals the paper's `(ρ̄_d − ρ_l)g` against gravity up to the
+    /// particles' own-volume overlap.
     #[default]
-    Weight,
-    /// Also cancels the scheme's net momentum source of the last step, so that the box never
-    /// accelerates with the volume-fraction terms on (not in the paper).
     TotalMomentum,
+    /// `−Σ_p F_G,p / (nodes)`: cancels the net weight only (with the volume-fraction terms on
+    /// the box then drifts along gravity).
+    Weight,
+    /// The paper's constant `F_x = (ρ̄_d − ρ_l) g` (Sec. III, Eq. B2 `F_B = −φ_{p,d}(ρ_p − ρ_l)g`)
+    /// directed against gravity.
+    Paper,
 }
 
 /// Switches of the coupling.
@@ -74,7 +80,7 @@ impl Default for CouplingOptions {
             volume_fraction_terms: true,
             self_correction: false,
             integrator: Integrator::Exponential,
-            compensation: Compensation::Weight,
+            compensation: Compensation::TotalMomentum,
         }
     }
 }
@@ -125,6 +131,8 @@ struct Work {
     grid: Grid,
     pairs: Vec<(usize, usize)>,
     rho_star: ScalarField,
+    rho_minus: ScalarField,
+    j_minus: VectorField,
     u_star: VectorField,
     u_prev: Option<VectorField>,
     vorticity: VectorField,
@@ -172,6 +180,8 @@ impl CoupledSystem {
         let zero_s = ScalarField::filled(&grid, 0.0);
         let work = Work {
             rho_star: zero_s.clone(),
+            rho_minus: zero_s.clone(),
+            j_minus: zero_v.clone(),
             u_star: zero_v.clone(),
             u_prev: None,
             vorticity: zero_v.clone(),
@@ -212,21 +222,37 @@ impl CoupledSystem {
         &self.work.mass_source
     }
 
+    /// The fluid velocity at the current time as the particles would sample it,
+    /// `(j⁻ + f/2)/ρ⁻` with the force of the last step (interior nodes).
+    pub fn fluid_velocity_now(&self) -> VectorField {
+        let lagged = Forcing {
+            force: Some(&self.work.force),
+            uniform_force: self.work.uniform,
+            mass_source: Some(&self.work.mass_source),
+        };
+        self.fluid.current_node_values(&lagged).1
+    }
+
     /// Performs one coupled step (see the module documentation).
+    ///
+    /// On error the step has been carried out part way (some particles moved): the system must
+    /// not be stepped again; restart from a saved state instead.
     pub fn step(&mut self, kernel: &dyn FluidKernel) -> Result<(), CouplingError> {
         let dt = 1.0;
         let w = &mut self.work;
         let grid = &w.grid;
 
-        // 1. u* with the lagged half force.
-        {
-            let lagged = Forcing {
-                force: Some(&w.force),
-                uniform_force: w.uniform,
-                mass_source: Some(&w.mass_source),
-            };
-            self.fluid
-                .node_values_into(&lagged, &mut w.rho_star, &mut w.u_star);
+        // 1. u* with the lagged half force, from the arriving moments ρ⁻, j⁻.
+        self.fluid
+            .arriving_moments_into(&mut w.rho_minus, &mut w.j_minus);
+        for [x, y, z] in grid.interior() {
+            let i = grid.interior_index(x, y, z);
+            let rho = w.rho_minus.data[i];
+            w.rho_star.data[i] = rho + 0.5 * w.mass_source.data[i];
+            for a in 0..3 {
+                w.u_star.comp[a][i] =
+                    (w.j_minus.comp[a][i] + 0.5 * (w.force.comp[a][i] + w.uniform[a])) / rho;
+            }
         }
         for a in 0..3 {
             fill_halo(&mut w.u_star.comp[a], &w.pairs);
@@ -270,11 +296,13 @@ impl CoupledSystem {
         let two_way = self.options.two_way;
         let volume = self.model.sphere.volume();
         let box_length = grid.global().map(|n| n as f64);
-        let correction = if self.options.self_correction {
+        // only a particle that acts on the fluid disturbs it
+        let correction = if self.options.self_correction && two_way {
             self.self_interaction.as_ref()
         } else {
             None
         };
+        let vf = two_way && self.options.volume_fraction_terms;
         for c in &mut w.force.comp {
             c.fill(0.0);
         }
@@ -289,7 +317,9 @@ impl CoupledSystem {
                 phi: st.interpolate_scalar(&w.phi_p),
             };
             if let Some(si) = correction {
-                let own = [0, 1, 2].map(|a| self.particles.fluid_force[a][p]);
+                // the fluid received the force divided by φ_l (with the volume-fraction terms)
+                let liquid = if vf { 1.0 - sample.phi } else { 1.0 };
+                let own = [0, 1, 2].map(|a| self.particles.fluid_force[a][p] / liquid);
                 si.correct(&st, x, own, volume, &mut sample);
             }
             let v0 = self.particles.velocity(p);
@@ -319,7 +349,6 @@ impl CoupledSystem {
 
         // 4.–5. Volume fraction at the new positions, force density, mass source.
         deposit_volume_fraction(grid, &w.pairs, &self.particles, volume, &mut w.phi_next);
-        let vf_terms = two_way && self.options.volume_fraction_terms;
         for [x, y, z] in grid.interior() {
             let i = grid.interior_index(x, y, z);
             let phi_l = 1.0 - w.phi_p.data[i];
@@ -332,12 +361,12 @@ impl CoupledSystem {
             for a in 0..3 {
                 let raw = w.force.comp[a][i];
                 budget.back_coupling_liquid_weighted[a] += raw;
-                let f = if vf_terms { raw / phi_l } else { raw };
+                let f = if vf { raw / phi_l } else { raw };
                 w.force.comp[a][i] = f;
                 budget.back_coupling[a] += f;
             }
         }
-        if vf_terms {
+        if vf {
             let inputs = MassSourceInputs {
                 phi_old: &w.phi_p,
                 phi_new: &w.phi_next,
@@ -356,10 +385,33 @@ impl CoupledSystem {
             w.mass_source.data.fill(0.0);
         }
         let nodes = grid.interior_len() as f64;
-        w.uniform = if two_way {
-            budget.gravity.map(|g| -g / nodes)
-        } else {
+        w.uniform = if !two_way {
             [0.0; 3]
+        } else {
+            match self.options.compensation {
+                Compensation::Weight => budget.gravity.map(|g| -g / nodes),
+                Compensation::Paper => {
+                    let m = &self.model;
+                    let excess = m.phi_domain * (m.sphere.rho_p - m.sphere.rho_l);
+                    m.g.map(|g| -excess * g)
+                }
+                Compensation::TotalMomentum => {
+                    // Σ u f^φ with u = (j⁻ + (f + F_c)/2)/ρ⁻ = A + B F_c
+                    let ab = sum_interior(grid, |i| {
+                        let s = w.mass_source.data[i];
+                        let rho = w.rho_minus.data[i];
+                        let a: [f64; 3] = std::array::from_fn(|c| {
+                            (w.j_minus.comp[c][i] + 0.5 * w.force.comp[c][i]) * s / rho
+                        });
+                        [a[0], a[1], a[2], 0.5 * s / rho]
+                    });
+                    std::array::from_fn(|c| {
+                        let excess =
+                            budget.back_coupling[c] - budget.back_coupling_liquid_weighted[c];
+                        -(budget.gravity[c] + excess + ab[c]) / (nodes + ab[3])
+                    })
+                }
+            }
         };
         budget.compensation = w.uniform.map(|c| c * nodes);
 

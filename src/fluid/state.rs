@@ -156,6 +156,26 @@ impl FluidLattice {
         }
     }
 
+    /// The arriving density `ρ⁻ = ρ₀ + Σ_i δN_i` and momentum `j⁻ = Σ_i c_i δN_i` (interior
+    /// nodes; the dual rows of ρ and j are 1 and `c_i`).
+    pub fn arriving_moments_into(&self, rho: &mut ScalarField, j: &mut VectorField) {
+        for local in self.grid.interior() {
+            let idx = self.grid.interior_index(local[0], local[1], local[2]);
+            let (mut r, mut m) = (0.0, [0.0; 3]);
+            for i in 0..Q {
+                let n = self.pops.dir(i)[idx];
+                r += n;
+                for a in 0..3 {
+                    m[a] += C[i][a] as f64 * n;
+                }
+            }
+            rho.data[idx] = RHO0 + r;
+            for a in 0..3 {
+                j.comp[a][idx] = m[a];
+            }
+        }
+    }
+
     /// Split borrow used by kernels: populations, scratch, node values and layout at once.
     pub(crate) fn parts_mut(&mut self) -> LatticeParts<'_> {
         LatticeParts {

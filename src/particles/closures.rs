@@ -33,7 +33,8 @@ pub enum DragDensity {
     #[default]
     Fluid,
     /// Table I literally: `(3/8)(m_p/r_p) g(φ) C_D |w| w`, i.e. ρ_p instead of ρ_l (drag
-    /// ρ_p/ρ_l times too large). Kept only to show what the misprint does.
+    /// ρ_p/ρ_l times too large). Kept only to show what the misprint does: the case's gravity
+    /// is still set with the physical drag, so a particle settles ρ_p/ρ_l times slower than V_t.
     ParticleAsPrinted,
 }
 
@@ -310,10 +311,11 @@ pub fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 /// A gravity level for which no steady settling state exists with the piecewise drag law.
 #[derive(Debug, Error, PartialEq)]
 pub enum TerminalError {
-    /// `Re_St` lies in the band `[0.5, 0.5·f(0.5))` (validation note Table A): below Re = 0.5
-    /// the Stokes branch accelerates the particle beyond 0.5, above it the Schiller–Naumann
-    /// branch decelerates it below 0.5, so it chatters about Re = 0.5.
-    #[error("Stokes Reynolds number {re_st} lies in [0.5, {upper:.4}): with the piecewise drag law of Table I there is no steady settling state (the particle chatters about Re = 0.5); choose another gravity or the continuous Schiller-Naumann law")]
+    /// `Re_St` lies in a gap between two branches of the law, e.g. `[0.5, 0.5·f(0.5))`
+    /// (validation note Table A): below Re = 0.5 the Stokes branch accelerates the particle
+    /// beyond 0.5, above it the Schiller–Naumann branch decelerates it below 0.5, so it chatters
+    /// about Re = 0.5.
+    #[error("Stokes Reynolds number {re_st} lies in a gap of the piecewise drag law of Table I (below {upper:.4}): there is no steady settling state (the particle chatters about the jump); choose another gravity or the continuous Schiller-Naumann law")]
     NoSteadyState {
         /// `Re_St = (ρ_r − 1) g d³/(18 ν²)`.
         re_st: f64,
@@ -325,31 +327,58 @@ pub enum TerminalError {
     Invalid(f64),
 }
 
-/// Terminal Reynolds number for a given `Re_St = (ρ_r − 1) g d³/(18 ν²)`: the fixed point of
-/// `Re f(Re) = Re_St`, found by the iteration `Re_{k+1} = Re_St / f(Re_k)` (a contraction with
-/// factor below 0.687, validation note D1), to 1e-14 relative.
+/// Terminal Reynolds number for a given `Re_St = (ρ_r − 1) g d³/(18 ν²)`: the solution of
+/// `Re f(Re) = Re_St` (validation note D1). `Re f(Re)` increases monotonically on each branch of
+/// the law, so the solution is found by bisection on the branch that contains it, to 1e-15
+/// relative. With the piecewise law the branches do not join: `Re_St ∈ [0.5, 0.5 f(0.5))` (and
+/// the much smaller gap at Re = 1000) has no steady state.
 pub fn terminal_reynolds(re_st: f64, law: DragLaw) -> Result<f64, TerminalError> {
     if !(re_st.is_finite() && re_st > 0.0) {
         return Err(TerminalError::Invalid(re_st));
     }
-    if law == DragLaw::PaperPiecewise {
-        if re_st < 0.5 {
-            return Ok(re_st);
-        }
-        let upper = 0.5 * drag_correction(0.5, law);
-        if re_st < upper {
-            return Err(TerminalError::NoSteadyState { re_st, upper });
-        }
+    let g = |re: f64| re * drag_correction(re, law);
+    // the branches: [0, 0.5) Stokes (piecewise law only), [0.5, 1000] Schiller–Naumann, (1000, ∞)
+    let sn_low = if law == DragLaw::PaperPiecewise {
+        0.5
+    } else {
+        0.0
+    };
+    if law == DragLaw::PaperPiecewise && re_st < 0.5 {
+        return Ok(re_st);
     }
-    let mut re = re_st;
-    for _ in 0..200 {
-        let next = re_st / drag_correction(re, law);
-        if (next - re).abs() <= 1e-14 * next {
-            return Ok(next);
+    let bisect = |mut lo: f64, mut hi: f64| {
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if g(mid) < re_st {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+            if hi - lo <= 1e-15 * hi {
+                break;
+            }
         }
-        re = next;
+        0.5 * (lo + hi)
+    };
+    if re_st < g(sn_low) {
+        return Err(TerminalError::NoSteadyState {
+            re_st,
+            upper: g(sn_low),
+        });
     }
-    Ok(re)
+    if re_st <= g(1000.0) {
+        return Ok(bisect(sn_low, 1000.0));
+    }
+    // C_D = 0.44: Re f = 0.44 Re²/24
+    let re = (24.0 * re_st / 0.44).sqrt();
+    if re > 1000.0 {
+        Ok(re)
+    } else {
+        Err(TerminalError::NoSteadyState {
+            re_st,
+            upper: g(1000.0 + 1e-9),
+        })
+    }
 }
 
 /// Gravity that gives the terminal Reynolds number `re` (validation note Table A):
@@ -494,7 +523,7 @@ mod tests {
     fn schiller_naumann_fixed_point() {
         let law = DragLaw::PaperPiecewise;
         assert_eq!(terminal_reynolds(0.3, law), Ok(0.3));
-        for re in [0.52, 1.0, 2.53, 10.0, 300.0] {
+        for re in [0.5, 0.500001, 0.52, 1.0, 2.53, 10.0, 300.0, 2000.0] {
             let re_st = re * drag_correction(re, law);
             let found = terminal_reynolds(re_st, law).unwrap();
             assert!((found / re - 1.0).abs() < 1e-12, "{re}: {found}");
@@ -504,6 +533,13 @@ mod tests {
             Err(TerminalError::NoSteadyState { .. })
         ));
         assert!(terminal_reynolds(-1.0, law).is_err());
+        // just above the band the solution is on the Schiller–Naumann branch, just above 0.5
+        let re = terminal_reynolds(0.5467, law).unwrap();
+        assert!(re >= 0.5 && (re * drag_correction(re, law) / 0.5467 - 1.0).abs() < 1e-14);
+        // the continuous law has no band
+        let sn = DragLaw::SchillerNaumann;
+        let re = terminal_reynolds(0.52, sn).unwrap();
+        assert!((re * drag_correction(re, sn) / 0.52 - 1.0).abs() < 1e-14);
         // V_t/V_Stokes = 1/f(Re): 0.8696 at Re = 1 and 0.7789 at 2.53 (Table A)
         assert!((1.0 / drag_correction(1.0, law) - 0.8696).abs() < 1e-4);
         assert!((1.0 / drag_correction(2.53, law) - 0.7789).abs() < 1e-4);

@@ -34,11 +34,12 @@ pub struct Snapshot {
     pub mass: f64,
 }
 
-/// The velocity of the zero-volume-flux frame.
+/// The velocity of the zero-volume-flux frame, with the fluid velocity, the particle velocities
+/// and the volume fraction all at the current time.
 pub fn zero_volume_flux_frame(system: &CoupledSystem) -> [f64; 3] {
     let grid = system.fluid.grid();
     let phi = system.volume_fraction();
-    let u = &system.fluid.u;
+    let u = &system.fluid_velocity_now();
     let fluid = sum_interior(grid, |i| {
         let phi_l = 1.0 - phi.data[i];
         [
@@ -52,7 +53,7 @@ pub fn zero_volume_flux_frame(system: &CoupledSystem) -> [f64; 3] {
     std::array::from_fn(|a| (vp * system.particles.v[a].iter().sum::<f64>() + fluid[a]) / volume)
 }
 
-/// Samples the suspension (uses the fluid's node values of its last collision).
+/// Samples the suspension at the current time.
 pub fn snapshot(system: &CoupledSystem) -> Snapshot {
     let frame = zero_volume_flux_frame(system);
     let p = &system.particles;

@@ -28,12 +28,16 @@ pub fn least_squares_slope(x: &[f64], y: &[f64]) -> f64 {
 }
 
 /// Observed order of convergence from errors at resolutions that double each time: the
-/// smallest of the pairwise orders `log2(e_k / e_{k+1})` (the strictest reading).
+/// smallest of the pairwise orders `log2(e_k / e_{k+1})` (the strictest reading). NaN if any
+/// error is zero or not finite (a failed run must not look convergent).
 pub fn observed_order(errors: &[f64]) -> f64 {
+    if errors.iter().any(|e| !e.is_finite() || *e == 0.0) {
+        return f64::NAN;
+    }
     errors
         .windows(2)
         .map(|w| (w[0].abs() / w[1].abs()).log2())
-        .fold(f64::INFINITY, f64::min)
+        .fold(f64::INFINITY, sticky_min)
 }
 
 /// Runs `t0 + window` unforced steps and fits `ln A(t)` over `t ∈ [t0, t0 + window)`, where
@@ -70,6 +74,15 @@ pub fn id_number(v: f64) -> String {
     format!("{v}")
 }
 
+/// `min(a, b)` that keeps a NaN once one appears.
+pub fn sticky_min(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.min(b)
+    }
+}
+
 /// `max(a, b)` that keeps a NaN once one appears (a failed run must not look clean).
 pub fn sticky_max(a: f64, b: f64) -> f64 {
     if a.is_nan() || b.is_nan() {
@@ -92,5 +105,7 @@ mod tests {
         assert_eq!(id_number(1e-4), "0.0001");
         assert_eq!(id_number(0.1), "0.1");
         assert!(sticky_max(sticky_max(0.0, f64::NAN), 1.0).is_nan());
+        assert!(observed_order(&[0.01, f64::NAN, 0.001]).is_nan());
+        assert!(observed_order(&[f64::NAN, f64::NAN]).is_nan());
     }
 }

@@ -124,6 +124,12 @@ pub fn run_cases(
         }
         for row in (case.run)(kernel) {
             let row = row.with_kernel(kernel.name());
+            assert!(
+                case.row_ids.contains(&row.id),
+                "case {} produced the undeclared row id {}",
+                case.name,
+                row.id
+            );
             let keep = pattern
                 .is_none_or(|p| pattern_matches(p, &row.id) || pattern_matches(p, &case.name));
             if keep {
@@ -161,6 +167,14 @@ mod tests {
         let before = names.len();
         names.dedup();
         assert_eq!(before, names.len(), "case names must be unique");
+        let mut ids: Vec<&str> = cases
+            .iter()
+            .flat_map(|c| c.row_ids.iter().map(|s| s.as_str()))
+            .collect();
+        ids.sort();
+        let before = ids.len();
+        ids.dedup();
+        assert_eq!(before, ids.len(), "row ids must be unique");
         for case in &cases {
             assert!(!case.row_ids.is_empty());
             for id in &case.row_ids {

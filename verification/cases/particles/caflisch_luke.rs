@@ -57,9 +57,22 @@ pub fn lattice_prediction(dp_over_h: f64) -> (f64, f64) {
     )
 }
 
-/// Seed-averaged variances `(Var V_∥, Var V_⊥)/V_s²` at `dp_over_h`.
-pub fn variances(kernel: &dyn FluidKernel, dp_over_h: f64) -> (f64, f64) {
-    let (mut var_par, mut var_perp) = (0.0, 0.0);
+/// Seed-averaged variances `(Var V_∥, Var V_⊥)/V_s²` at `dp_over_h`, with their standard
+/// errors from the scatter between seeds.
+pub struct Variances {
+    /// Mean of `Var V_∥/V_s²` over the seeds.
+    pub par: f64,
+    /// Mean of `Var V_⊥/V_s²`.
+    pub perp: f64,
+    /// Standard error of `par`.
+    pub par_se: f64,
+    /// Standard error of `perp`.
+    pub perp_se: f64,
+}
+
+/// Runs the seeds at `dp_over_h`.
+pub fn variances(kernel: &dyn FluidKernel, dp_over_h: f64) -> Variances {
+    let mut samples: Vec<(f64, f64)> = Vec::new();
     for seed in 1..=SEEDS {
         let inputs = inputs(dp_over_h, seed);
         let case = crate::cases::derive(&inputs).expect("valid");
@@ -74,10 +87,24 @@ pub fn variances(kernel: &dyn FluidKernel, dp_over_h: f64) -> (f64, f64) {
             c.iter().map(|v| (v - m).powi(2)).sum::<f64>() / n
         };
         let vt2 = case.v_t * case.v_t;
-        var_par += var(&p.v[2]) / vt2 / SEEDS as f64;
-        var_perp += 0.5 * (var(&p.v[0]) + var(&p.v[1])) / vt2 / SEEDS as f64;
+        samples.push((
+            var(&p.v[2]) / vt2,
+            0.5 * (var(&p.v[0]) + var(&p.v[1])) / vt2,
+        ));
     }
-    (var_par, var_perp)
+    let n = samples.len() as f64;
+    let mean = |f: &dyn Fn(&(f64, f64)) -> f64| samples.iter().map(f).sum::<f64>() / n;
+    let se = |f: &dyn Fn(&(f64, f64)) -> f64, m: f64| {
+        (samples.iter().map(|s| (f(s) - m).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt()
+    };
+    let par = mean(&|s| s.0);
+    let perp = mean(&|s| s.1);
+    Variances {
+        par,
+        perp,
+        par_se: se(&|s| s.0, par),
+        perp_se: se(&|s| s.1, perp),
+    }
 }
 
 /// The quick-suite Caflisch–Luke case.
@@ -92,25 +119,28 @@ pub fn cases() -> Vec<Case> {
         let mut rows = Vec::new();
         let mut measured = Vec::new();
         for dp in RESOLUTIONS {
-            let (vpar, vperp) = variances(kernel, dp);
+            let v = variances(kernel, dp);
             let (lpar, lperp) = lattice_prediction(dp);
             let tag = format!("{name}/dp_over_h={}", id_number(dp));
-            // 32 realisations of ~1200 particles: the amplitude scatters by a few per cent
+            // Tolerance: three standard errors of the seed average
+            // (amplitude SE = SE(Var)/(2 ΔV)).
+            let (par, perp) = (v.par.sqrt(), v.perp.sqrt());
+            let (se_par, se_perp) = (v.par_se / (2.0 * par), v.perp_se / (2.0 * perp));
             rows.push(Row::within(
                 format!("{tag}/par_lattice"),
-                "dV_par/V_s vs this lattice's Poisson sum",
-                vpar.sqrt(),
+                "dV_par/V_s vs this lattice's Poisson sum, 3 SE",
+                par,
                 lpar,
-                0.05 * lpar,
+                3.0 * se_par,
             ));
             rows.push(Row::within(
                 format!("{tag}/perp_lattice"),
-                "dV_perp/V_s vs this lattice's Poisson sum",
-                vperp.sqrt(),
+                "dV_perp/V_s vs this lattice's Poisson sum, 3 SE",
+                perp,
                 lperp,
-                0.05 * lperp,
+                3.0 * se_perp,
             ));
-            measured.push((1.0 / (40.0 * dp), vpar, vperp));
+            measured.push((1.0 / (40.0 * dp), v.par, v.perp));
         }
         // linear extrapolation of the variance in h/L to the continuum
         let [(x1, p1, q1), (x2, p2, q2)] = [measured[0], measured[1]];

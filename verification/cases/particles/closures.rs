@@ -76,10 +76,10 @@ fn rows() -> Vec<Row> {
         ),
         Row::within(
             "particles/closures/hindrance",
-            "g(0.01) = 0.99^-2.65",
+            "g(0.01), Table I (1-phi)^-2.65 = 1.0269912",
             hindrance(0.01, Hindrance::TableI),
-            0.99f64.powf(-2.65),
-            1e-15,
+            1.0269912,
+            1e-7,
         ),
         Row::within(
             "particles/closures/lift/saffman",
@@ -90,10 +90,10 @@ fn rows() -> Vec<Row> {
         ),
         Row::within(
             "particles/closures/added_mass",
-            "(m_eff - m_p)/(rho_l V_p), Table I: 1/2 * 0.5",
-            (model.effective_mass() - s.mass()) / s.volume(),
+            "C_m from the initial acceleration, Table I: 1/2*0.5",
+            added_mass_from_dynamics(&model),
             0.25,
-            1e-14,
+            1e-6,
         ),
         Row::within(
             "particles/closures/net_weight",
@@ -131,6 +131,28 @@ fn rows() -> Vec<Row> {
             0.0,
         ),
     ]
+}
+
+/// The added-mass coefficient seen in the dynamics: a particle released from rest in fluid at
+/// rest starts with `dV/dt = W/(m_p + C_m ρ_l V_p)`; one explicit step of 1e-6 τ_m measures it.
+fn added_mass_from_dynamics(model: &ParticleModel) -> f64 {
+    // alone in the fluid: no suspension around it (φ = 0)
+    let model = &ParticleModel {
+        phi_domain: 0.0,
+        ..*model
+    };
+    let s = model.sphere;
+    let dt = 1e-6 * s.response_time(model.options.added_mass);
+    let step = model.advance(
+        crate::particles::Integrator::ExplicitRk2,
+        [0.0; 3],
+        &crate::particles::FluidSample::default(),
+        dt,
+    );
+    // the drag acting over the first step is O(dt/τ_m) = 1e-6 relative; remove its mean
+    let weight = (s.rho_p - s.rho_l) * s.volume() * model.g[2].abs();
+    let accel = -step.v[2] / dt / (1.0 - 0.5e-6);
+    (weight / accel - s.mass()) / (s.rho_l * s.volume())
 }
 
 /// The quick-suite closure case.

@@ -1,5 +1,6 @@
 //! `particles/hasimoto/...`: one two-way coupled particle in Stokes flow (Re_p = 0.001,
-//! d_p/h = 0.25) in periodic boxes of L/h ∈ {8, 16, 32, 64}, settling velocity averaged over
+//! d_p/h = 0.25) in periodic boxes of L/h ∈ {8, 12, 16, 24, 32} (the full suite adds 48 and
+//! 64), settling velocity averaged over
 //! one cell of vertical travel in the face-centre column (x, y at the centre of a cell face).
 //!
 //! Expected (validation note Table B, D2): `V/V_t = a − 1.4187 d_p/L + c (d_p/L)³`, the slope

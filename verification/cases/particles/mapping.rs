@@ -4,7 +4,7 @@
 use crate::coupling::mapping::{fold_halo, stencil};
 use crate::fluid::{Grid, ScalarField, VectorField};
 use crate::verification::fluid::random::rng;
-use crate::verification::measure::sticky_max;
+use crate::verification::measure::{sticky_max, sticky_min};
 use crate::verification::{Case, Row, Suite};
 use rand::Rng;
 
@@ -41,7 +41,7 @@ pub fn measure() -> (f64, f64, f64, f64) {
             _ => n[d] * r.random::<f64>(),              // anywhere
         });
         let s = stencil(&grid, x);
-        min_w = min_w.min(s.w.iter().cloned().fold(f64::INFINITY, f64::min));
+        min_w = s.w.iter().cloned().fold(min_w, sticky_min);
         sum_err = sticky_max(sum_err, (s.w.iter().sum::<f64>() - 1.0).abs());
         let exact = 1.0 + a * x[0] + b * x[1] + c * x[2] + a * b * x[0] * x[1] * x[2];
         interp_err = sticky_max(interp_err, (s.interpolate_scalar(&field) - exact).abs());

@@ -123,7 +123,7 @@ pub fn cases() -> Vec<Case> {
                 .iter()
                 .zip(table)
                 .map(|(t, v)| (reference_speed(&m, t * tm, tm / 2000.0) / 0.125e-3 - v).abs())
-                .fold(0.0, f64::max);
+                .fold(0.0, sticky_max);
             rows.push(Row::at_most(
                 format!("{n}/ode_vs_table_a"),
                 "max |V_ode/V_t - Table A| (4 digits)",

@@ -11,6 +11,7 @@
 use super::{single_particle, system};
 use crate::coupling::SelfInteraction;
 use crate::fluid::{FluidKernel, SchemeParams};
+use crate::particles::closures::{drag_correction, DragLaw};
 use crate::verification::measure::id_number;
 use crate::verification::{Case, Row, Suite};
 use rayon::prelude::*;
@@ -90,6 +91,7 @@ pub fn cases() -> Vec<Case> {
             let mut ids = Vec::new();
             for (col, _) in COLUMNS {
                 ids.push(format!("{name}/{col}"));
+                ids.push(format!("{name}/{col}/image"));
                 ids.push(format!("{name}/{col}/uncorrected"));
             }
             let n = name.clone();
@@ -111,6 +113,10 @@ pub fn cases() -> Vec<Case> {
                         settled_ratio(kernel, re, dp, COLUMNS[r / 2].1, correction) / hasimoto
                     })
                     .collect();
+                // the corrected particle keeps the Stokes image of its own force, f(Re) times
+                // the Stokes force: V = V_t (1 − 1.4187 f d/L)
+                let f = drag_correction(re, DragLaw::PaperPiecewise);
+                let with_f = (1.0 - 1.4187 * f * dp / NODES) / hasimoto;
                 let mut rows = Vec::new();
                 for (c, (col, _)) in COLUMNS.iter().enumerate() {
                     rows.push(Row::within(
@@ -119,6 +125,13 @@ pub fn cases() -> Vec<Case> {
                         runs[2 * c],
                         1.0,
                         0.01,
+                    ));
+                    rows.push(Row::within(
+                        format!("{n}/{col}/image"),
+                        "V/(V_t(1 - 1.4187 f d/L)): own image only",
+                        runs[2 * c] / with_f,
+                        1.0,
+                        3e-3,
                     ));
                     rows.push(Row::report(
                         format!("{n}/{col}/uncorrected"),
