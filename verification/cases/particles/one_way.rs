@@ -71,6 +71,34 @@ pub fn errors(re: f64, steps_per_stokes: f64, integrator: Integrator) -> (f64, f
     (transient, (-v[2] / vt - 1.0).abs())
 }
 
+/// A particle whose gravity puts `Re_St = 0.52` inside the band of Table A (no steady state with
+/// the piecewise law): `(time-mean Re over the last 20 τ_m, peak-to-peak Re there)` with the
+/// stable integrator at 1000 steps per Stokes time. It settles into a sliding mode about the
+/// jump, whose mean is Re = 0.5 (validation note Table A).
+pub fn band_behaviour() -> (f64, f64) {
+    let mut m = model(0.52, 1000.0);
+    // gravity for Re_St = 0.52: (ρ_r − 1) g d³/(18 ν²) = 0.52
+    let s = m.sphere;
+    m.g[2] = -0.52 * 18.0 * s.nu * s.nu / ((s.rho_p / s.rho_l - 1.0) * s.d.powi(3));
+    let tm = tau_m(&m);
+    let steps = (60.0 * tm) as u64;
+    let window = (20.0 * tm) as u64;
+    let mut v = [0.0; 3];
+    let (mut sum, mut lo, mut hi) = (0.0, f64::INFINITY, f64::NEG_INFINITY);
+    for n in 0..steps {
+        v = m
+            .advance(Integrator::Exponential, v, &FluidSample::default(), 1.0)
+            .v;
+        if n >= steps - window {
+            let re = s.reynolds(v[2].abs());
+            sum += re;
+            lo = lo.min(re);
+            hi = hi.max(re);
+        }
+    }
+    (sum / window as f64, hi - lo)
+}
+
 /// The quick-suite one-way cases.
 pub fn cases() -> Vec<Case> {
     let configs: [(&str, f64, Integrator); 3] = [
@@ -78,7 +106,32 @@ pub fn cases() -> Vec<Case> {
         ("stable_1000", 1000.0, Integrator::Exponential),
         ("stable_20", 20.0, Integrator::Exponential),
     ];
-    let mut cases = Vec::new();
+    let mut cases = vec![Case::new(
+        "particles/one_way/band",
+        vec![
+            "particles/one_way/band/mean_re".to_string(),
+            "particles/one_way/band/swing".to_string(),
+        ],
+        Suite::Quick,
+        |_kernel| {
+            let (mean, swing) = band_behaviour();
+            vec![
+                Row::within(
+                    "particles/one_way/band/mean_re",
+                    "Re_St = 0.52 (no steady state): mean Re",
+                    mean,
+                    0.5,
+                    5e-3,
+                ),
+                Row::report(
+                    "particles/one_way/band/swing",
+                    "peak-to-peak Re of the sliding mode (info)",
+                    swing,
+                    0.0,
+                ),
+            ]
+        },
+    )];
     for re in [0.05, 0.52, 1.0, 2.53] {
         let name = format!("particles/one_way/re={}", id_number(re));
         let mut ids = Vec::new();
