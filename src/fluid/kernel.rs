@@ -20,7 +20,7 @@ pub trait FluidKernel: Send + Sync {
 }
 
 /// Names of the kernels this build provides.
-pub const KERNEL_NAMES: &[&str] = &["reference"];
+pub const KERNEL_NAMES: &[&str] = &["reference", "fast"];
 
 /// A kernel name that this build does not provide.
 #[derive(Debug, Error)]
@@ -34,6 +34,7 @@ pub struct UnknownKernel {
 pub fn kernel_by_name(name: &str) -> Result<Box<dyn FluidKernel>, UnknownKernel> {
     match name {
         "reference" => Ok(Box::new(ReferenceKernel::new())),
+        "fast" => Ok(Box::new(super::fast::FastKernel::new())),
         _ => Err(UnknownKernel {
             name: name.to_string(),
         }),

@@ -3,16 +3,19 @@
 
 pub mod collision;
 pub mod diagnostics;
+pub mod fast;
 pub mod fields;
 pub mod forcing;
 pub mod grid;
 pub mod kernel;
+pub mod layout;
 pub mod parallel;
 pub mod propagation;
 pub mod reference;
 pub mod state;
 
 pub use collision::{NodeValues, SchemeParams};
+pub use fast::FastKernel;
 pub use fields::{Populations, ScalarField, VectorField};
 pub use forcing::Forcing;
 pub use grid::Grid;

@@ -158,6 +158,8 @@ impl FluidKernel for ReferenceKernel {
     }
 
     fn step(&self, lattice: &mut FluidLattice, forcing: &Forcing) {
+        // the reference works on the natural layout (the fast kernel may leave it swapped)
+        lattice.normalize_layout();
         let parts = lattice.parts_mut();
         let grid = parts.grid;
         let params = *parts.params;

@@ -2,13 +2,18 @@
 //! node values of the last collision.
 
 use super::collision::{node_values, SchemeError, SchemeParams, RHO0};
+use super::fields::{split_rows, RowSlices};
 use super::fields::{Populations, ScalarField, VectorField};
 use super::forcing::Forcing;
 use super::grid::Grid;
+use super::layout::{gather_row, Layout};
+use super::parallel::PARALLEL_MIN_NODES;
 use crate::lattice::equilibrium::{solution_vector_a15, NodeState, Side};
 use crate::lattice::moments::{moments_to_populations, J, NM, RHO};
 use crate::lattice::{C, Q};
 use nalgebra::SVector;
+use rayon::prelude::*;
+use std::borrow::Cow;
 
 /// Boundaries in y (x and z are always periodic).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -39,6 +44,11 @@ pub struct FluidLattice {
     /// Node velocity `u = (j⁻ + f/2)/ρ⁻` of the last collision (or of the initial state).
     pub u: VectorField,
     time: u64,
+    layout: Layout,
+    /// Whether kernels store the node values `rho`, `u` of every collision (default true).
+    /// Runs that never read them may switch it off and save 4 of ~40 doubles of memory traffic
+    /// per node update.
+    pub write_node_values: bool,
 }
 
 impl FluidLattice {
@@ -60,6 +70,8 @@ impl FluidLattice {
             y_boundary,
             halo_pairs,
             time: 0,
+            layout: Layout::Natural,
+            write_node_values: true,
         };
         lattice.initialise(|_| NodeState {
             rho: 1.0,
@@ -88,9 +100,61 @@ impl FluidLattice {
         self.time
     }
 
-    /// The arriving populations at the current time, as deviations `N_i − (m_i/24)ρ₀`.
-    pub fn populations(&self) -> &Populations {
-        &self.pops
+    /// The arriving populations at the current time, as deviations `N_i − (m_i/24)ρ₀`, in the
+    /// natural layout (a copy is made if the fast kernel left them swapped).
+    pub fn populations(&self) -> Cow<'_, Populations> {
+        match self.layout {
+            Layout::Natural => Cow::Borrowed(&self.pops),
+            Layout::Swapped => Cow::Owned(self.natural_copy()),
+        }
+    }
+
+    /// Memory layout of the populations.
+    pub fn layout(&self) -> Layout {
+        self.layout
+    }
+
+    /// Sets the layout (kernels, after a step).
+    pub(crate) fn set_layout(&mut self, layout: Layout) {
+        self.layout = layout;
+    }
+
+    /// Rewrites the populations in the natural layout (no change of state).
+    pub fn normalize_layout(&mut self) {
+        if self.layout == Layout::Swapped {
+            self.pops = self.natural_copy();
+            self.layout = Layout::Natural;
+        }
+    }
+
+    fn natural_copy(&self) -> Populations {
+        let mut out = Populations::zeros(&self.grid);
+        let [nx, ny, nz] = self.grid.n();
+        let mut buf = vec![0.0; Q * nx];
+        for z in 0..nz {
+            for y in 0..ny {
+                self.gather_arriving_row(y, z, &mut buf);
+                let row = self.grid.interior_index(0, y, z);
+                for i in 0..Q {
+                    out.dir_mut(i)[row..row + nx].copy_from_slice(&buf[i * nx..(i + 1) * nx]);
+                }
+            }
+        }
+        out
+    }
+
+    /// `buf[i·nx + x] = N⁻_i(x, y, z)` for one interior row, in either layout.
+    pub fn gather_arriving_row(&self, y: usize, z: usize, buf: &mut [f64]) {
+        let pops = &self.pops;
+        gather_row(
+            &self.grid,
+            self.y_boundary,
+            self.layout,
+            y,
+            z,
+            |i, k| pops.dir(i)[k],
+            buf,
+        );
     }
 
     /// Index pairs that fill the halo with periodic images.
@@ -103,6 +167,7 @@ impl FluidLattice {
     /// deviation from the rest state (see [`RHO0`]). The closure gets global coordinates. The
     /// node values are set to the given ρ and u; the time is reset to 0.
     pub fn initialise(&mut self, state: impl Fn([usize; 3]) -> NodeState) {
+        self.layout = Layout::Natural;
         let p = moments_to_populations();
         for local in self.grid.interior() {
             let s = state(self.grid.global_coordinates(local));
@@ -122,6 +187,7 @@ impl FluidLattice {
     /// Overwrites the arriving populations of one interior node (local coordinates), given as
     /// deviations from the rest state.
     pub fn set_node_populations(&mut self, local: [usize; 3], values: &[f64; Q]) {
+        self.normalize_layout();
         let idx = self.grid.interior_index(local[0], local[1], local[2]);
         self.pops.set_node(idx, values);
     }
@@ -135,18 +201,17 @@ impl FluidLattice {
         (rho, u)
     }
 
-    /// [`Self::current_node_values`] into existing fields (interior nodes only). Only `ρ⁻` and
-    /// `j⁻` are needed, whose dual rows are `1` and `c_i`.
+    /// [`Self::current_node_values`] into existing fields (interior nodes only).
     pub fn node_values_into(&self, forcing: &Forcing, rho: &mut ScalarField, u: &mut VectorField) {
+        let mut rho_minus = ScalarField::filled(&self.grid, 0.0);
+        let mut j = VectorField::filled(&self.grid, [0.0; 3]);
+        self.arriving_moments_into(&mut rho_minus, &mut j);
         for local in self.grid.interior() {
             let idx = self.grid.interior_index(local[0], local[1], local[2]);
             let mut alpha = [0.0; NM];
-            for i in 0..Q {
-                let n = self.pops.dir(i)[idx];
-                alpha[RHO] += n;
-                for a in 0..3 {
-                    alpha[J[a]] += C[i][a] as f64 * n;
-                }
+            alpha[RHO] = rho_minus.data[idx] - RHO0;
+            for a in 0..3 {
+                alpha[J[a]] = j.comp[a][idx];
             }
             let nv = node_values(&alpha, forcing.force_at(idx), forcing.mass_source_at(idx));
             rho.data[idx] = nv.rho;
@@ -157,21 +222,38 @@ impl FluidLattice {
     }
 
     /// The arriving density `ρ⁻ = ρ₀ + Σ_i δN_i` and momentum `j⁻ = Σ_i c_i δN_i` (interior
-    /// nodes; the dual rows of ρ and j are 1 and `c_i`).
+    /// nodes; the dual rows of ρ and j are 1 and `c_i`), in either layout, row by row in
+    /// parallel.
     pub fn arriving_moments_into(&self, rho: &mut ScalarField, j: &mut VectorField) {
-        for local in self.grid.interior() {
-            let idx = self.grid.interior_index(local[0], local[1], local[2]);
-            let (mut r, mut m) = (0.0, [0.0; 3]);
-            for i in 0..Q {
-                let n = self.pops.dir(i)[idx];
-                r += n;
+        let nx = self.grid.n()[0];
+        let mut arrays: Vec<&mut [f64]> = vec![&mut rho.data];
+        arrays.extend(j.comp.iter_mut().map(|c| c.as_mut_slice()));
+        let rows = split_rows(arrays, &self.grid);
+        let halo = self.grid.halo();
+        let work = |buf: &mut Vec<f64>, mut row: RowSlices| {
+            self.gather_arriving_row(row.yz[0], row.yz[1], buf);
+            for x in 0..nx {
+                let (mut r, mut m) = (0.0, [0.0; 3]);
+                for i in 0..Q {
+                    let n = buf[i * nx + x];
+                    r += n;
+                    for a in 0..3 {
+                        m[a] += C[i][a] as f64 * n;
+                    }
+                }
+                row.slices[0][halo + x] = RHO0 + r;
                 for a in 0..3 {
-                    m[a] += C[i][a] as f64 * n;
+                    row.slices[1 + a][halo + x] = m[a];
                 }
             }
-            rho.data[idx] = RHO0 + r;
-            for a in 0..3 {
-                j.comp[a][idx] = m[a];
+        };
+        if self.grid.len() >= PARALLEL_MIN_NODES {
+            rows.into_par_iter()
+                .for_each_init(|| vec![0.0; Q * nx], work);
+        } else {
+            let mut buf = vec![0.0; Q * nx];
+            for row in rows {
+                work(&mut buf, row);
             }
         }
     }
