@@ -2,7 +2,29 @@
 //! `ω = ∇ × u`, the advective acceleration `(u·∇)u` and `∇φ`, all by second-order central
 //! differences over the periodic images in the halo (fill it first).
 
+use crate::fluid::fields::{split_rows, RowSlices};
+use crate::fluid::parallel::PARALLEL_MIN_NODES;
 use crate::fluid::{Grid, ScalarField, VectorField};
+use rayon::prelude::*;
+
+/// Runs `f(row, index of its x = 0)` for every interior row, with `arrays` (grid layout)
+/// split by rows, on the thread pool for grids large enough. Every row writes only its own.
+pub fn for_rows_mut(
+    grid: &Grid,
+    arrays: Vec<&mut [f64]>,
+    f: impl Fn(&mut RowSlices, usize) + Sync + Send,
+) {
+    let rows = split_rows(arrays, grid);
+    let work = |mut row: RowSlices| {
+        let first = grid.interior_index(0, row.yz[0], row.yz[1]);
+        f(&mut row, first)
+    };
+    if grid.len() >= PARALLEL_MIN_NODES {
+        rows.into_par_iter().for_each(work);
+    } else {
+        rows.into_iter().for_each(work);
+    }
+}
 
 /// `∂_b q` at allocated index `idx` by central differences (`offsets[b]` = index step along b).
 #[inline]
@@ -14,28 +36,67 @@ fn steps(grid: &Grid) -> [usize; 3] {
     [1, grid.alloc()[0], grid.plane_len()]
 }
 
+/// Like [`for_rows_mut`], returning the sum of `f`'s per-row results, combined in row order
+/// (so the same for any number of threads).
+pub fn sum_rows_mut<const K: usize>(
+    grid: &Grid,
+    arrays: Vec<&mut [f64]>,
+    f: impl Fn(&mut RowSlices, usize) -> [f64; K] + Sync + Send,
+) -> [f64; K] {
+    let rows = split_rows(arrays, grid);
+    let work = |mut row: RowSlices| {
+        let first = grid.interior_index(0, row.yz[0], row.yz[1]);
+        f(&mut row, first)
+    };
+    let parts: Vec<[f64; K]> = if grid.len() >= PARALLEL_MIN_NODES {
+        rows.into_par_iter().map(work).collect()
+    } else {
+        rows.into_iter().map(work).collect()
+    };
+    let mut total = [0.0; K];
+    for p in parts {
+        for k in 0..K {
+            total[k] += p[k];
+        }
+    }
+    total
+}
+
+/// Writes `value(i)` (a vector) at every interior node `i` of `out`, rows in
+/// parallel.
+fn fill_vector(grid: &Grid, out: &mut VectorField, value: impl Fn(usize) -> [f64; 3] + Sync) {
+    let nx = grid.n()[0];
+    let h = grid.halo();
+    for_rows_mut(
+        grid,
+        out.comp.iter_mut().map(|c| c.as_mut_slice()).collect(),
+        |row, first| {
+            for x in 0..nx {
+                let v = value(first + x);
+                for a in 0..3 {
+                    row.slices[a][h + x] = v[a];
+                }
+            }
+        },
+    );
+}
+
 /// `ω = ∇ × u` at every interior node.
 pub fn vorticity(grid: &Grid, u: &VectorField, out: &mut VectorField) {
     let s = steps(grid);
-    for [x, y, z] in grid.interior() {
-        let i = grid.interior_index(x, y, z);
+    fill_vector(grid, out, |i| {
         let d = |a: usize, b: usize| central(&u.comp[a], i, s[b]); // ∂_b u_a
-        out.comp[0][i] = d(2, 1) - d(1, 2);
-        out.comp[1][i] = d(0, 2) - d(2, 0);
-        out.comp[2][i] = d(1, 0) - d(0, 1);
-    }
+        [d(2, 1) - d(1, 2), d(0, 2) - d(2, 0), d(1, 0) - d(0, 1)]
+    });
 }
 
 /// `(u·∇)u` at every interior node.
 pub fn advective_acceleration(grid: &Grid, u: &VectorField, out: &mut VectorField) {
     let s = steps(grid);
-    for [x, y, z] in grid.interior() {
-        let i = grid.interior_index(x, y, z);
+    fill_vector(grid, out, |i| {
         let v = u.at(i);
-        for a in 0..3 {
-            out.comp[a][i] = (0..3).map(|b| v[b] * central(&u.comp[a], i, s[b])).sum();
-        }
-    }
+        std::array::from_fn(|a| (0..3).map(|b| v[b] * central(&u.comp[a], i, s[b])).sum())
+    });
 }
 
 /// `∇q` at allocated index `idx` of an interior node.

@@ -28,7 +28,13 @@ pub fn stencil(grid: &Grid, x: [f64; 3]) -> Stencil {
     let mut frac = [0.0; 3];
     for a in 0..3 {
         let local = x[a] - origin[a] as f64;
-        let i0 = local.floor();
+        // truncation is the floor for the non-negative local coordinates of a wrapped
+        // position (a halo-adjacent position of a subdomain may be as low as −1)
+        let i0 = if local >= 0.0 {
+            (local as i64) as f64
+        } else {
+            local.floor()
+        };
         base[a] = i0 as isize;
         frac[a] = local - i0;
     }

@@ -2,6 +2,7 @@
 //! grid operators the closures need, the volume fraction and mass source, the self-interaction
 //! correction, and the coupled time step.
 
+pub mod fast_particles;
 pub mod grid_ops;
 pub mod mapping;
 pub mod self_interaction;

@@ -17,7 +17,8 @@
 //! 6. the uniform compensating force (Sec. III, [`Compensation`]; by default recomputed so that
 //!    the total momentum is conserved exactly) and one fluid step with `f`, `F_c` and `f^φ`.
 
-use super::grid_ops::{advective_acceleration, vorticity};
+use super::fast_particles::{FastParticles, ParticleInputs};
+use super::grid_ops::{advective_acceleration, for_rows_mut, sum_rows_mut, vorticity};
 use super::mapping::{fill_halo, fold_halo, stencil};
 use super::self_interaction::SelfInteraction;
 use super::volume_fraction::{deposit_volume_fraction, mass_source, MassSourceInputs};
@@ -162,6 +163,7 @@ pub struct CoupledSystem {
     /// Bookkeeping of the last step.
     pub budget: StepBudget,
     work: Work,
+    fast: FastParticles,
 }
 
 impl CoupledSystem {
@@ -204,6 +206,7 @@ impl CoupledSystem {
             self_interaction: None,
             budget: StepBudget::default(),
             work,
+            fast: FastParticles::default(),
         }
     }
 
@@ -239,20 +242,41 @@ impl CoupledSystem {
     /// not be stepped again; restart from a saved state instead.
     pub fn step(&mut self, kernel: &dyn FluidKernel) -> Result<(), CouplingError> {
         let dt = 1.0;
+        let fast = kernel.fast_coupling();
+        let time = self.fluid.time();
+        if fast {
+            self.fast
+                .maybe_sort(&self.work.grid, &mut self.particles, time);
+        }
         let w = &mut self.work;
         let grid = &w.grid;
+        let nx = grid.n()[0];
+        let h = grid.halo();
 
         // 1. u* with the lagged half force, from the arriving moments ρ⁻, j⁻.
         self.fluid
             .arriving_moments_into(&mut w.rho_minus, &mut w.j_minus);
-        for [x, y, z] in grid.interior() {
-            let i = grid.interior_index(x, y, z);
-            let rho = w.rho_minus.data[i];
-            w.rho_star.data[i] = rho + 0.5 * w.mass_source.data[i];
-            for a in 0..3 {
-                w.u_star.comp[a][i] =
-                    (w.j_minus.comp[a][i] + 0.5 * (w.force.comp[a][i] + w.uniform[a])) / rho;
-            }
+        {
+            let (rho_minus, j_minus, force, source, uniform) = (
+                &w.rho_minus,
+                &w.j_minus,
+                &w.force,
+                &w.mass_source,
+                w.uniform,
+            );
+            let mut arrays: Vec<&mut [f64]> = vec![&mut w.rho_star.data];
+            arrays.extend(w.u_star.comp.iter_mut().map(|c| c.as_mut_slice()));
+            for_rows_mut(grid, arrays, |row, first| {
+                for x in 0..nx {
+                    let i = first + x;
+                    let rho = rho_minus.data[i];
+                    row.slices[0][h + x] = rho + 0.5 * source.data[i];
+                    for a in 0..3 {
+                        row.slices[1 + a][h + x] =
+                            (j_minus.comp[a][i] + 0.5 * (force.comp[a][i] + uniform[a])) / rho;
+                    }
+                }
+            });
         }
         for a in 0..3 {
             fill_halo(&mut w.u_star.comp[a], &w.pairs);
@@ -267,24 +291,27 @@ impl CoupledSystem {
                 }
             }
             mode => {
-                if mode == FluidAcceleration::Material {
+                let material = mode == FluidAcceleration::Material;
+                if material {
                     advective_acceleration(grid, &w.u_star, &mut w.scratch);
                 }
-                for [x, y, z] in grid.interior() {
-                    let i = grid.interior_index(x, y, z);
-                    for a in 0..3 {
-                        let local = w
-                            .u_prev
-                            .as_ref()
-                            .map_or(0.0, |p| (w.u_star.comp[a][i] - p.comp[a][i]) / dt);
-                        let advective = if mode == FluidAcceleration::Material {
-                            w.scratch.comp[a][i]
-                        } else {
-                            0.0
-                        };
-                        w.accel.comp[a][i] = local + advective;
-                    }
-                }
+                let (u_star, u_prev, adv) = (&w.u_star, &w.u_prev, &w.scratch);
+                for_rows_mut(
+                    grid,
+                    w.accel.comp.iter_mut().map(|c| c.as_mut_slice()).collect(),
+                    |row, first| {
+                        for x in 0..nx {
+                            let i = first + x;
+                            for a in 0..3 {
+                                let local = u_prev
+                                    .as_ref()
+                                    .map_or(0.0, |p| (u_star.comp[a][i] - p.comp[a][i]) / dt);
+                                let advective = if material { adv.comp[a][i] } else { 0.0 };
+                                row.slices[a][h + x] = local + advective;
+                            }
+                        }
+                    },
+                );
             }
         }
         for a in 0..3 {
@@ -307,40 +334,75 @@ impl CoupledSystem {
             c.fill(0.0);
         }
         let mut budget = StepBudget::default();
-        for p in 0..self.particles.len() {
-            let x = self.particles.position(p);
-            let st = stencil(grid, x);
-            let mut sample = FluidSample {
-                u: st.interpolate_vector(&w.u_star),
-                omega: st.interpolate_vector(&w.vorticity),
-                accel: st.interpolate_vector(&w.accel),
-                phi: st.interpolate_scalar(&w.phi_p),
+        if fast {
+            let inputs = ParticleInputs {
+                grid,
+                pairs: &w.pairs,
+                u_star: &w.u_star,
+                vorticity: &w.vorticity,
+                accel: &w.accel,
+                phi: &w.phi_p,
+                model: &self.model,
+                integrator: self.options.integrator,
+                correction,
+                volume_fraction_terms: vf,
             };
-            if let Some(si) = correction {
-                // the fluid received the force divided by φ_l (with the volume-fraction terms)
-                let liquid = if vf { 1.0 - sample.phi } else { 1.0 };
-                let own = [0, 1, 2].map(|a| self.particles.fluid_force[a][p] / liquid);
-                si.correct(&st, x, own, volume, &mut sample);
-            }
-            let v0 = self.particles.velocity(p);
-            let step = self.model.advance(self.options.integrator, v0, &sample, dt);
-            if !step.v.iter().all(|v| v.is_finite()) {
+            let sums = self.fast.advance(&inputs, &mut self.particles, dt);
+            if let Some(p) = sums.non_finite {
                 return Err(CouplingError::NonFinite {
                     particle: p,
-                    step: self.fluid.time(),
+                    step: time,
                 });
             }
-            let fg = self.model.gravity_force(&sample);
-            let to_fluid = step.impulse.map(|i| -i / dt);
+            budget.gravity = sums.gravity;
+            budget.interphase = sums.interphase;
             if two_way {
-                st.spread_vector(&mut w.force, to_fluid);
+                let ff = &self.particles.fluid_force;
+                let [fx, fy, fz] = &mut w.force.comp;
+                self.fast.distribute(
+                    grid,
+                    &self.particles,
+                    |p| [ff[0][p], ff[1][p], ff[2][p]],
+                    [fx, fy, fz],
+                );
             }
-            for a in 0..3 {
-                self.particles.fluid_force[a][p] = to_fluid[a];
-                self.particles.v[a][p] = step.v[a];
-                self.particles.x[a][p] = wrap(x[a] + step.dx[a], box_length[a]);
-                budget.gravity[a] += fg[a];
-                budget.interphase[a] -= to_fluid[a];
+            self.fast.move_particles(&mut self.particles, box_length);
+        } else {
+            for p in 0..self.particles.len() {
+                let x = self.particles.position(p);
+                let st = stencil(grid, x);
+                let mut sample = FluidSample {
+                    u: st.interpolate_vector(&w.u_star),
+                    omega: st.interpolate_vector(&w.vorticity),
+                    accel: st.interpolate_vector(&w.accel),
+                    phi: st.interpolate_scalar(&w.phi_p),
+                };
+                if let Some(si) = correction {
+                    // the fluid received the force divided by φ_l (with the volume-fraction terms)
+                    let liquid = if vf { 1.0 - sample.phi } else { 1.0 };
+                    let own = [0, 1, 2].map(|a| self.particles.fluid_force[a][p] / liquid);
+                    si.correct(&st, x, own, volume, &mut sample);
+                }
+                let v0 = self.particles.velocity(p);
+                let step = self.model.advance(self.options.integrator, v0, &sample, dt);
+                if !step.v.iter().all(|v| v.is_finite()) {
+                    return Err(CouplingError::NonFinite {
+                        particle: p,
+                        step: time,
+                    });
+                }
+                let fg = self.model.gravity_force(&sample);
+                let to_fluid = step.impulse.map(|i| -i / dt);
+                if two_way {
+                    st.spread_vector(&mut w.force, to_fluid);
+                }
+                for a in 0..3 {
+                    self.particles.fluid_force[a][p] = to_fluid[a];
+                    self.particles.v[a][p] = step.v[a];
+                    self.particles.x[a][p] = wrap(x[a] + step.dx[a], box_length[a]);
+                    budget.gravity[a] += fg[a];
+                    budget.interphase[a] -= to_fluid[a];
+                }
             }
         }
         for a in 0..3 {
@@ -348,24 +410,53 @@ impl CoupledSystem {
         }
 
         // 4.–5. Volume fraction at the new positions, force density, mass source.
-        deposit_volume_fraction(grid, &w.pairs, &self.particles, volume, &mut w.phi_next);
-        for [x, y, z] in grid.interior() {
-            let i = grid.interior_index(x, y, z);
-            let phi_l = 1.0 - w.phi_p.data[i];
-            if phi_l.is_nan() || phi_l <= 0.0 {
-                return Err(CouplingError::VolumeFraction {
-                    node: grid.global_coordinates([x, y, z]),
-                    phi: w.phi_p.data[i],
-                });
-            }
-            for a in 0..3 {
-                let raw = w.force.comp[a][i];
-                budget.back_coupling_liquid_weighted[a] += raw;
-                let f = if vf { raw / phi_l } else { raw };
-                w.force.comp[a][i] = f;
-                budget.back_coupling[a] += f;
-            }
+        if fast {
+            w.phi_next.data.fill(0.0);
+            self.fast
+                .distribute(grid, &self.particles, |_| [volume], [&mut w.phi_next.data]);
+            fold_halo(&mut w.phi_next.data, &w.pairs);
+            fill_halo(&mut w.phi_next.data, &w.pairs);
+        } else {
+            deposit_volume_fraction(grid, &w.pairs, &self.particles, volume, &mut w.phi_next);
         }
+        // force density f = F/φ_l (φ_l = 1 without the volume-fraction terms), with its sums
+        let phi_p = &w.phi_p;
+        let sums = sum_rows_mut(
+            grid,
+            w.force.comp.iter_mut().map(|c| c.as_mut_slice()).collect(),
+            |row, first| {
+                let mut acc = [0.0f64; 7];
+                for x in 0..nx {
+                    let i = first + x;
+                    let phi_l = 1.0 - phi_p.data[i];
+                    if phi_l.is_nan() || phi_l <= 0.0 {
+                        acc[6] = 1.0; // flag: some node has no liquid
+                        continue;
+                    }
+                    for a in 0..3 {
+                        let raw = row.slices[a][h + x];
+                        acc[a] += raw;
+                        let f = if vf { raw / phi_l } else { raw };
+                        row.slices[a][h + x] = f;
+                        acc[3 + a] += f;
+                    }
+                }
+                acc
+            },
+        );
+        if sums[6] != 0.0 {
+            let (node, phi) = grid
+                .interior()
+                .map(|x| (x, w.phi_p.data[grid.interior_index(x[0], x[1], x[2])]))
+                .find(|(_, p)| (1.0 - p).partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater))
+                .expect("a node with phi_l <= 0 was seen");
+            return Err(CouplingError::VolumeFraction {
+                node: grid.global_coordinates(node),
+                phi,
+            });
+        }
+        budget.back_coupling_liquid_weighted = [sums[0], sums[1], sums[2]];
+        budget.back_coupling = [sums[3], sums[4], sums[5]];
         if vf {
             let inputs = MassSourceInputs {
                 phi_old: &w.phi_p,
@@ -439,7 +530,7 @@ impl CoupledSystem {
 
         // Keep u* for the next ∂_t u, and the new volume fraction.
         match &mut w.u_prev {
-            Some(prev) => prev.clone_from(&w.u_star),
+            Some(prev) => std::mem::swap(prev, &mut w.u_star),
             None => w.u_prev = Some(w.u_star.clone()),
         }
         std::mem::swap(&mut w.phi_p, &mut w.phi_next);

@@ -685,6 +685,10 @@ impl FluidKernel for FastKernel {
         "fast"
     }
 
+    fn fast_coupling(&self) -> bool {
+        true
+    }
+
     fn step(&self, lattice: &mut FluidLattice, forcing: &Forcing) {
         match lattice.layout() {
             Layout::Natural => {

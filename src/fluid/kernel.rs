@@ -17,6 +17,12 @@ pub trait FluidKernel: Send + Sync {
 
     /// Advances the fluid by one time step under the given per-node inputs.
     fn step(&self, lattice: &mut FluidLattice, forcing: &Forcing);
+
+    /// Whether a coupled step run with this kernel takes the fast particle path (sorted,
+    /// packed, multi-threaded) instead of the explicit reference loop.
+    fn fast_coupling(&self) -> bool {
+        false
+    }
 }
 
 /// Names of the kernels this build provides.

@@ -211,16 +211,27 @@ impl SpherePhysics {
     /// Drag coefficient `K` with `F_D = K (u − V)` (Table I with [`DragDensity`]):
     /// `K = 3π ρ ν d f(Re) g(φ)`, ρ = ρ_l (default) or ρ_p (as printed).
     pub fn drag_factor(&self, slip_magnitude: f64, phi: f64, options: &ClosureOptions) -> f64 {
+        self.drag_factor_with(self.drag_prefactor(phi, options), slip_magnitude, options)
+    }
+
+    /// The part of the drag factor that does not depend on the slip, `3π ρ ν d g(φ)`.
+    pub fn drag_prefactor(&self, phi: f64, options: &ClosureOptions) -> f64 {
         let rho = match options.drag_density {
             DragDensity::Fluid => self.rho_l,
             DragDensity::ParticleAsPrinted => self.rho_p,
         };
-        3.0 * PI
-            * rho
-            * self.nu
-            * self.d
-            * drag_correction(self.reynolds(slip_magnitude), options.drag_law)
-            * hindrance(phi, options.hindrance)
+        3.0 * PI * rho * self.nu * self.d * hindrance(phi, options.hindrance)
+    }
+
+    /// `K = prefactor · f(Re)` for a given slip (see [`Self::drag_prefactor`]).
+    #[inline]
+    pub fn drag_factor_with(
+        &self,
+        prefactor: f64,
+        slip_magnitude: f64,
+        options: &ClosureOptions,
+    ) -> f64 {
+        prefactor * drag_correction(self.reynolds(slip_magnitude), options.drag_law)
     }
 
     /// Drag force `F_D = K (u − V)` (Table I).

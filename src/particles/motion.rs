@@ -157,12 +157,14 @@ impl ParticleModel {
         dt: f64,
     ) -> ([f64; 3], [f64; 3]) {
         let m = self.effective_mass();
+        // the slip-independent part of the drag factor (with the hindrance) once per step
+        let pre = self.sphere.drag_prefactor(sample.phi, &self.options);
         let slip0 = norm(sub(sample.u, v0));
-        let k0 = self.sphere.drag_factor(slip0, sample.phi, &self.options);
-        let (v_one, dx_one) = self.relax(v0, fixed, sample, dt);
+        let k0 = self.sphere.drag_factor_with(pre, slip0, &self.options);
+        let (v_one, dx_one) = self.relax(pre, v0, fixed, sample, dt);
         let k1 = self
             .sphere
-            .drag_factor(norm(sub(sample.u, v_one)), sample.phi, &self.options);
+            .drag_factor_with(pre, norm(sub(sample.u, v_one)), &self.options);
         if k0 == k1 {
             return (v_one, dx_one);
         }
@@ -170,7 +172,7 @@ impl ParticleModel {
         let h = dt / substeps as f64;
         let (mut v, mut dx) = (v0, [0.0; 3]);
         for _ in 0..substeps {
-            let (v1, d) = self.relax(v, fixed, sample, h);
+            let (v1, d) = self.relax(pre, v, fixed, sample, h);
             v = v1;
             for k in 0..3 {
                 dx[k] += d[k];
@@ -179,9 +181,11 @@ impl ParticleModel {
         (v, dx)
     }
 
-    /// One exact relaxation over `h` with the drag factor iterated at the mean slip.
+    /// One exact relaxation over `h` with the drag factor iterated at the mean slip (at most
+    /// four times; it stops when the factor repeats, at once for Stokes drag).
     fn relax(
         &self,
+        pre: f64,
         v0: [f64; 3],
         fixed: [f64; 3],
         sample: &FluidSample,
@@ -194,8 +198,13 @@ impl ParticleModel {
         let m = self.effective_mass();
         let mut slip_ref = norm(sub(sample.u, v0));
         let mut result = (v0, [0.0; 3]);
+        let mut previous = f64::NAN;
         for _ in 0..4 {
-            let kd = self.sphere.drag_factor(slip_ref, sample.phi, &self.options);
+            let kd = self.sphere.drag_factor_with(pre, slip_ref, &self.options);
+            if kd == previous {
+                break;
+            }
+            previous = kd;
             let tau = m / kd;
             let decay = (-h / tau).exp();
             // (1 − e^{−x})/x, accurate for small x too

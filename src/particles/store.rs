@@ -17,6 +17,9 @@ pub struct Particles {
     /// Force each particle gave the fluid in the last step (the negative of its interphase
     /// force), kept for the self-interaction correction.
     pub fluid_force: [Vec<f64>; 3],
+    /// Identity of each particle (its index at creation); the storage order may change when the
+    /// fast path sorts the particles by cell.
+    pub id: Vec<u32>,
 }
 
 impl Particles {
@@ -33,7 +36,19 @@ impl Particles {
             x,
             v: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
             fluid_force: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+            id: (0..n as u32).collect(),
         }
+    }
+
+    /// Reorders the particles: position `k` receives the particle now at `order[k]`.
+    pub fn permute(&mut self, order: &[u32]) {
+        let gather = |v: &Vec<f64>| order.iter().map(|&i| v[i as usize]).collect::<Vec<f64>>();
+        for a in 0..3 {
+            self.x[a] = gather(&self.x[a]);
+            self.v[a] = gather(&self.v[a]);
+            self.fluid_force[a] = gather(&self.fluid_force[a]);
+        }
+        self.id = order.iter().map(|&i| self.id[i as usize]).collect();
     }
 
     /// Number of particles.

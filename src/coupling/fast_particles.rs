@@ -1,0 +1,321 @@
+//! The fast particle path of the coupled step: the same operations as the reference loop of
+//! `system.rs`, arranged for the cache and the thread pool.
+//!
+//! * Every `SORT_INTERVAL` steps the particles are reordered by cell (a stable sort of the
+//!   cell index), so that consecutive particles sample neighbouring nodes.
+//! * What the closures need from the fluid is packed per node, `[u*, ω, D_t u, φ_p]`, so one
+//!   stencil walk reads one or two cache lines per corner instead of ten arrays.
+//! * Particles are advanced in fixed chunks on the thread pool; per-chunk sums are combined in
+//!   chunk order.
+//! * Distribution to the grid runs by slabs of `SLAB` cell planes: slab `k` writes only planes
+//!   `kS ..= kS + S`, so the even slabs run in parallel, then the odd ones. Each step a
+//!   counting sort assigns the particles to the slab of their current cell; within a slab they
+//!   are taken in storage order.
+//!
+//! Chunks, slabs and orders are fixed independently of the number of threads, so results are
+//! bit-identical for any thread count. They differ from the reference loop at round-off level
+//! (the order of the sums that distribute the particles' forces differs).
+
+use super::mapping::{stencil, Stencil};
+use super::self_interaction::SelfInteraction;
+use crate::fluid::{Grid, ScalarField, VectorField};
+use crate::particles::motion::FluidSample;
+use crate::particles::store::wrap;
+use crate::particles::{Integrator, ParticleModel, Particles};
+use rayon::prelude::*;
+
+/// Steps between two sorts of the particles by cell.
+pub const SORT_INTERVAL: u64 = 64;
+/// Particles per work chunk.
+const CHUNK: usize = 2048;
+/// Cell planes per distribution slab.
+const SLAB: usize = 2;
+/// Values packed per node: u*, ω, D_t u (3 each) and φ_p.
+pub const PACKED: usize = 10;
+
+/// Work buffers of the fast path.
+#[derive(Clone, Debug, Default)]
+pub struct FastParticles {
+    packed: Vec<[f64; PACKED]>,
+    dx: Vec<[f64; 3]>,
+    slab_order: Vec<u32>,
+    slab_start: Vec<usize>,
+}
+
+/// Per-chunk sums of the particle phase.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ParticleSums {
+    /// `Σ F_G`.
+    pub gravity: [f64; 3],
+    /// `Σ I/Δt` received by the particles.
+    pub interphase: [f64; 3],
+    /// The first particle with a non-finite velocity, if any.
+    pub non_finite: Option<usize>,
+}
+
+/// What the particle phase reads from the coupled system.
+pub struct ParticleInputs<'a> {
+    /// The grid.
+    pub grid: &'a Grid,
+    /// Periodic halo pairs.
+    pub pairs: &'a [(usize, usize)],
+    /// u* (halo filled).
+    pub u_star: &'a VectorField,
+    /// ω (halo filled).
+    pub vorticity: &'a VectorField,
+    /// D_t u (halo filled).
+    pub accel: &'a VectorField,
+    /// φ_p at the current positions (halo filled).
+    pub phi: &'a ScalarField,
+    /// Particle physics.
+    pub model: &'a ParticleModel,
+    /// Integrator.
+    pub integrator: Integrator,
+    /// Self-interaction correction, if applied.
+    pub correction: Option<&'a SelfInteraction>,
+    /// Whether the back-coupling is divided by φ_l (for the correction's own force).
+    pub volume_fraction_terms: bool,
+}
+
+impl FastParticles {
+    /// Sorts the particles by cell if `time` is a multiple of [`SORT_INTERVAL`].
+    pub fn maybe_sort(&mut self, grid: &Grid, particles: &mut Particles, time: u64) {
+        if time % SORT_INTERVAL != 0 || particles.is_empty() {
+            return;
+        }
+        let n = grid.n();
+        let key = |p: usize| {
+            let c: [usize; 3] =
+                std::array::from_fn(|a| (particles.x[a][p].floor() as usize).min(n[a] - 1));
+            (c[2] * n[1] + c[1]) * n[0] + c[0]
+        };
+        let mut order: Vec<u32> = (0..particles.len() as u32).collect();
+        order.sort_by_key(|&p| key(p as usize));
+        if order.iter().enumerate().any(|(k, &p)| k as u32 != p) {
+            particles.permute(&order);
+        }
+    }
+
+    /// Packs `[u*, ω, D_t u, φ_p]` per allocated node (the halos are copies already).
+    fn pack(&mut self, inp: &ParticleInputs) {
+        let len = inp.grid.len();
+        self.packed.resize(len, [0.0; PACKED]);
+        let (u, w, a, phi) = (inp.u_star, inp.vorticity, inp.accel, inp.phi);
+        self.packed
+            .par_chunks_mut(4096)
+            .enumerate()
+            .for_each(|(c, chunk)| {
+                for (k, out) in chunk.iter_mut().enumerate() {
+                    let i = c * 4096 + k;
+                    *out = [
+                        u.comp[0][i],
+                        u.comp[1][i],
+                        u.comp[2][i],
+                        w.comp[0][i],
+                        w.comp[1][i],
+                        w.comp[2][i],
+                        a.comp[0][i],
+                        a.comp[1][i],
+                        a.comp[2][i],
+                        phi.data[i],
+                    ];
+                }
+            });
+    }
+
+    /// Samples, advances and stores every particle's new velocity, its displacement (kept here
+    /// until the positions are updated) and the force it gives the fluid; positions are not yet
+    /// moved. Returns the sums of the step.
+    pub fn advance(
+        &mut self,
+        inp: &ParticleInputs,
+        particles: &mut Particles,
+        dt: f64,
+    ) -> ParticleSums {
+        self.pack(inp);
+        let n = particles.len();
+        self.dx.resize(n, [0.0; 3]);
+        let packed = &self.packed;
+        let grid = inp.grid;
+        let volume = inp.model.sphere.volume();
+        let x = &particles.x;
+        let [v0, v1, v2] = &mut particles.v;
+        let [f0, f1, f2] = &mut particles.fluid_force;
+        let work: Vec<_> = self
+            .dx
+            .chunks_mut(CHUNK)
+            .zip(
+                v0.chunks_mut(CHUNK)
+                    .zip(v1.chunks_mut(CHUNK))
+                    .zip(v2.chunks_mut(CHUNK)),
+            )
+            .zip(
+                f0.chunks_mut(CHUNK)
+                    .zip(f1.chunks_mut(CHUNK))
+                    .zip(f2.chunks_mut(CHUNK)),
+            )
+            .enumerate()
+            .collect();
+        let sums: Vec<ParticleSums> = work
+            .into_par_iter()
+            .map(|(c, ((dx, ((v0, v1), v2)), ((f0, f1), f2)))| {
+                let mut sums = ParticleSums::default();
+                for k in 0..dx.len() {
+                    let p = c * CHUNK + k;
+                    let pos = [x[0][p], x[1][p], x[2][p]];
+                    let st = stencil(grid, pos);
+                    let mut acc = [0.0; PACKED];
+                    for corner in 0..8 {
+                        let node = &packed[st.idx[corner]];
+                        let w = st.w[corner];
+                        for q in 0..PACKED {
+                            acc[q] += w * node[q];
+                        }
+                    }
+                    let mut sample = FluidSample {
+                        u: [acc[0], acc[1], acc[2]],
+                        omega: [acc[3], acc[4], acc[5]],
+                        accel: [acc[6], acc[7], acc[8]],
+                        phi: acc[9],
+                    };
+                    if let Some(si) = inp.correction {
+                        let liquid = if inp.volume_fraction_terms {
+                            1.0 - sample.phi
+                        } else {
+                            1.0
+                        };
+                        let own = [f0[k] / liquid, f1[k] / liquid, f2[k] / liquid];
+                        si.correct(&st, pos, own, volume, &mut sample);
+                    }
+                    let step =
+                        inp.model
+                            .advance(inp.integrator, [v0[k], v1[k], v2[k]], &sample, dt);
+                    if sums.non_finite.is_none() && !step.v.iter().all(|v| v.is_finite()) {
+                        sums.non_finite = Some(p);
+                    }
+                    let fg = inp.model.gravity_force(&sample);
+                    let to_fluid = step.impulse.map(|i| -i / dt);
+                    v0[k] = step.v[0];
+                    v1[k] = step.v[1];
+                    v2[k] = step.v[2];
+                    f0[k] = to_fluid[0];
+                    f1[k] = to_fluid[1];
+                    f2[k] = to_fluid[2];
+                    dx[k] = step.dx;
+                    for a in 0..3 {
+                        sums.gravity[a] += fg[a];
+                        sums.interphase[a] -= to_fluid[a];
+                    }
+                }
+                sums
+            })
+            .collect();
+        let mut total = ParticleSums::default();
+        for s in sums {
+            for a in 0..3 {
+                total.gravity[a] += s.gravity[a];
+                total.interphase[a] += s.interphase[a];
+            }
+            if total.non_finite.is_none() {
+                total.non_finite = s.non_finite;
+            }
+        }
+        total
+    }
+
+    /// Moves the particles by the displacements of [`Self::advance`].
+    pub fn move_particles(&self, particles: &mut Particles, box_length: [f64; 3]) {
+        let dx = &self.dx;
+        for (a, xa) in particles.x.iter_mut().enumerate() {
+            xa.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
+                for (k, v) in chunk.iter_mut().enumerate() {
+                    *v = wrap(*v + dx[c * CHUNK + k][a], box_length[a]);
+                }
+            });
+        }
+    }
+
+    /// Assigns the particles to the slabs of their current cells (counting sort, storage order
+    /// kept within a slab).
+    fn bucket(&mut self, grid: &Grid, particles: &Particles) {
+        let nz = grid.n()[2];
+        let slabs = nz.div_ceil(SLAB);
+        let origin = grid.origin()[2] as f64;
+        let slab_of =
+            |p: usize| (((particles.x[2][p] - origin).floor() as usize).min(nz - 1)) / SLAB;
+        let mut count = vec![0usize; slabs + 1];
+        for p in 0..particles.len() {
+            count[slab_of(p) + 1] += 1;
+        }
+        for k in 0..slabs {
+            count[k + 1] += count[k];
+        }
+        self.slab_start = count.clone();
+        self.slab_order.resize(particles.len(), 0);
+        let mut next = count;
+        for p in 0..particles.len() {
+            let k = slab_of(p);
+            self.slab_order[next[k]] = p as u32;
+            next[k] += 1;
+        }
+    }
+
+    /// Adds `value(p)` (K components) with the weights of Eq. (18) at each particle's current
+    /// position to the K fields `targets` (one array each, in the grid's layout; the halo is
+    /// folded by the caller). Even slabs run in parallel, then odd slabs.
+    pub fn distribute<const K: usize>(
+        &mut self,
+        grid: &Grid,
+        particles: &Particles,
+        value: impl Fn(usize) -> [f64; K] + Sync,
+        targets: [&mut [f64]; K],
+    ) {
+        self.bucket(grid, particles);
+        let plane = grid.plane_len();
+        let halo = grid.halo();
+        let slabs = self.slab_start.len() - 1;
+        let order = &self.slab_order;
+        let starts = &self.slab_start;
+        let mut targets = targets;
+        for parity in 0..2 {
+            // the disjoint plane ranges [kS, kS + S] (allocated planes + halo) of this parity
+            let mut pieces: Vec<(usize, usize, Vec<&mut [f64]>)> = Vec::new();
+            let ranges: Vec<(usize, usize, usize)> = (parity..slabs)
+                .step_by(2)
+                .map(|k| {
+                    let lo = (k * SLAB + halo) * plane;
+                    let hi = ((k * SLAB + SLAB + 1 + halo).min(grid.alloc()[2])) * plane;
+                    (k, lo, hi)
+                })
+                .collect();
+            let mut rest: Vec<&mut [f64]> = targets.iter_mut().map(|t| &mut **t).collect();
+            let mut consumed = 0;
+            for &(k, lo, hi) in &ranges {
+                let mut mine = Vec::with_capacity(K);
+                let mut remaining = Vec::with_capacity(K);
+                for t in rest {
+                    let (_, tail) = t.split_at_mut(lo - consumed);
+                    let (piece, after) = tail.split_at_mut(hi - lo);
+                    mine.push(piece);
+                    remaining.push(after);
+                }
+                rest = remaining;
+                consumed = hi;
+                pieces.push((k, lo, mine));
+            }
+            pieces.into_par_iter().for_each(|(k, lo, mut fields)| {
+                for &p in &order[starts[k]..starts[k + 1]] {
+                    let p = p as usize;
+                    let st: Stencil = stencil(grid, particles.position(p));
+                    let v = value(p);
+                    for c in 0..8 {
+                        let idx = st.idx[c] - lo;
+                        for q in 0..K {
+                            fields[q][idx] += st.w[c] * v[q];
+                        }
+                    }
+                }
+            });
+        }
+    }
+}
