@@ -25,6 +25,9 @@ const FAMILIES: &[&str] = &[
     "particles/hasimoto",
     "particles/self_correction/",
     "particles/caflisch_luke",
+    "kernels/fluid",
+    "kernels/coupled/",
+    "determinism/threads",
 ];
 
 /// Runs the quick cases whose name starts with `prefix` and fails with the table if any row fails.
@@ -132,4 +135,19 @@ fn particle_self_correction() {
 #[test]
 fn particle_caflisch_luke() {
     assert_family_passes(FAMILIES[15]);
+}
+
+#[test]
+fn kernels_fluid() {
+    assert_family_passes(FAMILIES[16]);
+}
+
+#[test]
+fn kernels_coupled() {
+    assert_family_passes(FAMILIES[17]);
+}
+
+#[test]
+fn determinism_threads() {
+    assert_family_passes(FAMILIES[18]);
 }

@@ -3,6 +3,7 @@
 //! correction, and the coupled time step.
 
 pub mod fast_particles;
+pub mod fingerprint;
 pub mod grid_ops;
 pub mod mapping;
 pub mod self_interaction;

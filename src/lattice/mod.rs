@@ -6,4 +6,4 @@ pub mod moments;
 pub mod velocities;
 
 pub use moments::{Matrix18, NM};
-pub use velocities::{opposite, C, M, Q};
+pub use velocities::{opposite, C, M, M_SUM, Q};

@@ -4,6 +4,7 @@
 //! case proves and why its tolerance is what it is.
 
 pub mod fluid;
+pub mod kernels;
 pub mod measure;
 pub mod particles;
 pub mod report;
@@ -86,6 +87,7 @@ impl Case {
 pub fn all_cases() -> Vec<Case> {
     let mut cases = fluid::cases();
     cases.extend(particles::cases());
+    cases.extend(kernels::cases());
     cases
 }
 
@@ -123,7 +125,12 @@ pub fn run_cases(
             continue;
         }
         for row in (case.run)(kernel) {
-            let row = row.with_kernel(kernel.name());
+            // Rows that compare kernels carry their own label.
+            let row = if row.kernel.is_empty() {
+                row.with_kernel(kernel.name())
+            } else {
+                row
+            };
             assert!(
                 case.row_ids.contains(&row.id),
                 "case {} produced the undeclared row id {}",
