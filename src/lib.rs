@@ -11,6 +11,7 @@
 // Index loops mirror the tensor notation of the equations (c_ia, S_ab, ...); keep them.
 #![allow(clippy::needless_range_loop)]
 
+pub mod benchmark;
 pub mod cases;
 pub mod cli;
 pub mod coupling;

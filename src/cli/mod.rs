@@ -1,5 +1,6 @@
 //! The `sedlbm` command line.
 
+mod bench;
 mod case;
 mod run;
 mod verify;
@@ -27,6 +28,8 @@ enum Command {
     Case(case::CaseArgs),
     /// Run a case file and write its time series and summary.
     Run(run::RunArgs),
+    /// Measure the speed of the kernels and of the coupled step.
+    Bench(bench::BenchArgs),
 }
 
 /// Parses the command line and runs the command.
@@ -49,5 +52,6 @@ pub fn main() -> ExitCode {
         Command::Verify(args) => verify::run(args),
         Command::Case(args) => case::run(args),
         Command::Run(args) => run::run(args),
+        Command::Bench(args) => bench::run_command(args),
     }
 }

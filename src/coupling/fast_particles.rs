@@ -78,6 +78,15 @@ pub struct ParticleInputs<'a> {
 }
 
 impl FastParticles {
+    /// Bytes of heap memory held: `(per-node buffers, per-particle buffers)`.
+    pub fn heap_bytes(&self) -> (usize, usize) {
+        let grid = self.packed.capacity() * std::mem::size_of::<[f64; PACKED]>()
+            + self.slab_start.capacity() * std::mem::size_of::<usize>();
+        let particles = self.dx.capacity() * std::mem::size_of::<[f64; 3]>()
+            + self.slab_order.capacity() * std::mem::size_of::<u32>();
+        (grid, particles)
+    }
+
     /// Sorts the particles by cell if `time` is a multiple of [`SORT_INTERVAL`].
     pub fn maybe_sort(&mut self, grid: &Grid, particles: &mut Particles, time: u64) {
         if time % SORT_INTERVAL != 0 || particles.is_empty() {

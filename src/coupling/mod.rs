@@ -11,4 +11,6 @@ pub mod system;
 pub mod volume_fraction;
 
 pub use self_interaction::SelfInteraction;
-pub use system::{Compensation, CoupledSystem, CouplingError, CouplingOptions, StepBudget};
+pub use system::{
+    Compensation, CoupledSystem, CouplingError, CouplingOptions, PhaseTimes, StepBudget,
+};

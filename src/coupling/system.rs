@@ -29,6 +29,7 @@ use crate::particles::motion::FluidSample;
 use crate::particles::store::wrap;
 use crate::particles::{Integrator, ParticleModel, Particles};
 use serde::{Deserialize, Serialize};
+use std::time::Instant;
 use thiserror::Error;
 
 /// How the uniform compensating body force of Sec. III is set. It exists to "prevent an
@@ -147,6 +148,41 @@ struct Work {
     uniform: [f64; 3],
 }
 
+/// Wall-clock seconds spent in each phase of the coupled steps since the last reset (for
+/// `sedlbm bench` and progress reports; measuring costs a few clock reads per step).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct PhaseTimes {
+    /// Sorting the particles by cell (fast path, every 64 steps).
+    pub sort: f64,
+    /// Node velocity u*, vorticity and fluid acceleration on the grid, with halos.
+    pub grid: f64,
+    /// Sampling the fluid, the closures and the particle update.
+    pub particles: f64,
+    /// Spreading the particles' forces and volumes to the grid.
+    pub spreading: f64,
+    /// Force density, mass source and compensating force.
+    pub sources: f64,
+    /// The fluid kernel's step and its source totals.
+    pub fluid: f64,
+    /// Steps measured.
+    pub steps: u64,
+}
+
+impl PhaseTimes {
+    /// Total seconds.
+    pub fn total(&self) -> f64 {
+        self.sort + self.grid + self.particles + self.spreading + self.sources + self.fluid
+    }
+}
+
+/// Seconds since `clock`, which is reset to now.
+fn lap(clock: &mut Instant) -> f64 {
+    let now = Instant::now();
+    let dt = (now - *clock).as_secs_f64();
+    *clock = now;
+    dt
+}
+
 /// Fluid, particles and the coupling between them.
 #[derive(Clone, Debug)]
 pub struct CoupledSystem {
@@ -162,6 +198,8 @@ pub struct CoupledSystem {
     pub self_interaction: Option<SelfInteraction>,
     /// Bookkeeping of the last step.
     pub budget: StepBudget,
+    /// Time spent per phase (reset it to measure a window of steps).
+    pub phase_times: PhaseTimes,
     work: Work,
     fast: FastParticles,
 }
@@ -205,9 +243,50 @@ impl CoupledSystem {
             options,
             self_interaction: None,
             budget: StepBudget::default(),
+            phase_times: PhaseTimes::default(),
             work,
             fast: FastParticles::default(),
         }
+    }
+
+    /// Bytes of heap memory held: `(fluid and coupling fields, particles and their buffers)`.
+    pub fn heap_bytes(&self) -> (usize, usize) {
+        let w = &self.work;
+        let scalars = [
+            &w.rho_star,
+            &w.rho_minus,
+            &w.phi_p,
+            &w.phi_next,
+            &w.liquid_mean,
+            &w.mass_source,
+        ];
+        let vectors = [
+            Some(&w.j_minus),
+            Some(&w.u_star),
+            w.u_prev.as_ref(),
+            Some(&w.vorticity),
+            Some(&w.accel),
+            Some(&w.scratch),
+            Some(&w.force),
+        ];
+        let (fast_grid, fast_particles) = self.fast.heap_bytes();
+        let grid = self.fluid.heap_bytes()
+            + scalars.iter().map(|f| f.heap_bytes()).sum::<usize>()
+            + vectors
+                .iter()
+                .flatten()
+                .map(|f| f.heap_bytes())
+                .sum::<usize>()
+            + w.pairs.capacity() * std::mem::size_of::<(usize, usize)>()
+            + fast_grid;
+        let p = &self.particles;
+        let per_array = |v: &[Vec<f64>; 3]| v.iter().map(|c| c.capacity() * 8).sum::<usize>();
+        let particles = per_array(&p.x)
+            + per_array(&p.v)
+            + per_array(&p.fluid_force)
+            + p.id.capacity() * 4
+            + fast_particles;
+        (grid, particles)
     }
 
     /// The particle volume fraction field at the current positions (halo filled).
@@ -244,10 +323,13 @@ impl CoupledSystem {
         let dt = 1.0;
         let fast = kernel.fast_coupling();
         let time = self.fluid.time();
+        let mut clock = Instant::now();
+        let pt = &mut self.phase_times;
         if fast {
             self.fast
                 .maybe_sort(&self.work.grid, &mut self.particles, time);
         }
+        pt.sort += lap(&mut clock);
         let w = &mut self.work;
         let grid = &w.grid;
         let nx = grid.n()[0];
@@ -319,6 +401,8 @@ impl CoupledSystem {
             fill_halo(&mut w.accel.comp[a], &w.pairs);
         }
 
+        pt.grid += lap(&mut clock);
+
         // 3. Particles: sample, advance, distribute the interphase impulse.
         let two_way = self.options.two_way;
         let volume = self.model.sphere.volume();
@@ -356,6 +440,7 @@ impl CoupledSystem {
             }
             budget.gravity = sums.gravity;
             budget.interphase = sums.interphase;
+            pt.particles += lap(&mut clock);
             if two_way {
                 let ff = &self.particles.fluid_force;
                 let [fx, fy, fz] = &mut w.force.comp;
@@ -367,6 +452,7 @@ impl CoupledSystem {
                 );
             }
             self.fast.move_particles(&mut self.particles, box_length);
+            pt.particles += lap(&mut clock);
         } else {
             for p in 0..self.particles.len() {
                 let x = self.particles.position(p);
@@ -410,6 +496,10 @@ impl CoupledSystem {
         }
 
         // 4.–5. Volume fraction at the new positions, force density, mass source.
+        if !fast {
+            // the reference loop spreads as it goes
+            pt.particles += lap(&mut clock);
+        }
         if fast {
             w.phi_next.data.fill(0.0);
             self.fast
@@ -419,6 +509,7 @@ impl CoupledSystem {
         } else {
             deposit_volume_fraction(grid, &w.pairs, &self.particles, volume, &mut w.phi_next);
         }
+        pt.spreading += lap(&mut clock);
         // force density f = F/φ_l (φ_l = 1 without the volume-fraction terms), with its sums
         let phi_p = &w.phi_p;
         let sums = sum_rows_mut(
@@ -506,6 +597,8 @@ impl CoupledSystem {
         };
         budget.compensation = w.uniform.map(|c| c * nodes);
 
+        pt.sources += lap(&mut clock);
+
         // 6. The fluid step.
         let forcing = if two_way {
             Forcing {
@@ -534,6 +627,8 @@ impl CoupledSystem {
             None => w.u_prev = Some(w.u_star.clone()),
         }
         std::mem::swap(&mut w.phi_p, &mut w.phi_next);
+        pt.fluid += lap(&mut clock);
+        pt.steps += 1;
         self.budget = budget;
         Ok(())
     }

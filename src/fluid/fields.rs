@@ -11,6 +11,11 @@ pub struct ScalarField {
 }
 
 impl ScalarField {
+    /// Bytes of heap memory held.
+    pub fn heap_bytes(&self) -> usize {
+        self.data.capacity() * std::mem::size_of::<f64>()
+    }
+
     /// A field filled with `value`.
     pub fn filled(grid: &Grid, value: f64) -> Self {
         Self {
@@ -37,6 +42,11 @@ pub struct VectorField {
 }
 
 impl VectorField {
+    /// Bytes of heap memory held.
+    pub fn heap_bytes(&self) -> usize {
+        self.comp.iter().map(|c| c.capacity()).sum::<usize>() * std::mem::size_of::<f64>()
+    }
+
     /// A field filled with `value`.
     pub fn filled(grid: &Grid, value: [f64; 3]) -> Self {
         Self {
@@ -76,11 +86,31 @@ pub struct Populations {
 }
 
 impl Populations {
+    /// Bytes of heap memory held.
+    pub fn heap_bytes(&self) -> usize {
+        self.data.capacity() * std::mem::size_of::<f64>()
+    }
+
     /// Zero populations on `grid`.
     pub fn zeros(grid: &Grid) -> Self {
         Self {
             len: grid.len(),
             data: vec![0.0; Q * grid.len()],
+        }
+    }
+
+    /// No storage yet (see [`Populations::ensure_allocated`]).
+    pub fn unallocated(grid: &Grid) -> Self {
+        Self {
+            len: grid.len(),
+            data: Vec::new(),
+        }
+    }
+
+    /// Allocates the zero populations of an [`Populations::unallocated`] buffer.
+    pub fn ensure_allocated(&mut self) {
+        if self.data.is_empty() {
+            self.data = vec![0.0; Q * self.len];
         }
     }
 

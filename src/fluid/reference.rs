@@ -161,6 +161,7 @@ impl FluidKernel for ReferenceKernel {
         // the reference works on the natural layout (the fast kernel may leave it swapped)
         lattice.normalize_layout();
         let parts = lattice.parts_mut();
+        parts.scratch.ensure_allocated();
         let grid = parts.grid;
         let params = *parts.params;
         let arriving = &*parts.pops;

@@ -37,7 +37,8 @@ pub struct FluidLattice {
     halo_pairs: Vec<(usize, usize)>,
     /// Arriving (pre-collision) populations at the current time.
     pub(crate) pops: Populations,
-    /// Work buffer of the same layout (post-collision populations during a step).
+    /// Work buffer of the same layout (post-collision populations during a reference step;
+    /// allocated on the first one, the in-place fast kernel never needs it).
     pub(crate) scratch: Populations,
     /// Node density `ρ = ρ⁻ + f^φ/2` of the last collision (or of the initial state).
     pub rho: ScalarField,
@@ -62,7 +63,7 @@ impl FluidLattice {
         let halo_pairs = grid.periodic_halo_pairs();
         let mut lattice = Self {
             pops: Populations::zeros(&grid),
-            scratch: Populations::zeros(&grid),
+            scratch: Populations::unallocated(&grid),
             rho: ScalarField::filled(&grid, 1.0),
             u: VectorField::filled(&grid, [0.0; 3]),
             grid,
@@ -93,6 +94,15 @@ impl FluidLattice {
     /// Boundary treatment in y.
     pub fn y_boundary(&self) -> YBoundary {
         self.y_boundary
+    }
+
+    /// Bytes of heap memory held by the populations, the work buffer (if allocated) and the
+    /// node values.
+    pub fn heap_bytes(&self) -> usize {
+        self.pops.heap_bytes()
+            + self.scratch.heap_bytes()
+            + self.rho.heap_bytes()
+            + self.u.heap_bytes()
     }
 
     /// Number of completed time steps.

@@ -1,0 +1,428 @@
+//! `sedlbm bench`: the speed of the fluid kernels and of the coupled step, measured as medians
+//! of repeated samples, with the machine and build they ran on (issue #4, item 4).
+//!
+//! * Fluid: MLUPS (million node updates per second) of one whole periodic step of each kernel
+//!   on 32³, 64³ and 128³, with the node values ρ, u written (as the coupled step needs them)
+//!   and without (as a pure fluid step, and as the peer kernels run).
+//! * Coupled: time per step and particle-steps per second of the fast path for the paper's base
+//!   case (50³, φ = 0.01, L/d_p = 200, d_p/h = 0.25: 152 789 particles) and a quarter-size box
+//!   (32³, L/d_p = 128, 0.26 of the volume), with the time per phase; the reference path on the
+//!   base case for the ratio.
+//! * Flatness: the cost per node and per particle of the fast coupled step at fixed φ from
+//!   L/d_p = 52 to 400 (13³ to 100³ nodes, 2 300 to 1.2 million particles).
+//! * Memory per node and per particle (heap bytes actually held).
+//! * Optionally the peer: lbmpy's in-place D3Q19 kernel on 64³, alternated with the fast kernel
+//!   so that the ratio of medians comes from one run.
+
+pub mod machine;
+pub mod peer;
+pub mod timing;
+
+use crate::cases::setup::{build_system, initial_positions};
+use crate::cases::{derive, CaseInputs};
+use crate::coupling::{CoupledSystem, PhaseTimes};
+use crate::fluid::{
+    kernel_by_name, FluidKernel, FluidLattice, Forcing, Grid, SchemeParams, YBoundary,
+};
+use machine::Machine;
+use peer::{PeerComparison, PeerSetup};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use timing::{time_steps, Sampling, StepTime};
+
+/// What to measure.
+#[derive(Clone, Debug)]
+pub struct BenchOptions {
+    /// Worker threads in use (reported; the pool is set up by the caller).
+    pub threads: usize,
+    /// Fewer and shorter samples, smaller flatness range: the whole run in under two minutes.
+    pub quick: bool,
+    /// Run the peer comparison with this setup.
+    pub peer: Option<PeerSetup>,
+}
+
+/// Fluid figures of one kernel on one grid.
+#[derive(Clone, Debug, Serialize)]
+pub struct FluidFigures {
+    /// MLUPS of the step with the node values written (the coupled solver's configuration).
+    pub mlups: f64,
+    /// MLUPS without the node values (a pure fluid step).
+    pub mlups_no_node_values: f64,
+    /// The timing behind `mlups`.
+    pub step: StepTime,
+    /// The timing behind `mlups_no_node_values`.
+    pub step_no_node_values: StepTime,
+}
+
+/// Figures of the coupled step for one case.
+#[derive(Clone, Debug, Serialize)]
+pub struct CoupledFigures {
+    /// `L/d_p` of the case.
+    pub l_over_dp: f64,
+    /// Fluid nodes.
+    pub nodes: usize,
+    /// Particles.
+    pub particles: usize,
+    /// Kernel (the fast kernel takes the fast particle path).
+    pub kernel: String,
+    /// Median time per coupled step.
+    pub ms_per_step: f64,
+    /// Particles times steps per second.
+    pub particle_steps_per_s: f64,
+    /// Time per node and step, ns.
+    pub ns_per_node: f64,
+    /// Time per particle and step, ns.
+    pub ns_per_particle: f64,
+    /// Mean time per step of each phase over all timed steps, ms.
+    pub phases_ms: BTreeMap<&'static str, f64>,
+    /// The timing behind `ms_per_step`.
+    pub step: StepTime,
+}
+
+/// Memory actually held by the fast coupled system of the base case.
+#[derive(Clone, Debug, Serialize)]
+pub struct Memory {
+    /// Bytes per fluid node: populations (one buffer with the in-place fast kernel), node values,
+    /// coupling fields and the fast path's packed fields, halo included.
+    pub bytes_per_node: f64,
+    /// Bytes per particle: position, velocity, last fluid force, id and fast-path buffers.
+    pub bytes_per_particle: f64,
+    /// Extra bytes per node when the reference kernel runs (its second population buffer).
+    pub reference_kernel_extra_bytes_per_node: f64,
+}
+
+/// The flatness table.
+#[derive(Clone, Debug, Serialize)]
+pub struct Flatness {
+    /// One row per `L/d_p`.
+    pub rows: Vec<CoupledFigures>,
+    /// Largest over smallest time per node (equal to that per particle at fixed φ up to
+    /// the rounding of the particle count): 1 is perfectly flat.
+    pub max_over_min_per_node: f64,
+    /// The same for the time per particle.
+    pub max_over_min_per_particle: f64,
+}
+
+/// Everything `sedlbm bench` measured.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchReport {
+    /// Worker threads.
+    pub threads: usize,
+    /// Whether the quick settings were used.
+    pub quick: bool,
+    /// Machine and build.
+    pub machine: Machine,
+    /// `fluid[kernel][n]`.
+    pub fluid: BTreeMap<String, BTreeMap<String, FluidFigures>>,
+    /// Fast over reference MLUPS per grid (node values written, as both run in a coupled step).
+    pub fluid_speedup: BTreeMap<String, f64>,
+    /// `coupled["base" | "quarter" | "base_reference"]`.
+    pub coupled: BTreeMap<String, CoupledFigures>,
+    /// Memory per node and per particle.
+    pub memory: Memory,
+    /// Cost per node and particle against the box size.
+    pub flatness: Flatness,
+    /// The peer comparison, if run.
+    pub peer: Option<PeerComparison>,
+}
+
+/// Grids of the fluid benchmark.
+pub const FLUID_SIZES: [usize; 3] = [32, 64, 128];
+
+fn fluid_sampling(quick: bool) -> Sampling {
+    Sampling {
+        warmup_steps: 3,
+        step_multiple: 2, // the fast kernel alternates two kinds of step
+        min_sample_s: if quick { 0.15 } else { 0.5 },
+        samples: if quick { 3 } else { 7 },
+    }
+}
+
+/// Times one whole periodic fluid step of `kernel` on `n³`.
+pub fn fluid_step_time(
+    kernel: &dyn FluidKernel,
+    n: usize,
+    node_values: bool,
+    sampling: Sampling,
+) -> StepTime {
+    let mut lattice = FluidLattice::new(
+        Grid::periodic_box([n; 3]),
+        SchemeParams::paper(0.01),
+        YBoundary::Periodic,
+    )
+    .expect("valid viscosity");
+    lattice.write_node_values = node_values;
+    time_steps(sampling, || kernel.step(&mut lattice, &Forcing::none()))
+}
+
+/// MLUPS of `n³` nodes at `ms` per step.
+pub fn mlups(n: usize, ms: f64) -> f64 {
+    (n * n * n) as f64 / (ms * 1e-3) / 1e6
+}
+
+/// The coupled system of the paper's base case with `L/d_p` changed.
+pub fn base_case_system(l_over_dp: f64) -> CoupledSystem {
+    let inputs = CaseInputs {
+        l_over_dp,
+        ..CaseInputs::paper_base()
+    };
+    let case = derive(&inputs).expect("the base case is valid");
+    build_system(&inputs, &case, &initial_positions(&inputs, &case))
+}
+
+/// Times the coupled step of `system` with `kernel`.
+pub fn coupled_figures(
+    mut system: CoupledSystem,
+    l_over_dp: f64,
+    kernel: &dyn FluidKernel,
+    sampling: Sampling,
+) -> CoupledFigures {
+    let nodes = system.fluid.grid().interior_len();
+    let particles = system.particles.len();
+    let mut reset = true;
+    let step = time_steps(sampling, || {
+        if reset && system.phase_times.steps as usize == sampling.warmup_steps {
+            system.phase_times = PhaseTimes::default();
+            reset = false;
+        }
+        system.step(kernel).expect("the base case steps");
+    });
+    let ms = step.median_ms;
+    let pt = system.phase_times;
+    let per = |s: f64| s * 1e3 / pt.steps.max(1) as f64;
+    let phases_ms = BTreeMap::from([
+        ("sort", per(pt.sort)),
+        ("grid", per(pt.grid)),
+        ("particles", per(pt.particles)),
+        ("spreading", per(pt.spreading)),
+        ("sources", per(pt.sources)),
+        ("fluid", per(pt.fluid)),
+    ]);
+    CoupledFigures {
+        l_over_dp,
+        nodes,
+        particles,
+        kernel: kernel.name().to_string(),
+        ms_per_step: ms,
+        particle_steps_per_s: particles as f64 / (ms * 1e-3),
+        ns_per_node: ms * 1e6 / nodes as f64,
+        ns_per_particle: ms * 1e6 / particles.max(1) as f64,
+        phases_ms,
+        step,
+    }
+}
+
+fn ratio_spread(values: impl Iterator<Item = f64>) -> f64 {
+    let (lo, hi) = values.fold((f64::INFINITY, 0.0f64), |(lo, hi), v| {
+        (lo.min(v), hi.max(v))
+    });
+    hi / lo
+}
+
+/// Runs the benchmarks, reporting progress lines to `progress`.
+pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> BenchReport {
+    let quick = options.quick;
+    let fast = kernel_by_name("fast").expect("built-in");
+    let reference = kernel_by_name("reference").expect("built-in");
+
+    let mut fluid: BTreeMap<String, BTreeMap<String, FluidFigures>> = BTreeMap::new();
+    for kernel in [&fast, &reference] {
+        for n in FLUID_SIZES {
+            let sampling = fluid_sampling(quick);
+            let with = fluid_step_time(kernel.as_ref(), n, true, sampling);
+            let without = fluid_step_time(kernel.as_ref(), n, false, sampling);
+            let figures = FluidFigures {
+                mlups: mlups(n, with.median_ms),
+                mlups_no_node_values: mlups(n, without.median_ms),
+                step: with,
+                step_no_node_values: without,
+            };
+            progress(&format!(
+                "fluid {:>9} {n:>3}³: {:7.1} MLUPS ({:7.1} without node values)",
+                kernel.name(),
+                figures.mlups,
+                figures.mlups_no_node_values
+            ));
+            fluid
+                .entry(kernel.name().to_string())
+                .or_default()
+                .insert(n.to_string(), figures);
+        }
+    }
+    let fluid_speedup = FLUID_SIZES
+        .iter()
+        .map(|n| {
+            let k = n.to_string();
+            (
+                k.clone(),
+                fluid["fast"][&k].mlups / fluid["reference"][&k].mlups,
+            )
+        })
+        .collect();
+
+    let coupled_sampling = |multiple: usize, min_s: f64| Sampling {
+        warmup_steps: 2,
+        step_multiple: multiple,
+        min_sample_s: min_s,
+        samples: if quick { 3 } else { 5 },
+    };
+    let mut coupled = BTreeMap::new();
+    // whole sort intervals, so the amortised sort is included
+    let sort = crate::coupling::fast_particles::SORT_INTERVAL as usize;
+    let multiple = if quick { 16 } else { sort };
+    for (name, l_over_dp) in [("base", 200.0), ("quarter", 128.0)] {
+        let system = base_case_system(l_over_dp);
+        let f = coupled_figures(
+            system,
+            l_over_dp,
+            fast.as_ref(),
+            coupled_sampling(multiple, 0.5),
+        );
+        progress(&format!(
+            "coupled {name:>8} ({} nodes, {} particles), fast path: {:.2} ms/step, {:.3e} particle-steps/s",
+            f.nodes, f.particles, f.ms_per_step, f.particle_steps_per_s
+        ));
+        coupled.insert(name.to_string(), f);
+    }
+    {
+        let system = base_case_system(200.0);
+        let s = if quick {
+            Sampling {
+                warmup_steps: 1,
+                step_multiple: 1,
+                min_sample_s: 0.3,
+                samples: 1,
+            }
+        } else {
+            coupled_sampling(1, 1.0)
+        };
+        let f = coupled_figures(system, 200.0, reference.as_ref(), s);
+        progress(&format!(
+            "coupled     base, reference path: {:.2} ms/step",
+            f.ms_per_step
+        ));
+        coupled.insert("base_reference".to_string(), f);
+    }
+
+    let memory = {
+        let mut system = base_case_system(200.0);
+        system.step(fast.as_ref()).expect("steps");
+        let (grid_bytes, particle_bytes) = system.heap_bytes();
+        let nodes = system.fluid.grid().interior_len() as f64;
+        let alloc = system.fluid.grid().len() as f64;
+        Memory {
+            bytes_per_node: grid_bytes as f64 / nodes,
+            bytes_per_particle: particle_bytes as f64 / system.particles.len() as f64,
+            reference_kernel_extra_bytes_per_node: (crate::lattice::Q * 8) as f64 * alloc / nodes,
+        }
+    };
+    progress(&format!(
+        "memory: {:.0} B per node, {:.0} B per particle",
+        memory.bytes_per_node, memory.bytes_per_particle
+    ));
+
+    let mut rows = Vec::new();
+    let sizes: &[f64] = &[52.0, 100.0, 200.0, 400.0];
+    for &l_over_dp in sizes {
+        let system = base_case_system(l_over_dp);
+        let s = Sampling {
+            warmup_steps: 2,
+            step_multiple: if quick { 2 } else { 8 },
+            min_sample_s: if quick { 0.2 } else { 1.0 },
+            samples: 3,
+        };
+        let f = coupled_figures(system, l_over_dp, fast.as_ref(), s);
+        progress(&format!(
+            "flatness L/d_p = {l_over_dp:>3}: {:8.2} ms/step, {:6.1} ns/node, {:6.1} ns/particle",
+            f.ms_per_step, f.ns_per_node, f.ns_per_particle
+        ));
+        rows.push(f);
+    }
+    let flatness = Flatness {
+        max_over_min_per_node: ratio_spread(rows.iter().map(|r| r.ns_per_node)),
+        max_over_min_per_particle: ratio_spread(rows.iter().map(|r| r.ns_per_particle)),
+        rows,
+    };
+
+    let peer = options.peer.as_ref().map(|setup| {
+        let c = peer::compare(setup, fast.as_ref(), options.threads, quick, &mut progress);
+        c
+    });
+
+    BenchReport {
+        threads: options.threads,
+        quick,
+        machine: Machine::detect(options.threads),
+        fluid,
+        fluid_speedup,
+        coupled,
+        memory,
+        flatness,
+        peer,
+    }
+}
+
+/// The report as markdown tables (as pasted in the README).
+pub fn markdown(r: &BenchReport) -> String {
+    let mut s = String::new();
+    s.push_str(&format!(
+        "Machine: {} ({} logical CPUs, {} threads used), fast kernel {}; build {} {}.\n\n",
+        r.machine.cpu,
+        r.machine.logical_cpus,
+        r.threads,
+        r.machine.fast_kernel_simd,
+        r.machine.build.profile,
+        r.machine.build.target
+    ));
+    s.push_str(
+        "| fluid step, MLUPS (node values written / not) | 32³ | 64³ | 128³ |\n|---|---|---|---|\n",
+    );
+    for k in ["fast", "reference"] {
+        s.push_str(&format!("| {k} |"));
+        for n in FLUID_SIZES {
+            let f = &r.fluid[k][&n.to_string()];
+            s.push_str(&format!(
+                " {:.1} / {:.1} |",
+                f.mlups, f.mlups_no_node_values
+            ));
+        }
+        s.push('\n');
+    }
+    s.push_str("| fast / reference |");
+    for n in FLUID_SIZES {
+        s.push_str(&format!(" {:.1}× |", r.fluid_speedup[&n.to_string()]));
+    }
+    s.push_str("\n\n| coupled step | nodes | particles | ms/step | particle-steps/s | sort | grid | particles | spreading | sources | fluid |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for (name, f) in &r.coupled {
+        s.push_str(&format!(
+            "| {name} ({}) | {} | {} | {:.2} | {:.3e} |",
+            f.kernel, f.nodes, f.particles, f.ms_per_step, f.particle_steps_per_s
+        ));
+        for p in ["sort", "grid", "particles", "spreading", "sources", "fluid"] {
+            s.push_str(&format!(" {:.2} |", f.phases_ms[p]));
+        }
+        s.push('\n');
+    }
+    s.push_str(&format!(
+        "\nMemory: {:.0} B per node, {:.0} B per particle (the reference kernel adds {:.0} B per node).\n\n",
+        r.memory.bytes_per_node,
+        r.memory.bytes_per_particle,
+        r.memory.reference_kernel_extra_bytes_per_node
+    ));
+    s.push_str("| L/d_p | nodes | particles | ms/step | ns per node | ns per particle |\n|---|---|---|---|---|---|\n");
+    for f in &r.flatness.rows {
+        s.push_str(&format!(
+            "| {} | {} | {} | {:.2} | {:.1} | {:.1} |\n",
+            f.l_over_dp, f.nodes, f.particles, f.ms_per_step, f.ns_per_node, f.ns_per_particle
+        ));
+    }
+    s.push_str(&format!(
+        "\nLargest / smallest cost per node: {:.2}; per particle: {:.2}.\n",
+        r.flatness.max_over_min_per_node, r.flatness.max_over_min_per_particle
+    ));
+    if let Some(p) = &r.peer {
+        s.push('\n');
+        s.push_str(&peer::markdown(p));
+    }
+    s
+}
