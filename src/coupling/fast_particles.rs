@@ -93,13 +93,17 @@ impl FastParticles {
             return;
         }
         let n = grid.n();
+        // positions lie in [0, L): truncation is the floor
         let key = |p: usize| {
-            let c: [usize; 3] =
-                std::array::from_fn(|a| (particles.x[a][p].floor() as usize).min(n[a] - 1));
-            (c[2] * n[1] + c[1]) * n[0] + c[0]
+            let c: [usize; 3] = std::array::from_fn(|a| (particles.x[a][p] as usize).min(n[a] - 1));
+            ((c[2] * n[1] + c[1]) * n[0] + c[0]) as u64
         };
-        let mut order: Vec<u32> = (0..particles.len() as u32).collect();
-        order.sort_by_key(|&p| key(p as usize));
+        // (cell, index) pairs: sorting them is the stable sort by cell
+        let mut keyed: Vec<u64> = (0..particles.len())
+            .map(|p| (key(p) << 32) | p as u64)
+            .collect();
+        keyed.sort_unstable();
+        let order: Vec<u32> = keyed.iter().map(|&k| k as u32).collect();
         if order.iter().enumerate().any(|(k, &p)| k as u32 != p) {
             particles.permute(&order);
         }
@@ -250,8 +254,8 @@ impl FastParticles {
         let nz = grid.n()[2];
         let slabs = nz.div_ceil(SLAB);
         let origin = grid.origin()[2] as f64;
-        let slab_of =
-            |p: usize| (((particles.x[2][p] - origin).floor() as usize).min(nz - 1)) / SLAB;
+        // positions lie in [0, L): truncation is the floor
+        let slab_of = |p: usize| (((particles.x[2][p] - origin) as usize).min(nz - 1)) / SLAB;
         let mut count = vec![0usize; slabs + 1];
         for p in 0..particles.len() {
             count[slab_of(p) + 1] += 1;

@@ -81,21 +81,98 @@ fn fill_vector(grid: &Grid, out: &mut VectorField, value: impl Fn(usize) -> [f64
     );
 }
 
+/// The neighbours of one interior row of a vector field that central differences need: for
+/// each component, the row with one cell either side in x, and the rows at `y ± 1`, `z ± 1`.
+struct RowStencil<'a> {
+    x: [&'a [f64]; 3],
+    y: [(&'a [f64], &'a [f64]); 3],
+    z: [(&'a [f64], &'a [f64]); 3],
+}
+
+impl<'a> RowStencil<'a> {
+    /// The stencil of the row whose `x = 0` is at allocated index `first`.
+    fn new(grid: &Grid, u: &'a VectorField, first: usize) -> Self {
+        let nx = grid.n()[0];
+        let [_, sy, sz] = steps(grid);
+        let run = |a: usize, start: usize, len: usize| &u.comp[a][start..start + len];
+        Self {
+            x: std::array::from_fn(|a| run(a, first - 1, nx + 2)),
+            y: std::array::from_fn(|a| (run(a, first + sy, nx), run(a, first - sy, nx))),
+            z: std::array::from_fn(|a| (run(a, first + sz, nx), run(a, first - sz, nx))),
+        }
+    }
+
+    /// `g[b][a] = ∂_b u_a` at `x` of the row (second-order central differences).
+    #[inline(always)]
+    fn gradient(&self, x: usize) -> [[f64; 3]; 3] {
+        [
+            std::array::from_fn(|a| 0.5 * (self.x[a][x + 2] - self.x[a][x])),
+            std::array::from_fn(|a| 0.5 * (self.y[a].0[x] - self.y[a].1[x])),
+            std::array::from_fn(|a| 0.5 * (self.z[a].0[x] - self.z[a].1[x])),
+        ]
+    }
+}
+
+/// `g[b][a] = ∂_b u_a` at allocated index `i` (central differences; `s` = index steps).
+#[inline(always)]
+fn velocity_gradient(u: &VectorField, i: usize, s: [usize; 3]) -> [[f64; 3]; 3] {
+    std::array::from_fn(|b| std::array::from_fn(|a| central(&u.comp[a], i, s[b])))
+}
+
+/// `∇ × u` from the velocity gradient `g[b][a] = ∂_b u_a`.
+#[inline(always)]
+fn curl(g: &[[f64; 3]; 3]) -> [f64; 3] {
+    [g[1][2] - g[2][1], g[2][0] - g[0][2], g[0][1] - g[1][0]]
+}
+
+/// `(v·∇)u` from the velocity gradient `g[b][a] = ∂_b u_a`.
+#[inline(always)]
+fn advect(v: [f64; 3], g: &[[f64; 3]; 3]) -> [f64; 3] {
+    std::array::from_fn(|a| v[0] * g[0][a] + v[1] * g[1][a] + v[2] * g[2][a])
+}
+
 /// `ω = ∇ × u` at every interior node.
 pub fn vorticity(grid: &Grid, u: &VectorField, out: &mut VectorField) {
     let s = steps(grid);
-    fill_vector(grid, out, |i| {
-        let d = |a: usize, b: usize| central(&u.comp[a], i, s[b]); // ∂_b u_a
-        [d(2, 1) - d(1, 2), d(0, 2) - d(2, 0), d(1, 0) - d(0, 1)]
-    });
+    fill_vector(grid, out, |i| curl(&velocity_gradient(u, i, s)));
 }
 
 /// `(u·∇)u` at every interior node.
 pub fn advective_acceleration(grid: &Grid, u: &VectorField, out: &mut VectorField) {
     let s = steps(grid);
-    fill_vector(grid, out, |i| {
-        let v = u.at(i);
-        std::array::from_fn(|a| (0..3).map(|b| v[b] * central(&u.comp[a], i, s[b])).sum())
+    fill_vector(grid, out, |i| advect(u.at(i), &velocity_gradient(u, i, s)));
+}
+
+/// In one pass over the interior: `ω = ∇ × u`, and the fluid acceleration `∂_t u + (u·∇)u`
+/// with `∂_t u = (u − u_prev)/Δt` (zero without `u_prev`, the first step) and the advective
+/// part only if `advective`.
+pub fn vorticity_and_acceleration(
+    grid: &Grid,
+    u: &VectorField,
+    u_prev: Option<&VectorField>,
+    advective: bool,
+    dt: f64,
+    omega: &mut VectorField,
+    accel: &mut VectorField,
+) {
+    let nx = grid.n()[0];
+    let h = grid.halo();
+    let mut arrays: Vec<&mut [f64]> = omega.comp.iter_mut().map(|c| c.as_mut_slice()).collect();
+    arrays.extend(accel.comp.iter_mut().map(|c| c.as_mut_slice()));
+    for_rows_mut(grid, arrays, |row, first| {
+        let st = RowStencil::new(grid, u, first);
+        for x in 0..nx {
+            let i = first + x;
+            let g = st.gradient(x);
+            let w = curl(&g);
+            let v = [st.x[0][x + 1], st.x[1][x + 1], st.x[2][x + 1]];
+            let adv = if advective { advect(v, &g) } else { [0.0; 3] };
+            for a in 0..3 {
+                let local = u_prev.map_or(0.0, |p| (v[a] - p.comp[a][i]) / dt);
+                row.slices[a][h + x] = w[a];
+                row.slices[3 + a][h + x] = local + adv[a];
+            }
+        }
     });
 }
 

@@ -18,7 +18,7 @@
 //!    the total momentum is conserved exactly) and one fluid step with `f`, `F_c` and `f^φ`.
 
 use super::fast_particles::{FastParticles, ParticleInputs};
-use super::grid_ops::{advective_acceleration, for_rows_mut, sum_rows_mut, vorticity};
+use super::grid_ops::{for_rows_mut, sum_rows_mut, vorticity, vorticity_and_acceleration};
 use super::mapping::{fill_halo, fold_halo, stencil};
 use super::self_interaction::SelfInteraction;
 use super::volume_fraction::{deposit_volume_fraction, mass_source, MassSourceInputs};
@@ -139,7 +139,6 @@ struct Work {
     u_prev: Option<VectorField>,
     vorticity: VectorField,
     accel: VectorField,
-    scratch: VectorField,
     phi_p: ScalarField,
     phi_next: ScalarField,
     liquid_mean: ScalarField,
@@ -226,7 +225,6 @@ impl CoupledSystem {
             u_prev: None,
             vorticity: zero_v.clone(),
             accel: zero_v.clone(),
-            scratch: zero_v.clone(),
             phi_next: phi_p.clone(),
             phi_p,
             liquid_mean: zero_s.clone(),
@@ -266,7 +264,6 @@ impl CoupledSystem {
             w.u_prev.as_ref(),
             Some(&w.vorticity),
             Some(&w.accel),
-            Some(&w.scratch),
             Some(&w.force),
         ];
         let (fast_grid, fast_particles) = self.fast.heap_bytes();
@@ -365,36 +362,22 @@ impl CoupledSystem {
         }
 
         // 2. Vorticity and fluid acceleration on the grid.
-        vorticity(grid, &w.u_star, &mut w.vorticity);
         match self.model.options.fluid_acceleration {
             FluidAcceleration::Zero => {
+                vorticity(grid, &w.u_star, &mut w.vorticity);
                 for c in &mut w.accel.comp {
                     c.fill(0.0);
                 }
             }
-            mode => {
-                let material = mode == FluidAcceleration::Material;
-                if material {
-                    advective_acceleration(grid, &w.u_star, &mut w.scratch);
-                }
-                let (u_star, u_prev, adv) = (&w.u_star, &w.u_prev, &w.scratch);
-                for_rows_mut(
-                    grid,
-                    w.accel.comp.iter_mut().map(|c| c.as_mut_slice()).collect(),
-                    |row, first| {
-                        for x in 0..nx {
-                            let i = first + x;
-                            for a in 0..3 {
-                                let local = u_prev
-                                    .as_ref()
-                                    .map_or(0.0, |p| (u_star.comp[a][i] - p.comp[a][i]) / dt);
-                                let advective = if material { adv.comp[a][i] } else { 0.0 };
-                                row.slices[a][h + x] = local + advective;
-                            }
-                        }
-                    },
-                );
-            }
+            mode => vorticity_and_acceleration(
+                grid,
+                &w.u_star,
+                w.u_prev.as_ref(),
+                mode == FluidAcceleration::Material,
+                dt,
+                &mut w.vorticity,
+                &mut w.accel,
+            ),
         }
         for a in 0..3 {
             fill_halo(&mut w.vorticity.comp[a], &w.pairs);

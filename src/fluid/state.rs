@@ -6,11 +6,11 @@ use super::fields::{split_rows, RowSlices};
 use super::fields::{Populations, ScalarField, VectorField};
 use super::forcing::Forcing;
 use super::grid::Grid;
-use super::layout::{gather_row, Layout};
+use super::layout::{gather_row, row_moments, Layout};
 use super::parallel::PARALLEL_MIN_NODES;
 use crate::lattice::equilibrium::{solution_vector_a15, NodeState, Side};
 use crate::lattice::moments::{moments_to_populations, J, NM, RHO};
-use crate::lattice::{C, Q};
+use crate::lattice::Q;
 use nalgebra::SVector;
 use rayon::prelude::*;
 use std::borrow::Cow;
@@ -162,7 +162,7 @@ impl FluidLattice {
             self.layout,
             y,
             z,
-            |i, k| pops.dir(i)[k],
+            |i| pops.dir(i),
             buf,
         );
     }
@@ -240,31 +240,33 @@ impl FluidLattice {
         arrays.extend(j.comp.iter_mut().map(|c| c.as_mut_slice()));
         let rows = split_rows(arrays, &self.grid);
         let halo = self.grid.halo();
-        let work = |buf: &mut Vec<f64>, mut row: RowSlices| {
-            self.gather_arriving_row(row.yz[0], row.yz[1], buf);
-            for x in 0..nx {
-                let (mut r, mut m) = (0.0, [0.0; 3]);
-                for i in 0..Q {
-                    let n = buf[i * nx + x];
-                    r += n;
-                    for a in 0..3 {
-                        m[a] += C[i][a] as f64 * n;
-                    }
-                }
-                row.slices[0][halo + x] = RHO0 + r;
-                for a in 0..3 {
-                    row.slices[1 + a][halo + x] = m[a];
-                }
+        let pops = &self.pops;
+        let work = |mut row: RowSlices| {
+            let [r, jx, jy, jz] = &mut row.slices[..] else {
+                unreachable!("four arrays")
+            };
+            row_moments(
+                &self.grid,
+                self.y_boundary,
+                self.layout,
+                row.yz[0],
+                row.yz[1],
+                |i| pops.dir(i),
+                [
+                    &mut r[halo..],
+                    &mut jx[halo..],
+                    &mut jy[halo..],
+                    &mut jz[halo..],
+                ],
+            );
+            for v in &mut r[halo..halo + nx] {
+                *v += RHO0;
             }
         };
         if self.grid.len() >= PARALLEL_MIN_NODES {
-            rows.into_par_iter()
-                .for_each_init(|| vec![0.0; Q * nx], work);
+            rows.into_par_iter().for_each(work);
         } else {
-            let mut buf = vec![0.0; Q * nx];
-            for row in rows {
-                work(&mut buf, row);
-            }
+            rows.into_iter().for_each(work);
         }
     }
 

@@ -159,9 +159,16 @@ impl ParticleModel {
         let m = self.effective_mass();
         // the slip-independent part of the drag factor (with the hindrance) once per step
         let pre = self.sphere.drag_prefactor(sample.phi, &self.options);
-        let slip0 = norm(sub(sample.u, v0));
-        let k0 = self.sphere.drag_factor_with(pre, slip0, &self.options);
-        let (v_one, dx_one) = self.relax(pre, v0, fixed, sample, dt);
+        let start = |v: [f64; 3]| {
+            let slip = sub(sample.u, v);
+            let lift = self.sphere.lift_force(slip, sample.omega, &self.options);
+            (
+                lift,
+                self.sphere.drag_factor_with(pre, norm(slip), &self.options),
+            )
+        };
+        let (lift0, k0) = start(v0);
+        let (v_one, dx_one) = self.relax(pre, v0, fixed, sample, dt, lift0, k0);
         let k1 = self
             .sphere
             .drag_factor_with(pre, norm(sub(sample.u, v_one)), &self.options);
@@ -171,8 +178,9 @@ impl ParticleModel {
         let substeps = ((dt * k0.max(k1) / (m * 0.05)).ceil() as usize).clamp(1, 32);
         let h = dt / substeps as f64;
         let (mut v, mut dx) = (v0, [0.0; 3]);
-        for _ in 0..substeps {
-            let (v1, d) = self.relax(pre, v, fixed, sample, h);
+        for s in 0..substeps {
+            let (lift, k) = if s == 0 { (lift0, k0) } else { start(v) };
+            let (v1, d) = self.relax(pre, v, fixed, sample, h, lift, k);
             v = v1;
             for k in 0..3 {
                 dx[k] += d[k];
@@ -181,8 +189,10 @@ impl ParticleModel {
         (v, dx)
     }
 
-    /// One exact relaxation over `h` with the drag factor iterated at the mean slip (at most
-    /// four times; it stops when the factor repeats, at once for Stokes drag).
+    /// One exact relaxation over `h` from `v0`, where the lift is `lift` and the drag factor
+    /// `k_start`: the drag factor is iterated at the mean slip (at most four times; it stops
+    /// when the factor repeats, at once for Stokes drag).
+    #[allow(clippy::too_many_arguments)]
     fn relax(
         &self,
         pre: f64,
@@ -190,31 +200,35 @@ impl ParticleModel {
         fixed: [f64; 3],
         sample: &FluidSample,
         h: f64,
+        lift: [f64; 3],
+        k_start: f64,
     ) -> ([f64; 3], [f64; 3]) {
-        let lift = self
-            .sphere
-            .lift_force(sub(sample.u, v0), sample.omega, &self.options);
         let other: [f64; 3] = std::array::from_fn(|k| fixed[k] + lift[k]);
         let m = self.effective_mass();
-        let mut slip_ref = norm(sub(sample.u, v0));
+        let mut kd = k_start;
         let mut result = (v0, [0.0; 3]);
-        let mut previous = f64::NAN;
-        for _ in 0..4 {
-            let kd = self.sphere.drag_factor_with(pre, slip_ref, &self.options);
-            if kd == previous {
-                break;
-            }
-            previous = kd;
+        for iteration in 0..4 {
             let tau = m / kd;
-            let decay = (-h / tau).exp();
-            // (1 − e^{−x})/x, accurate for small x too
-            let mean_factor = -(-h / tau).exp_m1() * tau / h;
+            // e^{−h/τ} − 1, accurate for small h/τ; the decay e^{−h/τ} and the mean factor
+            // (1 − e^{−h/τ})/(h/τ) follow from it
+            let em1 = (-h / tau).exp_m1();
+            let decay = 1.0 + em1;
+            let mean_factor = -em1 * tau / h;
             let v_inf: [f64; 3] = std::array::from_fn(|k| sample.u[k] + other[k] / kd);
             let v1 = std::array::from_fn(|k| v_inf[k] + (v0[k] - v_inf[k]) * decay);
             let v_mean: [f64; 3] =
                 std::array::from_fn(|k| v_inf[k] + (v0[k] - v_inf[k]) * mean_factor);
             result = (v1, v_mean.map(|v| v * h));
-            slip_ref = norm(sub(sample.u, v_mean));
+            if iteration == 3 {
+                break;
+            }
+            let next =
+                self.sphere
+                    .drag_factor_with(pre, norm(sub(sample.u, v_mean)), &self.options);
+            if next == kd {
+                break;
+            }
+            kd = next;
         }
         result
     }

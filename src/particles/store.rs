@@ -75,7 +75,17 @@ impl Particles {
 /// `x` wrapped into `[0, l)`, robust to the rounding of `rem_euclid` onto `l` itself.
 #[inline]
 pub fn wrap(x: f64, l: f64) -> f64 {
-    let w = x.rem_euclid(l);
+    // one box away (the usual case): the same value as `rem_euclid`, without a division
+    // (x + l rounds as rem_euclid's correction does; x − l is exact for l ≤ x ≤ 2l)
+    let w = if (0.0..l).contains(&x) {
+        x
+    } else if (-l..0.0).contains(&x) {
+        x + l
+    } else if (l..2.0 * l).contains(&x) {
+        x - l
+    } else {
+        x.rem_euclid(l)
+    };
     if w >= l {
         0.0
     } else {
@@ -158,6 +168,18 @@ mod tests {
         assert_eq!(wrap(10.0, 10.0), 0.0);
         assert!((wrap(-0.5, 10.0) - 9.5).abs() < 1e-15);
         assert!((wrap(23.25, 10.0) - 3.25).abs() < 1e-14);
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn wrap_equals_the_euclidean_remainder(x in -40.0f64..50.0, l in 1.0f64..20.0) {
+            let reference = {
+                let w = x.rem_euclid(l);
+                if w >= l { 0.0 } else { w }
+            };
+            // equal values (a zero may differ in sign only)
+            proptest::prop_assert!(wrap(x, l) == reference);
+        }
     }
 
     #[test]
