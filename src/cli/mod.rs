@@ -35,23 +35,27 @@ enum Command {
 /// Parses the command line and runs the command.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
+    let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(n) = cli.threads {
         if n == 0 {
             eprintln!("error: --threads must be at least 1");
             return ExitCode::from(2);
         }
-        if let Err(e) = rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build_global()
-        {
-            eprintln!("error: cannot start {n} worker threads: {e}");
+        builder = builder.num_threads(n);
+    }
+    let pool = match builder.build() {
+        Ok(pool) => pool,
+        Err(e) => {
+            eprintln!("error: cannot start the worker threads: {e}");
             return ExitCode::from(2);
         }
-    }
-    match cli.command {
+    };
+    // The command runs on a worker of the pool: its parallel loops then start without waking
+    // the pool from outside (a context switch per loop, a quarter of a small case's step).
+    pool.install(|| match cli.command {
         Command::Verify(args) => verify::run(args),
         Command::Case(args) => case::run(args),
         Command::Run(args) => run::run(args),
         Command::Bench(args) => bench::run_command(args),
-    }
+    })
 }

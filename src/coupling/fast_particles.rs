@@ -27,7 +27,11 @@ use rayon::prelude::*;
 /// Steps between two sorts of the particles by cell.
 pub const SORT_INTERVAL: u64 = 64;
 /// Particles per work chunk.
-const CHUNK: usize = 2048;
+const CHUNK: usize = 512;
+/// Fewest particles for which moving them is worth a parallel loop (a few ns each).
+const PARALLEL_MIN_MOVES: usize = 32_768;
+/// Fewest particles for which spreading them is worth parallel slabs (tens of ns each).
+const PARALLEL_MIN_SPREADS: usize = 4096;
 /// Cell planes per distribution slab.
 const SLAB: usize = 2;
 /// Values packed per node: u*, ω, D_t u (3 each) and φ_p.
@@ -239,12 +243,24 @@ impl FastParticles {
     /// Moves the particles by the displacements of [`Self::advance`].
     pub fn move_particles(&self, particles: &mut Particles, box_length: [f64; 3]) {
         let dx = &self.dx;
-        for (a, xa) in particles.x.iter_mut().enumerate() {
-            xa.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
-                for (k, v) in chunk.iter_mut().enumerate() {
-                    *v = wrap(*v + dx[c * CHUNK + k][a], box_length[a]);
+        let [x0, x1, x2] = &mut particles.x;
+        let work = |(c, ((a, b), d)): (usize, ((&mut [f64], &mut [f64]), &mut [f64]))| {
+            for (k, x) in [a, b, d].into_iter().enumerate() {
+                for (j, v) in x.iter_mut().enumerate() {
+                    *v = wrap(*v + dx[c * CHUNK + j][k], box_length[k]);
                 }
-            });
+            }
+        };
+        let chunks: Vec<_> = x0
+            .chunks_mut(CHUNK)
+            .zip(x1.chunks_mut(CHUNK))
+            .zip(x2.chunks_mut(CHUNK))
+            .enumerate()
+            .collect();
+        if dx.len() < PARALLEL_MIN_MOVES {
+            chunks.into_iter().for_each(work);
+        } else {
+            chunks.into_par_iter().for_each(work);
         }
     }
 
@@ -316,7 +332,7 @@ impl FastParticles {
                 consumed = hi;
                 pieces.push((k, lo, mine));
             }
-            pieces.into_par_iter().for_each(|(k, lo, mut fields)| {
+            let spread = |(k, lo, mut fields): (usize, usize, Vec<&mut [f64]>)| {
                 for &p in &order[starts[k]..starts[k + 1]] {
                     let p = p as usize;
                     let st: Stencil = stencil(grid, particles.position(p));
@@ -328,7 +344,12 @@ impl FastParticles {
                         }
                     }
                 }
-            });
+            };
+            if particles.len() < PARALLEL_MIN_SPREADS {
+                pieces.into_iter().for_each(spread);
+            } else {
+                pieces.into_par_iter().for_each(spread);
+            }
         }
     }
 }
