@@ -244,19 +244,20 @@ impl FastParticles {
     pub fn move_particles(&self, particles: &mut Particles, box_length: [f64; 3]) {
         let dx = &self.dx;
         let [x0, x1, x2] = &mut particles.x;
-        let work = |(c, ((a, b), d)): (usize, ((&mut [f64], &mut [f64]), &mut [f64]))| {
-            for (k, x) in [a, b, d].into_iter().enumerate() {
+        let chunks: Vec<(usize, [&mut [f64]; 3])> = x0
+            .chunks_mut(CHUNK)
+            .zip(x1.chunks_mut(CHUNK))
+            .zip(x2.chunks_mut(CHUNK))
+            .map(|((a, b), c)| [a, b, c])
+            .enumerate()
+            .collect();
+        let work = |(c, xs): (usize, [&mut [f64]; 3])| {
+            for (k, x) in xs.into_iter().enumerate() {
                 for (j, v) in x.iter_mut().enumerate() {
                     *v = wrap(*v + dx[c * CHUNK + j][k], box_length[k]);
                 }
             }
         };
-        let chunks: Vec<_> = x0
-            .chunks_mut(CHUNK)
-            .zip(x1.chunks_mut(CHUNK))
-            .zip(x2.chunks_mut(CHUNK))
-            .enumerate()
-            .collect();
         if dx.len() < PARALLEL_MIN_MOVES {
             chunks.into_iter().for_each(work);
         } else {
