@@ -1,7 +1,9 @@
-//! Criterion benchmarks of the fluid kernels: one whole periodic step (collision, halo,
-//! propagation) on n³ nodes, reported as time per step; MLUPS = n³ / time.
+//! Criterion benchmarks of the fluid kernels (the same steps as `sedlbm bench`): one whole
+//! periodic step (collision, periodic images, propagation) on n³ nodes for n = 32, 64, 128,
+//! with and without the node values ρ, u written; throughput in nodes, so MLUPS = elements/s.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use sedlbm::benchmark::FLUID_SIZES;
 use sedlbm::fluid::{
     kernel_by_name, FluidLattice, Forcing, Grid, SchemeParams, YBoundary, KERNEL_NAMES,
 };
@@ -10,19 +12,34 @@ use std::hint::black_box;
 fn fluid_step(c: &mut Criterion) {
     let mut group = c.benchmark_group("fluid_step");
     group.sample_size(10);
+    // each step runs on a worker of the pool, as on the command line (one wake-up per step
+    // instead of one per parallel loop)
+    let pool = rayon::ThreadPoolBuilder::new()
+        .build()
+        .expect("a thread pool");
     for &name in KERNEL_NAMES {
         let kernel = kernel_by_name(name).expect("registered kernel");
-        for n in [32usize, 64] {
-            let mut lattice = FluidLattice::new(
-                Grid::periodic_box([n, n, n]),
-                SchemeParams::paper(0.01),
-                YBoundary::Periodic,
-            )
-            .expect("valid");
-            group.throughput(Throughput::Elements((n * n * n) as u64));
-            group.bench_with_input(BenchmarkId::new(name, n), &n, |b, _| {
-                b.iter(|| kernel.step(black_box(&mut lattice), &Forcing::none()))
-            });
+        for n in FLUID_SIZES {
+            for node_values in [true, false] {
+                let mut lattice = FluidLattice::new(
+                    Grid::periodic_box([n, n, n]),
+                    SchemeParams::paper(0.01),
+                    YBoundary::Periodic,
+                )
+                .expect("valid");
+                lattice.write_node_values = node_values;
+                let id = if node_values {
+                    name.to_string()
+                } else {
+                    format!("{name}/no_node_values")
+                };
+                group.throughput(Throughput::Elements((n * n * n) as u64));
+                group.bench_with_input(BenchmarkId::new(id, n), &n, |b, _| {
+                    b.iter(|| {
+                        pool.install(|| kernel.step(black_box(&mut lattice), &Forcing::none()))
+                    })
+                });
+            }
         }
     }
     group.finish();
