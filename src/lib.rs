@@ -19,6 +19,7 @@ pub mod fluid;
 pub mod io;
 pub mod lattice;
 pub mod particles;
+pub mod provenance;
 pub mod statistics;
 
 #[path = "../verification/cases/mod.rs"]

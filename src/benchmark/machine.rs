@@ -1,6 +1,7 @@
 //! What a benchmark ran on: the CPU, the cores, the instruction sets used, the build.
 
 use crate::fluid::fast::SimdLevel;
+use crate::provenance::Build;
 use serde::Serialize;
 
 /// The machine and the build.
@@ -20,20 +21,6 @@ pub struct Machine {
     pub build: Build,
 }
 
-/// Build flags that affect speed.
-#[derive(Clone, Debug, Serialize)]
-pub struct Build {
-    /// Crate version.
-    pub version: &'static str,
-    /// `release` or `debug` (debug assertions on).
-    pub profile: &'static str,
-    /// Target architecture and operating system.
-    pub target: String,
-    /// Instruction sets enabled at compile time for all code (the fast kernel adds its own
-    /// per-function levels at run time).
-    pub compile_time_features: Vec<&'static str>,
-}
-
 /// The first value of `key` in a `key : value` file such as `/proc/cpuinfo`.
 fn proc_value(path: &str, key: &str) -> Option<String> {
     let text = std::fs::read_to_string(path).ok()?;
@@ -51,19 +38,6 @@ impl Machine {
             let kib: f64 = v.split_whitespace().next()?.parse().ok()?;
             Some(kib / (1024.0 * 1024.0))
         });
-        let mut features = Vec::new();
-        for (on, name) in [
-            (cfg!(target_feature = "sse2"), "sse2"),
-            (cfg!(target_feature = "avx"), "avx"),
-            (cfg!(target_feature = "avx2"), "avx2"),
-            (cfg!(target_feature = "fma"), "fma"),
-            (cfg!(target_feature = "avx512f"), "avx512f"),
-            (cfg!(target_feature = "neon"), "neon"),
-        ] {
-            if on {
-                features.push(name);
-            }
-        }
         Self {
             cpu,
             logical_cpus: std::thread::available_parallelism().map_or(1, |n| n.get()),
@@ -75,16 +49,7 @@ impl Machine {
                 SimdLevel::Avx512 => "avx512f+fma, 8 lanes",
             }
             .to_string(),
-            build: Build {
-                version: env!("CARGO_PKG_VERSION"),
-                profile: if cfg!(debug_assertions) {
-                    "debug"
-                } else {
-                    "release"
-                },
-                target: format!("{}-{}", std::env::consts::ARCH, std::env::consts::OS),
-                compile_time_features: features,
-            },
+            build: Build::current(),
         }
     }
 }

@@ -1,7 +1,10 @@
 //! Case files (TOML): physics in dimensionless inputs, numerics, run control.
 //!
 //! Every section and key has a default (the paper's base case, Fig. 1); unknown keys are
-//! refused with their name, so that a misspelt option never silently falls back to a default.
+//! refused with their name and the closest valid one, so that a misspelt option never silently
+//! falls back to a default. The sections `[derived]` and `[build]` that a run writes into its
+//! `case.resolved.toml` are ignored on input, so a resolved case is itself a valid case file.
+//! The documentation of every key is in [`super::reference`].
 
 use super::{CaseInputs, PlacementKind};
 use crate::coupling::CouplingOptions;
@@ -20,6 +23,12 @@ pub struct CaseFile {
     pub numerics: Numerics,
     /// Duration and sampling.
     pub run: RunControl,
+    /// Derived lattice parameters written by a run; ignored on input.
+    #[serde(skip_serializing)]
+    pub derived: Option<toml::Table>,
+    /// Provenance written by a run; ignored on input.
+    #[serde(skip_serializing)]
+    pub build: Option<toml::Table>,
 }
 
 /// `[physics]`: the dimensionless description (Sec. III).
@@ -94,7 +103,7 @@ impl Default for Numerics {
     fn default() -> Self {
         Self {
             steps_per_stokes: 1000.0,
-            kernel: "reference".to_string(),
+            kernel: "fast".to_string(),
             threads: None,
             integrator: Integrator::Exponential,
         }
@@ -107,16 +116,36 @@ impl Default for Numerics {
 pub struct RunControl {
     /// Duration in Stokes times (5000 in the paper).
     pub duration_stokes: f64,
+    /// Start of the averaging window in Stokes times (the paper averages the last 2500 of
+    /// 5000); by default the second half of the run.
+    pub average_from_stokes: Option<f64>,
     /// Interval between samples of the time series, in Stokes times (5 in the paper).
     pub sample_every_stokes: f64,
+    /// Interval between VTK outputs of the fluid and the particles, in Stokes times (none by
+    /// default).
+    pub output_every_stokes: Option<f64>,
+    /// Interval between checkpoints, in Stokes times (a checkpoint is also written at the end
+    /// and on SIGINT/SIGTERM).
+    pub checkpoint_every_stokes: f64,
 }
 
 impl Default for RunControl {
     fn default() -> Self {
         Self {
             duration_stokes: 5000.0,
+            average_from_stokes: None,
             sample_every_stokes: 5.0,
+            output_every_stokes: None,
+            checkpoint_every_stokes: 50.0,
         }
+    }
+}
+
+impl RunControl {
+    /// Start of the averaging window in Stokes times.
+    pub fn average_from(&self) -> f64 {
+        self.average_from_stokes
+            .unwrap_or(0.5 * self.duration_stokes)
     }
 }
 
@@ -154,7 +183,7 @@ impl CaseFile {
     pub fn parse(text: &str, origin: &str) -> Result<Self, CaseFileError> {
         let file: CaseFile = toml::from_str(text).map_err(|e| CaseFileError::Parse {
             path: origin.to_string(),
-            message: e.to_string(),
+            message: with_suggestion(&e.to_string()),
         })?;
         file.validate_run()
             .map_err(|message| CaseFileError::Invalid {
@@ -175,22 +204,60 @@ impl CaseFile {
 
     fn validate_run(&self) -> Result<(), String> {
         let r = &self.run;
-        if !(r.duration_stokes.is_finite() && r.duration_stokes > 0.0) {
-            return Err(format!(
-                "run.duration_stokes = {} must be positive",
-                r.duration_stokes
-            ));
+        let positive = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(format!(
+                    "run.{name} = {v} must be a positive number of Stokes times"
+                ))
+            }
+        };
+        positive("duration_stokes", r.duration_stokes)?;
+        positive("sample_every_stokes", r.sample_every_stokes)?;
+        positive("checkpoint_every_stokes", r.checkpoint_every_stokes)?;
+        if let Some(v) = r.output_every_stokes {
+            positive("output_every_stokes", v)?;
         }
-        if !(r.sample_every_stokes.is_finite() && r.sample_every_stokes > 0.0) {
+        if let Some(a) = r.average_from_stokes {
+            if !(a.is_finite() && a >= 0.0 && a < r.duration_stokes) {
+                return Err(format!(
+                    "run.average_from_stokes = {a} must lie in [0, duration_stokes = {}) so that the averaging window holds samples",
+                    r.duration_stokes
+                ));
+            }
+        }
+        if r.sample_every_stokes > r.duration_stokes {
             return Err(format!(
-                "run.sample_every_stokes = {} must be positive",
-                r.sample_every_stokes
+                "run.sample_every_stokes = {} is longer than run.duration_stokes = {}: the run would take no sample",
+                r.sample_every_stokes, r.duration_stokes
             ));
         }
         if self.numerics.threads == Some(0) {
-            return Err("numerics.threads must be at least 1".to_string());
+            return Err(
+                "numerics.threads = 0: use at least 1 (or leave it out for all cores)".to_string(),
+            );
         }
+        crate::fluid::kernel_by_name(&self.numerics.kernel)
+            .map_err(|e| format!("numerics.kernel: {e}"))?;
         Ok(())
+    }
+
+    /// The part of the case that determines the results (physics and numerics, not the thread
+    /// count nor the run control), as canonical TOML: checkpoints carry its hash.
+    pub fn physics_fingerprint(&self) -> String {
+        let mut numerics = self.numerics.clone();
+        numerics.threads = None;
+        let mut table = toml::Table::new();
+        table.insert(
+            "physics".into(),
+            toml::Value::try_from(&self.physics).expect("serialise"),
+        );
+        table.insert(
+            "numerics".into(),
+            toml::Value::try_from(&numerics).expect("serialise"),
+        );
+        toml::to_string(&table).expect("serialise")
     }
 
     /// The dimensionless inputs of the case.
@@ -218,6 +285,30 @@ impl CaseFile {
     }
 }
 
+/// Appends "did you mean" with the closest valid name to serde's messages about unknown fields
+/// and variants (``unknown field `x`, expected one of `a`, `b` ``).
+fn with_suggestion(message: &str) -> String {
+    let Some(line) = message
+        .lines()
+        .find(|l| l.starts_with("unknown field") || l.starts_with("unknown variant"))
+    else {
+        return message.trim_end().to_string();
+    };
+    let quoted: Vec<&str> = line.split('`').skip(1).step_by(2).collect();
+    let Some((given, valid)) = quoted.split_first() else {
+        return message.trim_end().to_string();
+    };
+    let closest = valid
+        .iter()
+        .map(|v| (strsim::normalized_damerau_levenshtein(given, v), *v))
+        .filter(|(score, _)| *score > 0.3)
+        .max_by(|a, b| a.0.total_cmp(&b.0));
+    match closest {
+        Some((_, name)) => format!("{}\ndid you mean `{name}`?", message.trim_end()),
+        None => message.trim_end().to_string(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -242,10 +333,62 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("unknown field `re`"), "{err}");
+        assert!(err.contains("did you mean `re_p`?"), "{err}");
+        let err = CaseFile::parse("[numerics]\nintegrator = \"exponentail\"\n", "t")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("did you mean `exponential`?"), "{err}");
         let err = CaseFile::parse("[physics]\nre_p = \n", "case.toml")
             .unwrap_err()
             .to_string();
         assert!(err.contains("line 2"), "{err}");
         assert!(CaseFile::parse("[run]\nduration_stokes = -1\n", "t").is_err());
+    }
+
+    use proptest::prelude::*;
+
+    /// A valid file to mutate: every section, nested tables, strings, numbers and booleans.
+    const SEED_FILE: &str = "[physics]\nre_p = 0.05\nphi = 0.01\nl_over_dp = 40\nplacement = \"fcc\"\ntwo_way = true\n[physics.closures]\nlift = \"off\"\nadded_mass = 0.5\n[numerics]\nsteps_per_stokes = 100\nkernel = \"fast\"\nthreads = 2\n[run]\nduration_stokes = 10\nsample_every_stokes = 1\noutput_every_stokes = 5\n";
+
+    /// Parsing and deriving never panic: any text is a clean error or a valid case.
+    fn parse_and_derive(text: &str) {
+        if let Ok(file) = CaseFile::parse(text, "fuzz") {
+            let _ = crate::cases::derive(&file.inputs());
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(400))]
+
+        #[test]
+        fn random_text_never_panics(text in "\\PC{0,200}") {
+            parse_and_derive(&text);
+        }
+
+        #[test]
+        fn mutated_files_never_panic(
+            edits in proptest::collection::vec((0usize..400, 0u8..5, "[ -~\n]{0,6}"), 1..6)
+        ) {
+            let mut text: Vec<char> = SEED_FILE.chars().collect();
+            for (at, kind, piece) in edits {
+                let at = at % (text.len() + 1);
+                match kind {
+                    0 => { text.splice(at..at, piece.chars()); }
+                    1 => { let end = (at + piece.len()).min(text.len()); text.drain(at..end); }
+                    2 => { let end = (at + piece.len()).min(text.len()); text.splice(at..end, piece.chars()); }
+                    // numbers are where the ranges are: put extreme ones in
+                    3 => { text.splice(at..at, "-1e308".chars()); }
+                    _ => { text.splice(at..at, "0".chars()); }
+                }
+            }
+            let text: String = text.into_iter().collect();
+            parse_and_derive(&text);
+        }
+    }
+
+    #[test]
+    fn the_seed_file_is_valid() {
+        let f = CaseFile::parse(SEED_FILE, "t").unwrap();
+        assert!(crate::cases::derive(&f.inputs()).is_ok());
     }
 }

@@ -13,6 +13,7 @@
 //! * `N_p = round(φ_p L³/V_p)`, `V_p = π d_p³/6` (random placement), or the nearest `4n³` (FCC).
 
 pub mod file;
+pub mod reference;
 pub mod setup;
 
 use crate::coupling::CouplingOptions;
@@ -130,8 +131,11 @@ pub struct LatticeCase {
     pub re_stokes: f64,
     /// Particle density `ρ_p` (with `ρ_l = 1`).
     pub rho_p: f64,
-    /// Estimated memory (bytes): two population buffers, fields and particles.
+    /// Estimated memory in bytes (the reference kernel's, the larger of the two).
     pub memory_bytes: f64,
+    /// Largest speed at which the scheme is linearly stable at this viscosity (scheme note
+    /// §7d); a run whose fluid or particles exceed it has gone unstable.
+    pub stability_speed: f64,
     /// Where the scheme's or the model's limits are stretched.
     pub warnings: Vec<String>,
 }
@@ -287,9 +291,11 @@ pub fn derive(inputs: &CaseInputs) -> Result<LatticeCase, CaseError> {
     let response = sphere.response_time(inputs.closures.added_mass);
     let mach = v_t / SOUND_SPEED;
     let grid_reynolds = v_t / nu;
-    // Two population buffers (18 doubles each), ~20 field doubles per node, ~16 per particle.
+    // Measured by `sedlbm bench` (heap bytes of the coupled system): ~506 B per node with the
+    // fast kernel plus 144 B (a second population buffer) with the reference kernel, ~104 B
+    // per particle; estimated here for the larger, reference case, with 10% margin.
     let alloc = ((n + 2) * (n + 2) * (n + 2)) as f64;
-    let memory_bytes = alloc * (2.0 * 18.0 + 20.0) * 8.0 + particles as f64 * 16.0 * 8.0;
+    let memory_bytes = 1.1 * (alloc * (506.0 + 144.0) + particles as f64 * 104.0);
     if memory_bytes > MEMORY_LIMIT {
         return Err(CaseError::OutOfRange {
             name: "l_over_dp",
@@ -302,14 +308,37 @@ pub fn derive(inputs: &CaseInputs) -> Result<LatticeCase, CaseError> {
         });
     }
 
-    // Scheme limits (scheme note §7d): stable at ν = 1e-4 for |u| ≲ 0.04 (Ma ≲ 0.06), at
-    // ν ≥ 1e-3 for |u| ≳ 0.1; below ν = 1e-4 nothing has been verified.
+    // Scheme limits (scheme note §7d). Linear stability around a uniform stream: variant A
+    // (the one implemented) is stable up to |U| ≈ 0.04 at ν = 1e-4, ≥ 0.10 at ν = 1e-3 and
+    // ≥ 0.2 at ν ≥ 1e-2. The settling speed is the velocity scale of a case (fluctuations and
+    // the induced flow are a few V_t): above the limit the run would blow up, so it is refused;
+    // above a quarter of it, warned about. Viscosities from 1e-4 to 0.1 are verified; the
+    // paper's own cases reach ν ≈ 2e-6 (Re_p = 2.53 at d_p/h = 0.1), so below 1e-4 only a
+    // warning, and a refusal two decades below the lowest verified value or above 0.1.
+    check(
+        "re_p",
+        inputs.re_p,
+        (1e-6..=0.1).contains(&nu),
+        &format!("the lattice viscosity nu = V_t d_p/Re_p = {nu:.3e} lies outside [1e-6, 0.1], beyond the scheme's verified range (scheme note 7b-d); change steps_per_stokes (nu grows as 1/steps_per_stokes), dp_over_h or re_p"),
+    )?;
+    let u_stable = if nu < 1e-3 {
+        0.04
+    } else if nu < 1e-2 {
+        0.10
+    } else {
+        0.2
+    };
+    check(
+        "steps_per_stokes",
+        inputs.steps_per_stokes,
+        v_t <= u_stable,
+        &format!("the settling speed V_t = r_p/steps_per_stokes = {v_t:.3e} (Mach {mach:.3}) exceeds {u_stable}, the linear stability limit of the scheme at nu = {nu:.2e} (scheme note 7d); use at least {:.0} steps per Stokes time", (r / u_stable).ceil()),
+    )?;
     if nu < 1e-4 {
         warnings.push(format!("lattice viscosity nu = {nu:.3e} is below 1e-4, the lowest viscosity whose stability is verified (scheme note 7d); use fewer steps per Stokes time or a larger d_p/h"));
     }
-    let u_limit = if nu < 1e-3 { 0.04 } else { 0.1 };
-    if v_t > u_limit {
-        warnings.push(format!("terminal velocity {v_t:.3e} exceeds {u_limit} (Mach {mach:.3}), the stable range at nu = {nu:.2e} (scheme note 7d); use more steps per Stokes time"));
+    if v_t > 0.25 * u_stable {
+        warnings.push(format!("terminal velocity {v_t:.3e} (Mach {mach:.3}) exceeds a quarter of the stability limit {u_stable} at nu = {nu:.2e} (scheme note 7d): fluctuations of a few V_t may reach it; use more steps per Stokes time"));
     }
     if d > 0.25 {
         warnings.push(format!("d_p/h = {d} exceeds 0.25, the largest value of the paper: the point-particle and local-averaging assumptions are stretched"));
@@ -344,6 +373,7 @@ pub fn derive(inputs: &CaseInputs) -> Result<LatticeCase, CaseError> {
         re_stokes,
         rho_p,
         memory_bytes,
+        stability_speed: u_stable,
         warnings,
     })
 }

@@ -2,6 +2,8 @@
 
 mod bench;
 mod case;
+mod init;
+mod plot;
 mod run;
 mod verify;
 
@@ -24,10 +26,14 @@ pub struct Cli {
 enum Command {
     /// Run the verification suite and print measured against expected values.
     Verify(verify::VerifyArgs),
+    /// Write a commented case file from a preset.
+    Init(init::InitArgs),
     /// Validate a case and print its parameters in lattice units.
     Case(case::CaseArgs),
-    /// Run a case file and write its time series and summary.
+    /// Run a case file into an output folder (or resume one).
     Run(run::RunArgs),
+    /// Redo the plots of a run folder.
+    Plot(plot::PlotArgs),
     /// Measure the speed of the kernels and of the coupled step.
     Bench(bench::BenchArgs),
 }
@@ -55,7 +61,9 @@ pub fn main() -> ExitCode {
     pool.install(|| match cli.command {
         Command::Verify(args) => verify::run(args),
         Command::Case(args) => case::run(args),
-        Command::Run(args) => run::run(args),
+        Command::Init(args) => init::run(args),
+        Command::Run(args) => run::run(args, cli.threads),
+        Command::Plot(args) => plot::run(args),
         Command::Bench(args) => bench::run_command(args),
     })
 }

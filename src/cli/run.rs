@@ -1,52 +1,120 @@
-//! `sedlbm run`: runs a case file and writes its results.
+//! `sedlbm run`: runs a case file into an output folder, or resumes one.
 
-use crate::io::{run_case, RunError};
+use crate::cases::file::CaseFile;
+use crate::io::progress::{LogMode, Progress};
+use crate::io::run::RESOLVED_CASE;
+use crate::io::{run_case, RunError, RunOptions, RunOutcome};
 use clap::Args;
+use signal_hook::consts::{SIGINT, SIGTERM};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
 
 /// Arguments of `sedlbm run`.
 #[derive(Args, Debug)]
 pub struct RunArgs {
-    /// Case file (TOML).
-    file: PathBuf,
-    /// Output folder (created if missing).
-    #[arg(long)]
-    out: PathBuf,
-    /// No progress lines.
-    #[arg(long)]
+    /// Case file (TOML); not with --resume, which reads the run's own resolved case.
+    #[arg(required_unless_present = "resume", conflicts_with = "resume")]
+    file: Option<PathBuf>,
+    /// Output folder (created if missing; must not hold another run).
+    #[arg(long, required_unless_present = "resume")]
+    out: Option<PathBuf>,
+    /// Continue the run in this folder from its checkpoint.
+    #[arg(long, value_name = "DIR", conflicts_with = "out")]
+    resume: Option<PathBuf>,
+    /// No progress output (errors are still printed).
+    #[arg(long, conflicts_with = "json_log")]
     quiet: bool,
+    /// Progress and events as JSON lines on standard output.
+    #[arg(long)]
+    json_log: bool,
 }
 
-/// Runs the command: 0 on success, 1 if the simulation failed, 2 on bad input.
-pub fn run(args: RunArgs) -> ExitCode {
-    let file = match super::case::load(Some(&args.file)) {
+/// Runs the command: 0 on success, 1 if the simulation failed, 2 on bad input or an unusable
+/// folder, 130 or 143 after a checkpoint on SIGINT or SIGTERM.
+pub fn run(args: RunArgs, cli_threads: Option<usize>) -> ExitCode {
+    let (case_path, out, resume) = match (&args.resume, &args.file, &args.out) {
+        (Some(dir), _, _) => (dir.join(RESOLVED_CASE), dir.clone(), true),
+        (None, Some(file), Some(out)) => (file.clone(), out.clone(), false),
+        _ => unreachable!("clap requires a case file and --out, or --resume"),
+    };
+    let file = match CaseFile::read(&case_path) {
         Ok(f) => f,
         Err(e) => {
             eprintln!("error: {e}");
             return ExitCode::from(2);
         }
     };
-    let quiet = args.quiet;
-    match run_case(&file, &args.out, |line| {
-        if !quiet {
-            eprintln!("{line}");
+    // a second signal while the checkpoint is written ends the process at once
+    let signal = Arc::new(AtomicUsize::new(0));
+    for sig in [SIGINT, SIGTERM] {
+        let flag = Arc::clone(&signal);
+        if let Err(e) = signal_hook::flag::register_usize(sig, flag, sig as usize) {
+            eprintln!("error: cannot install the signal handler: {e}");
+            return ExitCode::from(2);
         }
-    }) {
-        Ok(summary) => {
-            if !quiet {
-                eprintln!(
-                    "done: {} steps in {:.1} s; second half: <V_par>/V_t = {:.5}, dV_par/V_t = {:.5}, dV_perp/V_t = {:.5}; results in {}",
-                    summary.steps,
-                    summary.wall_s,
-                    summary.second_half.v_par_over_vt,
-                    summary.second_half.dv_par_over_vt,
-                    summary.second_half.dv_perp_over_vt,
-                    args.out.display()
-                );
+    }
+    let stop = move || match signal.load(Ordering::Relaxed) {
+        0 => None,
+        s => Some(s as i32),
+    };
+    let mode = if args.quiet {
+        LogMode::Quiet
+    } else if args.json_log {
+        LogMode::Json
+    } else {
+        LogMode::Auto
+    };
+    let go = || {
+        run_case(
+            &file,
+            &out,
+            RunOptions {
+                resume,
+                stop: &stop,
+                progress: Progress::new(mode),
+            },
+        )
+    };
+    // numerics.threads applies unless --threads was given
+    let result = match (cli_threads, file.numerics.threads) {
+        (None, Some(n)) => match rayon::ThreadPoolBuilder::new().num_threads(n).build() {
+            Ok(pool) => pool.install(go),
+            Err(e) => {
+                eprintln!("error: cannot start {n} worker threads: {e}");
+                return ExitCode::from(2);
+            }
+        },
+        _ => go(),
+    };
+    match result {
+        Ok(RunOutcome::Completed(summary)) => {
+            let w = &summary.window;
+            let text = format!(
+                "{} steps ({} in this process, {:.1} s, {:.0} steps/s); averaged from {} tau_s over {} samples: <V_par>/V_t = {:.5}, dV_par/V_t = {:.5}, dV_perp/V_t = {:.5}; results in {}",
+                summary.steps,
+                summary.steps_this_process,
+                summary.wall_s,
+                summary.steps_per_s,
+                w.from_stokes,
+                w.samples,
+                w.v_par_over_vt,
+                w.dv_par_over_vt,
+                w.dv_perp_over_vt,
+                out.display()
+            );
+            match mode {
+                LogMode::Quiet => {}
+                LogMode::Json => println!(
+                    "{}",
+                    serde_json::json!({"event": "done", "message": text, "summary": *summary})
+                ),
+                _ => eprintln!("done: {text}"),
             }
             ExitCode::SUCCESS
         }
+        Ok(RunOutcome::Interrupted { signal, .. }) => ExitCode::from(128 + signal as u8),
         Err(e @ RunError::Simulation { .. }) => {
             eprintln!("error: {e}");
             ExitCode::from(1)

@@ -6,6 +6,7 @@ pub mod fast_particles;
 pub mod fingerprint;
 pub mod grid_ops;
 pub mod mapping;
+pub mod saved_state;
 pub mod self_interaction;
 pub mod system;
 pub mod volume_fraction;

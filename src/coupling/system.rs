@@ -129,22 +129,22 @@ pub struct StepBudget {
 
 /// Work fields reused every step.
 #[derive(Clone, Debug)]
-struct Work {
-    grid: Grid,
-    pairs: Vec<(usize, usize)>,
-    rho_star: ScalarField,
-    rho_minus: ScalarField,
-    j_minus: VectorField,
-    u_star: VectorField,
-    u_prev: Option<VectorField>,
-    vorticity: VectorField,
-    accel: VectorField,
-    phi_p: ScalarField,
-    phi_next: ScalarField,
-    liquid_mean: ScalarField,
-    force: VectorField,
-    mass_source: ScalarField,
-    uniform: [f64; 3],
+pub(super) struct Work {
+    pub(super) grid: Grid,
+    pub(super) pairs: Vec<(usize, usize)>,
+    pub(super) rho_star: ScalarField,
+    pub(super) rho_minus: ScalarField,
+    pub(super) j_minus: VectorField,
+    pub(super) u_star: VectorField,
+    pub(super) u_prev: Option<VectorField>,
+    pub(super) vorticity: VectorField,
+    pub(super) accel: VectorField,
+    pub(super) phi_p: ScalarField,
+    pub(super) phi_next: ScalarField,
+    pub(super) liquid_mean: ScalarField,
+    pub(super) force: VectorField,
+    pub(super) mass_source: ScalarField,
+    pub(super) uniform: [f64; 3],
 }
 
 /// Wall-clock seconds spent in each phase of the coupled steps since the last reset (for
@@ -199,7 +199,7 @@ pub struct CoupledSystem {
     pub budget: StepBudget,
     /// Time spent per phase (reset it to measure a window of steps).
     pub phase_times: PhaseTimes,
-    work: Work,
+    pub(super) work: Work,
     fast: FastParticles,
 }
 

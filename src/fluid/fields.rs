@@ -154,6 +154,11 @@ impl Populations {
     pub fn as_slice(&self) -> &[f64] {
         &self.data
     }
+
+    /// The whole buffer, mutable (restoring a checkpoint).
+    pub(crate) fn as_mut_slice(&mut self) -> &mut [f64] {
+        &mut self.data
+    }
 }
 
 /// Regroups arrays that share a grid layout into allocated x-rows and keeps the interior rows:

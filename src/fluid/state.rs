@@ -284,6 +284,11 @@ impl FluidLattice {
         }
     }
 
+    /// Sets the number of completed steps (restoring a checkpoint).
+    pub(crate) fn set_time(&mut self, time: u64) {
+        self.time = time;
+    }
+
     /// Marks one completed time step (called by kernels at the end of `step`).
     pub(crate) fn advance_time(&mut self) {
         self.time += 1;

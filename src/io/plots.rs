@@ -1,0 +1,245 @@
+//! Plots of a run (plotters, PNG and SVG, with the embedded DejaVu Sans font so that no system
+//! font is needed): the time series of `⟨V_∥⟩/V_t` and `ΔV_∥,⊥/V_t` (the quantities of the
+//! paper's Fig. 4) and histograms of the particle velocities at the end of the run (cf. Fig. 3),
+//! all in the zero-volume-flux frame. They are made from the files of the run folder
+//! (`timeseries.csv`, `velocities.csv`), so `sedlbm plot DIR` redoes them at any time.
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+/// Size of every plot in pixels.
+const SIZE: (u32, u32) = (960, 720);
+const FONT: &str = "sans-serif";
+
+fn register_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        // the embedded font is valid by construction; a failure would only lose the labels
+        let _ = plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular());
+    });
+}
+
+/// Columns of a CSV file with a header line.
+fn read_columns(path: &Path, wanted: &[&str]) -> Result<Vec<Vec<f64>>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines
+        .next()
+        .ok_or_else(|| format!("{}: empty", path.display()))?
+        .split(',')
+        .collect();
+    let index: Vec<usize> = wanted
+        .iter()
+        .map(|w| {
+            header
+                .iter()
+                .position(|h| h == w)
+                .ok_or_else(|| format!("{}: no column '{w}'", path.display()))
+        })
+        .collect::<Result<_, _>>()?;
+    let mut cols = vec![Vec::new(); wanted.len()];
+    for (n, line) in lines.enumerate() {
+        let fields: Vec<&str> = line.split(',').collect();
+        for (c, &i) in index.iter().enumerate() {
+            let v = fields
+                .get(i)
+                .and_then(|f| f.parse::<f64>().ok())
+                .ok_or_else(|| format!("{}: line {}: bad value", path.display(), n + 2))?;
+            cols[c].push(v);
+        }
+    }
+    Ok(cols)
+}
+
+fn range(values: &[&[f64]]) -> (f64, f64) {
+    let (lo, hi) = values
+        .iter()
+        .flat_map(|v| v.iter())
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = 0.05 * (hi - lo).max(1e-12);
+    (lo - pad, hi + pad)
+}
+
+type Series<'a> = (&'a str, &'a [f64], RGBColor);
+
+fn line_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    t: &[f64],
+    y_desc: &str,
+    series: &[Series],
+) -> Result<(), String> {
+    let (y0, y1) = range(&series.iter().map(|s| s.1).collect::<Vec<_>>());
+    let t1 = t.last().copied().unwrap_or(1.0).max(1e-12);
+    let mut chart = ChartBuilder::on(area)
+        .margin(12)
+        .margin_right(36)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..t1, y0..y1)
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc("t / tau_s")
+        .y_desc(y_desc)
+        .label_style((FONT, 16))
+        .light_line_style(WHITE)
+        .draw()
+        .map_err(|e| e.to_string())?;
+    for &(label, y, color) in series {
+        chart
+            .draw_series(LineSeries::new(
+                t.iter().zip(y).map(|(&a, &b)| (a, b)),
+                color.stroke_width(2),
+            ))
+            .map_err(|e| e.to_string())?
+            .label(label)
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .label_font((FONT, 16))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| e.to_string())
+}
+
+fn time_series<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    cols: &[Vec<f64>],
+) -> Result<(), String> {
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let root = root
+        .titled(
+            "sedlbm: particle velocities, zero-volume-flux frame",
+            (FONT, 22),
+        )
+        .map_err(|e| e.to_string())?;
+    let panels = root.split_evenly((2, 1));
+    line_panel(
+        &panels[0],
+        &cols[0],
+        "<V_par> / V_t",
+        &[("<V_par>/V_t", &cols[1], BLUE)],
+    )?;
+    line_panel(
+        &panels[1],
+        &cols[0],
+        "dV / V_t",
+        &[
+            ("dV_par/V_t", &cols[2], RED),
+            ("dV_perp/V_t", &cols[3], GREEN),
+        ],
+    )?;
+    root.present().map_err(|e| e.to_string())
+}
+
+fn histogram<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    cols: &[Vec<f64>],
+) -> Result<(), String> {
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let root = root
+        .titled(
+            "sedlbm: particle velocities at the end of the run",
+            (FONT, 22),
+        )
+        .map_err(|e| e.to_string())?;
+    let perp: Vec<f64> = cols[1].iter().chain(&cols[2]).copied().collect();
+    let (lo, hi) = range(&[&cols[0], &perp]);
+    const BINS: usize = 60;
+    let width = (hi - lo) / BINS as f64;
+    let counts = |v: &[f64]| {
+        let mut c = vec![0.0f64; BINS];
+        for &x in v {
+            let b = (((x - lo) / width) as usize).min(BINS - 1);
+            c[b] += 1.0;
+        }
+        let total = v.len().max(1) as f64 * width;
+        c.iter().map(|k| k / total).collect::<Vec<f64>>()
+    };
+    let (par, per) = (counts(&cols[0]), counts(&perp));
+    let top = par.iter().chain(&per).fold(0.0f64, |a, &b| a.max(b)) * 1.1;
+    let mut chart = ChartBuilder::on(&root)
+        .margin(12)
+        .margin_right(36)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(lo..hi, 0.0..top.max(1e-12))
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc("V / V_t")
+        .y_desc("probability density")
+        .label_style((FONT, 16))
+        .light_line_style(WHITE)
+        .draw()
+        .map_err(|e| e.to_string())?;
+    for (label, c, color, filled) in [
+        ("parallel (settling positive)", &par, BLUE, true),
+        ("perpendicular (x and y pooled)", &per, RED, false),
+    ] {
+        let style = if filled {
+            color.mix(0.5).filled()
+        } else {
+            color.stroke_width(2)
+        };
+        chart
+            .draw_series(c.iter().enumerate().map(|(b, &h)| {
+                let x0 = lo + b as f64 * width;
+                Rectangle::new([(x0, 0.0), (x0 + width, h)], style)
+            }))
+            .map_err(|e| e.to_string())?
+            .label(label)
+            .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 20, y + 6)], style));
+    }
+    chart
+        .configure_series_labels()
+        .label_font((FONT, 16))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| e.to_string())?;
+    root.present().map_err(|e| e.to_string())
+}
+
+/// Makes `timeseries.{png,svg}` and, if `velocities.csv` exists, `histogram.{png,svg}` in
+/// `dir`; returns the files written.
+pub fn plot_run(dir: &Path) -> Result<Vec<PathBuf>, String> {
+    register_font();
+    let mut written = Vec::new();
+    let ts = read_columns(
+        &dir.join("timeseries.csv"),
+        &[
+            "t_over_tau_s",
+            "v_par_over_vt",
+            "dv_par_over_vt",
+            "dv_perp_over_vt",
+        ],
+    )?;
+    let png = dir.join("timeseries.png");
+    time_series(BitMapBackend::new(&png, SIZE).into_drawing_area(), &ts)?;
+    let svg = dir.join("timeseries.svg");
+    time_series(SVGBackend::new(&svg, SIZE).into_drawing_area(), &ts)?;
+    written.extend([png, svg]);
+    let vel = dir.join("velocities.csv");
+    if vel.exists() {
+        let v = read_columns(&vel, &["v_par_over_vt", "v_x_over_vt", "v_y_over_vt"])?;
+        let png = dir.join("histogram.png");
+        histogram(BitMapBackend::new(&png, SIZE).into_drawing_area(), &v)?;
+        let svg = dir.join("histogram.svg");
+        histogram(SVGBackend::new(&svg, SIZE).into_drawing_area(), &v)?;
+        written.extend([png, svg]);
+    }
+    Ok(written)
+}

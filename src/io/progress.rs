@@ -1,0 +1,169 @@
+//! Progress of a run: a progress bar on a terminal (Stokes time, steps per second, ETA, the
+//! current `⟨V_∥⟩/V_t` and `ΔV_∥/V_t`), plain periodic lines when standard error is not a
+//! terminal (CI, log files), JSON lines on standard output for scripts (`--json-log`), or
+//! nothing (`--quiet`).
+
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::json;
+use std::io::IsTerminal;
+use std::time::{Duration, Instant};
+
+/// How progress is shown.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LogMode {
+    /// A bar on a terminal, plain lines otherwise.
+    Auto,
+    /// Plain lines on standard error.
+    Plain,
+    /// One JSON object per line on standard output.
+    Json,
+    /// Nothing.
+    Quiet,
+}
+
+/// Where a run stands.
+#[derive(Clone, Copy, Debug)]
+pub struct Status {
+    /// Completed steps.
+    pub step: u64,
+    /// Steps of the whole run.
+    pub steps: u64,
+    /// Time in Stokes times.
+    pub t_stokes: f64,
+    /// Steps per second since this process started stepping.
+    pub steps_per_s: f64,
+    /// `⟨V_∥⟩/V_t` and `ΔV_∥/V_t` of the last sample.
+    pub last: Option<(f64, f64)>,
+}
+
+impl Status {
+    fn eta_s(&self) -> f64 {
+        (self.steps - self.step) as f64 / self.steps_per_s.max(1e-12)
+    }
+}
+
+/// The progress reporter of one run.
+pub struct Progress {
+    mode: LogMode,
+    bar: Option<ProgressBar>,
+    last_line: Option<Instant>,
+    every: Duration,
+}
+
+impl Progress {
+    /// A reporter; `Auto` picks the bar when standard error is a terminal.
+    pub fn new(mode: LogMode) -> Self {
+        let mode = match mode {
+            LogMode::Auto if std::io::stderr().is_terminal() => LogMode::Auto,
+            LogMode::Auto => LogMode::Plain,
+            m => m,
+        };
+        Self {
+            mode,
+            bar: None,
+            last_line: None,
+            every: Duration::from_secs(30),
+        }
+    }
+
+    /// Starts the bar at `done` of `total` steps.
+    pub fn start(&mut self, done: u64, total: u64) {
+        if self.mode == LogMode::Auto {
+            let bar = ProgressBar::new(total);
+            bar.set_style(
+                ProgressStyle::with_template("{bar:30.cyan/blue} {pos}/{len} steps, {msg}")
+                    .expect("valid template"),
+            );
+            bar.set_position(done);
+            self.bar = Some(bar);
+        }
+    }
+
+    /// Reports the status (throttled: the bar redraws itself at most ~20 times a second, plain
+    /// lines come every 30 s and at the end, JSON lines every 5 s and at the end).
+    pub fn update(&mut self, s: &Status) {
+        let sample = match s.last {
+            Some((v, dv)) => format!("<V_par>/V_t = {v:.4}, dV_par/V_t = {dv:.4}"),
+            None => "no sample yet".to_string(),
+        };
+        let text = format!(
+            "t = {:.1} tau_s, {:.0} steps/s, ETA {}, {sample}",
+            s.t_stokes,
+            s.steps_per_s,
+            human(s.eta_s())
+        );
+        let due = |last: &mut Option<Instant>, every: Duration| {
+            let now = Instant::now();
+            if s.step == s.steps || last.is_none_or(|t| now - t >= every) {
+                *last = Some(now);
+                true
+            } else {
+                false
+            }
+        };
+        match self.mode {
+            LogMode::Auto => {
+                if let Some(bar) = &self.bar {
+                    bar.set_position(s.step);
+                    if due(&mut self.last_line, Duration::from_millis(200)) {
+                        bar.set_message(text);
+                    }
+                }
+            }
+            LogMode::Plain => {
+                if due(&mut self.last_line, self.every) {
+                    eprintln!(
+                        "step {}/{} ({:.1}%): {text}",
+                        s.step,
+                        s.steps,
+                        100.0 * s.step as f64 / s.steps as f64
+                    );
+                }
+            }
+            LogMode::Json => {
+                if due(&mut self.last_line, Duration::from_secs(5)) {
+                    println!(
+                        "{}",
+                        json!({"event": "progress", "step": s.step, "steps": s.steps, "t_over_tau_s": s.t_stokes,
+                               "steps_per_s": s.steps_per_s, "eta_s": s.eta_s(),
+                               "v_par_over_vt": s.last.map(|l| l.0), "dv_par_over_vt": s.last.map(|l| l.1)})
+                    );
+                }
+            }
+            LogMode::Quiet => {}
+        }
+    }
+
+    /// Reports an event (`kind`: `start`, `warning`, `checkpoint`, `output`, `done`, ...).
+    pub fn event(&mut self, kind: &str, message: &str) {
+        match self.mode {
+            LogMode::Auto => match &self.bar {
+                Some(bar) => bar.println(format!("{kind}: {message}")),
+                None => eprintln!("{kind}: {message}"),
+            },
+            LogMode::Plain => eprintln!("{kind}: {message}"),
+            LogMode::Json => println!("{}", json!({"event": kind, "message": message})),
+            LogMode::Quiet => {}
+        }
+    }
+
+    /// Removes the bar.
+    pub fn finish(&mut self) {
+        if let Some(bar) = self.bar.take() {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+/// A duration in seconds as `1h02m`, `3m05s` or `12s`.
+fn human(s: f64) -> String {
+    if !s.is_finite() {
+        return "-".into();
+    }
+    let s = s.round() as u64;
+    match s {
+        0..=59 => format!("{s}s"),
+        60..=3599 => format!("{}m{:02}s", s / 60, s % 60),
+        _ => format!("{}h{:02}m", s / 3600, (s % 3600) / 60),
+    }
+}

@@ -1,0 +1,144 @@
+//! VTK XML output for ParaView (through `vtkio`): the fluid as image data (`.vti`: ρ, u, φ_p,
+//! vorticity on the nodes, spacing h = 1), the particles as poly data (`.vtp`: positions with
+//! velocity, |V|/V_t, the interphase force on the particle and the id), and `.pvd` collections
+//! that ParaView opens as time series (time in Stokes times).
+
+use super::atomic;
+use crate::coupling::grid_ops::vorticity;
+use crate::coupling::mapping::fill_halo;
+use crate::coupling::CoupledSystem;
+use crate::fluid::{Grid, VectorField};
+use std::path::Path;
+use vtkio::model::{
+    Attribute, Attributes, ByteOrder, DataArray, DataSet, Extent, ImageDataPiece, Piece,
+    PolyDataPiece, Version, VertexNumbers, Vtk,
+};
+
+fn interior<T: Copy>(grid: &Grid, data: &[T]) -> Vec<T> {
+    let n = grid.n();
+    let mut out = Vec::with_capacity(n[0] * n[1] * n[2]);
+    for z in 0..n[2] {
+        for y in 0..n[1] {
+            for x in 0..n[0] {
+                out.push(data[grid.interior_index(x, y, z)]);
+            }
+        }
+    }
+    out
+}
+
+fn interleaved(grid: &Grid, v: &VectorField) -> Vec<f64> {
+    let comps: Vec<Vec<f64>> = v.comp.iter().map(|c| interior(grid, c)).collect();
+    (0..comps[0].len())
+        .flat_map(|i| [comps[0][i], comps[1][i], comps[2][i]])
+        .collect()
+}
+
+fn export(vtk: Vtk, path: &Path) -> std::io::Result<()> {
+    atomic::write_with(path, |w| {
+        vtk.write_xml(w)
+            .map_err(|e| std::io::Error::other(format!("VTK: {e:?}")))
+    })
+}
+
+/// Writes the fluid fields at the current time as `.vti`.
+pub fn write_fluid(system: &CoupledSystem, path: &Path) -> std::io::Result<()> {
+    let grid = system.fluid.grid();
+    let n = grid.n();
+    let mut u = system.fluid_velocity_now();
+    let pairs = grid.periodic_halo_pairs();
+    for c in &mut u.comp {
+        fill_halo(c, &pairs);
+    }
+    let mut omega = VectorField::filled(grid, [0.0; 3]);
+    vorticity(grid, &u, &mut omega);
+    let point = vec![
+        Attribute::DataArray(
+            DataArray::scalars("rho", 1).with_data(interior(grid, &system.fluid.rho.data)),
+        ),
+        Attribute::DataArray(DataArray::vectors("u").with_data(interleaved(grid, &u))),
+        Attribute::DataArray(
+            DataArray::scalars("phi_p", 1)
+                .with_data(interior(grid, &system.volume_fraction().data)),
+        ),
+        Attribute::DataArray(DataArray::vectors("vorticity").with_data(interleaved(grid, &omega))),
+    ];
+    let last = n.map(|k| k as i32 - 1);
+    let extent = Extent::Ranges([0..=last[0], 0..=last[1], 0..=last[2]]);
+    let vtk = Vtk {
+        version: Version::new((1, 0)),
+        title: format!("sedlbm fluid, step {}", system.fluid.time()),
+        byte_order: ByteOrder::LittleEndian,
+        file_path: None,
+        data: DataSet::ImageData {
+            extent: extent.clone(),
+            origin: [0.0; 3],
+            spacing: [1.0; 3],
+            meta: None,
+            pieces: vec![Piece::Inline(Box::new(ImageDataPiece {
+                extent,
+                data: Attributes {
+                    point,
+                    cell: vec![],
+                },
+            }))],
+        },
+    };
+    export(vtk, path)
+}
+
+/// Writes the particles at the current time as `.vtp` (`v_t` scales `|V|/V_t`).
+pub fn write_particles(system: &CoupledSystem, v_t: f64, path: &Path) -> std::io::Result<()> {
+    let p = &system.particles;
+    let n = p.len();
+    let triple = |a: &[Vec<f64>; 3], sign: f64| -> Vec<f64> {
+        (0..n)
+            .flat_map(|i| [sign * a[0][i], sign * a[1][i], sign * a[2][i]])
+            .collect()
+    };
+    let speed: Vec<f64> = (0..n)
+        .map(|i| (p.v[0][i].powi(2) + p.v[1][i].powi(2) + p.v[2][i].powi(2)).sqrt() / v_t)
+        .collect();
+    let point = vec![
+        Attribute::DataArray(DataArray::vectors("velocity").with_data(triple(&p.v, 1.0))),
+        Attribute::DataArray(DataArray::scalars("speed_over_vt", 1).with_data(speed)),
+        // the particle received the opposite of what it gave the fluid
+        Attribute::DataArray(DataArray::vectors("force").with_data(triple(&p.fluid_force, -1.0))),
+        Attribute::DataArray(DataArray::scalars("id", 1).with_data(p.id.clone())),
+    ];
+    let vtk = Vtk {
+        version: Version::new((1, 0)),
+        title: format!("sedlbm particles, step {}", system.fluid.time()),
+        byte_order: ByteOrder::LittleEndian,
+        file_path: None,
+        data: DataSet::inline(PolyDataPiece {
+            points: triple(&p.x, 1.0).into(),
+            verts: Some(VertexNumbers::XML {
+                connectivity: (0..n as u64).collect(),
+                offsets: (1..=n as u64).collect(),
+            }),
+            lines: None,
+            polys: None,
+            strips: None,
+            data: Attributes {
+                point,
+                cell: vec![],
+            },
+        }),
+    };
+    export(vtk, path)
+}
+
+/// Writes a `.pvd` collection of `(time, file name)` entries.
+pub fn write_collection(entries: &[(f64, String)], path: &Path) -> std::io::Result<()> {
+    let mut s = String::from(
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n",
+    );
+    for (t, file) in entries {
+        s.push_str(&format!(
+            "    <DataSet timestep=\"{t}\" group=\"\" part=\"0\" file=\"{file}\"/>\n"
+        ));
+    }
+    s.push_str("  </Collection>\n</VTKFile>\n");
+    atomic::write(path, s.as_bytes())
+}
