@@ -1,7 +1,9 @@
 //! The verification harness for `cargo test`: every quick-suite case of `sedlbm verify`, run
-//! on the reference kernel, must pass; plus the goldens of `golden/`.
+//! on the reference kernel, must pass; plus the goldens of `golden/` and the run-control
+//! tests of the binary (`run_control.rs`: restarts, bad input).
 
 mod golden;
+mod run_control;
 
 use sedlbm::fluid::ReferenceKernel;
 use sedlbm::verification::report::{table_header, table_row};

@@ -1,0 +1,213 @@
+//! Run control through the real binary: a run killed with SIGKILL during a checkpoint write and
+//! stopped with SIGINT, resumed each time, ends bit-identical to an uninterrupted run on another
+//! thread count; bad input fails before any work with exit code 2 and a message that names the
+//! problem.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+const BIN: &str = env!("CARGO_BIN_EXE_sedlbm");
+
+/// 12³ nodes, 2112 particles, 6000 steps: a few seconds, a checkpoint every 40 steps.
+const CASE: &str = "[physics]\nl_over_dp = 48\n[numerics]\nsteps_per_stokes = 20\n[run]\nduration_stokes = 300\nsample_every_stokes = 1\ncheckpoint_every_stokes = 2\noutput_every_stokes = 100\n";
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("sedlbm-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn sedlbm(args: &[&str]) -> Command {
+    let mut c = Command::new(BIN);
+    c.args(args).stdout(Stdio::null()).stderr(Stdio::piped());
+    c
+}
+
+fn wait_for(path: &Path, timeout: Duration) {
+    let start = Instant::now();
+    while !path.exists() {
+        assert!(
+            start.elapsed() < timeout,
+            "{} never appeared",
+            path.display()
+        );
+        std::thread::sleep(Duration::from_micros(200));
+    }
+}
+
+fn state_hash(dir: &Path) -> String {
+    let s = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&s).unwrap();
+    v["state_hash"].as_str().unwrap().to_string()
+}
+
+#[test]
+fn interrupted_and_resumed_runs_end_bit_identical() {
+    let root = scratch("restart");
+    let case = root.join("case.toml");
+    std::fs::write(&case, CASE).unwrap();
+    let whole = root.join("whole");
+    let status = sedlbm(&[
+        "--threads",
+        "1",
+        "run",
+        case.to_str().unwrap(),
+        "--out",
+        whole.to_str().unwrap(),
+        "--quiet",
+    ])
+    .status()
+    .unwrap();
+    assert!(status.success());
+
+    let cut = root.join("cut");
+    let ckpt = cut.join("checkpoint.bin");
+    let partial = cut.join("checkpoint.bin.partial");
+    let out = cut.to_str().unwrap();
+    let mut kills = 0;
+    for round in 0..3 {
+        let mut child = if round == 0 {
+            sedlbm(&["run", case.to_str().unwrap(), "--out", out, "--quiet"])
+                .spawn()
+                .unwrap()
+        } else {
+            sedlbm(&["run", "--resume", out, "--quiet"])
+                .spawn()
+                .unwrap()
+        };
+        // the first kill needs a checkpoint to resume from; every kill lands while the
+        // next checkpoint is being written (its temporary file exists)
+        wait_for(&ckpt, Duration::from_secs(60));
+        let _ = std::fs::remove_file(&partial);
+        wait_for(&partial, Duration::from_secs(60));
+        child.kill().unwrap(); // SIGKILL
+        let status = child.wait().unwrap();
+        if !status.success() {
+            kills += 1;
+        }
+        // the surviving checkpoint is whole
+        let status = sedlbm(&["case", cut.join("case.resolved.toml").to_str().unwrap()])
+            .stdout(Stdio::null())
+            .status()
+            .unwrap();
+        assert!(status.success());
+    }
+    assert_eq!(kills, 3, "the run finished before it could be killed");
+    // SIGINT: a checkpoint, then exit 130
+    let child = sedlbm(&["run", "--resume", out, "--quiet"])
+        .spawn()
+        .unwrap();
+    let _ = std::fs::remove_file(&partial);
+    wait_for(&partial, Duration::from_secs(60));
+    // SAFETY: kill(2) on the pid of a child that has not been waited for yet
+    unsafe {
+        libc::kill(child.id() as i32, libc::SIGINT);
+    }
+    let result = child.wait_with_output().unwrap();
+    let code = result.status.code();
+    assert_eq!(
+        code,
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
+    let status = sedlbm(&["run", "--resume", out, "--quiet"])
+        .status()
+        .unwrap();
+    assert!(status.success());
+
+    for file in [
+        "timeseries.csv",
+        "velocities.csv",
+        "fluid.pvd",
+        "vtk/particles_000006000.vtp",
+    ] {
+        let a = std::fs::read(whole.join(file)).unwrap();
+        let b = std::fs::read(cut.join(file)).unwrap();
+        assert!(a == b, "{file} differs after interruptions");
+    }
+    assert_eq!(state_hash(&whole), state_hash(&cut));
+    std::fs::remove_dir_all(&root).unwrap();
+}
+
+/// Runs the binary on a case text and returns (exit code, standard error).
+fn run_text(dir: &Path, name: &str, text: &str, out: &Path) -> (Option<i32>, String) {
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    let o = sedlbm(&[
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ])
+    .output()
+    .unwrap();
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr).to_string(),
+    )
+}
+
+#[test]
+fn bad_input_fails_before_any_work_with_a_clear_message() {
+    let root = scratch("errors");
+    let out = root.join("out");
+    let blocker = root.join("a-file");
+    std::fs::write(&blocker, "").unwrap();
+    let cases: &[(&str, &str, &Path)] = &[
+        ("[physics\nre_p = 1\n", "line 1", &out),
+        ("[physics]\nre = 0.1\n", "did you mean `re_p`?", &out),
+        ("[physics]\nphi = 0.5\n", "phi = 0.5", &out),
+        ("[physics]\ndp_over_h = 1.0\n", "dp_over_h = 1", &out),
+        (
+            "[physics]\nre_p = 5\n[numerics]\nsteps_per_stokes = 1\n",
+            "stability limit",
+            &out,
+        ),
+        ("[physics]\nre_p = 1e-4\n", "lattice viscosity", &out),
+        ("[physics]\nl_over_dp = 20000\n", "GiB", &out),
+        (
+            "[numerics]\nkernel = \"fastest\"\n",
+            "unknown fluid kernel",
+            &out,
+        ),
+        ("[run]\nduration_stokes = 0\n", "positive", &out),
+        (
+            "[physics]\nl_over_dp = 48\n",
+            "cannot write",
+            &blocker.join("sub"),
+        ),
+    ];
+    for (i, (text, expected, out)) in cases.iter().enumerate() {
+        let (code, err) = run_text(&root, &format!("case{i}.toml"), text, out);
+        assert_eq!(code, Some(2), "{text}: {err}");
+        assert!(
+            err.contains(expected),
+            "{text}: expected '{expected}' in: {err}"
+        );
+        assert!(
+            !out.join("checkpoint.bin").exists(),
+            "{text}: work was done"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+    }
+    // a folder with a run is not overwritten, and a checkpoint of another case is refused
+    let (code, _) = run_text(&root, "small.toml", "[physics]\nl_over_dp = 32\n[numerics]\nsteps_per_stokes = 10\n[run]\nduration_stokes = 2\nsample_every_stokes = 1\n", &out);
+    assert_eq!(code, Some(0));
+    let (code, err) = run_text(&root, "again.toml", "[physics]\nl_over_dp = 32\n", &out);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("--resume"), "{err}");
+    let resolved = out.join("case.resolved.toml");
+    let text = std::fs::read_to_string(&resolved).unwrap();
+    std::fs::write(&resolved, text.replacen("re_p = 0.05", "re_p = 0.06", 1)).unwrap();
+    let o = sedlbm(&["run", "--resume", out.to_str().unwrap(), "--quiet"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("another case"), "{err}");
+    std::fs::remove_dir_all(&root).unwrap();
+}
