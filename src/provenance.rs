@@ -1,5 +1,5 @@
-//! What produced a result: the crate version, the git revision and the build flags, written
-//! beside every run's results and every benchmark report.
+//! What produced a result and where: the crate version, the git revision and the build flags,
+//! written beside every run's results and every benchmark report, and facts of the machine.
 
 use serde::{Deserialize, Serialize};
 
@@ -54,4 +54,20 @@ impl Build {
             compile_time_features: features,
         }
     }
+}
+
+/// The first value of `key` in a `key : value` file such as `/proc/cpuinfo`.
+pub fn proc_value(path: &str, key: &str) -> Option<String> {
+    let text = std::fs::read_to_string(path).ok()?;
+    text.lines()
+        .find(|l| l.split(':').next().is_some_and(|k| k.trim() == key))
+        .and_then(|l| l.split_once(':'))
+        .map(|(_, v)| v.trim().to_string())
+}
+
+/// Memory available to a new run in bytes (`MemAvailable` of `/proc/meminfo`), where known.
+pub fn available_memory_bytes() -> Option<f64> {
+    let v = proc_value("/proc/meminfo", "MemAvailable")?;
+    let kib: f64 = v.split_whitespace().next()?.parse().ok()?;
+    Some(kib * 1024.0)
 }

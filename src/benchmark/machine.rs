@@ -1,7 +1,7 @@
 //! What a benchmark ran on: the CPU, the cores, the instruction sets used, the build.
 
 use crate::fluid::fast::SimdLevel;
-use crate::provenance::Build;
+use crate::provenance::{proc_value, Build};
 use serde::Serialize;
 
 /// The machine and the build.
@@ -19,15 +19,6 @@ pub struct Machine {
     pub fast_kernel_simd: String,
     /// The build.
     pub build: Build,
-}
-
-/// The first value of `key` in a `key : value` file such as `/proc/cpuinfo`.
-fn proc_value(path: &str, key: &str) -> Option<String> {
-    let text = std::fs::read_to_string(path).ok()?;
-    text.lines()
-        .find(|l| l.split(':').next().is_some_and(|k| k.trim() == key))
-        .and_then(|l| l.split_once(':'))
-        .map(|(_, v)| v.trim().to_string())
 }
 
 impl Machine {

@@ -346,6 +346,23 @@ mod tests {
         assert!(err.to_string().contains("checksum"), "{err}");
         std::fs::write(&path, &bytes[..mid]).unwrap();
         assert!(Checkpoint::read(&path, None).is_err());
+        // another version, with a valid checksum
+        c.write(&path).unwrap();
+        let mut bytes = std::fs::read(&path).unwrap();
+        let ours = format!("\"version\":\"{}\"", env!("CARGO_PKG_VERSION"));
+        let at = bytes
+            .windows(ours.len())
+            .position(|w| w == ours.as_bytes())
+            .unwrap();
+        let other = format!("\"version\":\"{}\"", "9".repeat(ours.len() - 12));
+        bytes[at..at + ours.len()].copy_from_slice(other.as_bytes());
+        let body = bytes.len() - 8;
+        let mut h = Fnv1a::default();
+        h.bytes(&bytes[..body]);
+        bytes[body..].copy_from_slice(&h.finish().to_le_bytes());
+        std::fs::write(&path, &bytes).unwrap();
+        let err = Checkpoint::read(&path, None).unwrap_err();
+        assert!(err.to_string().contains("only resumed by the version that wrote it"), "{err}");
         std::fs::write(&path, b"hello").unwrap();
         let err = Checkpoint::read(&path, None).unwrap_err();
         assert!(err.to_string().contains("not a sedlbm checkpoint"), "{err}");

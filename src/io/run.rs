@@ -325,6 +325,17 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
     let case = derive(&inputs).map_err(|e| RunError::Case(e.to_string()))?;
     let kernel =
         kernel_by_name(&file.numerics.kernel).map_err(|e| RunError::Case(e.to_string()))?;
+    if let Some(available) = crate::provenance::available_memory_bytes() {
+        if case.memory_bytes > available {
+            return Err(RunError::Case(format!(
+                "the case needs about {:.2} GiB ({} nodes, {} particles), more than the {:.2} GiB of memory available; reduce l_over_dp, dp_over_h or phi",
+                case.memory_bytes / 1024f64.powi(3),
+                case.nodes_per_side.pow(3),
+                case.particles,
+                available / 1024f64.powi(3)
+            )));
+        }
+    }
     let case_hash = checkpoint::case_hash(&file.physics_fingerprint());
     let ckpt_path = out.join(checkpoint::FILE_NAME);
     let loaded = if resume {
