@@ -80,7 +80,7 @@ pub fn run(args: CaseArgs) -> ExitCode {
         );
     } else {
         println!("case in lattice units (h = dt = rho_l = 1):");
-        let rows: [(&str, String); 15] = [
+        let rows: [(&str, String); 16] = [
             ("nodes_per_side", case.nodes_per_side.to_string()),
             ("particles", case.particles.to_string()),
             ("phi (actual)", format!("{:.6}", case.phi)),
@@ -98,6 +98,7 @@ pub fn run(args: CaseArgs) -> ExitCode {
             ),
             ("mach", format!("{:.3e}", case.mach)),
             ("grid_reynolds", format!("{:.4}", case.grid_reynolds)),
+            ("stability_speed", format!("{}", case.stability_speed)),
             (
                 "memory",
                 format!("{:.1} MiB", case.memory_bytes / 1024.0 / 1024.0),

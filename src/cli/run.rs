@@ -1,7 +1,7 @@
 //! `sedlbm run`: runs a case file into an output folder, or resumes one.
 
 use crate::cases::file::CaseFile;
-use crate::io::progress::{LogMode, Progress};
+use crate::io::progress::{json_line, LogMode, Progress};
 use crate::io::run::RESOLVED_CASE;
 use crate::io::{run_case, RunError, RunOptions, RunOutcome};
 use clap::Args;
@@ -106,9 +106,8 @@ pub fn run(args: RunArgs, cli_threads: Option<usize>) -> ExitCode {
             );
             match mode {
                 LogMode::Quiet => {}
-                LogMode::Json => println!(
-                    "{}",
-                    serde_json::json!({"event": "done", "message": text, "summary": *summary})
+                LogMode::Json => json_line(
+                    serde_json::json!({"event": "done", "message": text, "summary": *summary}),
                 ),
                 _ => eprintln!("done: {text}"),
             }

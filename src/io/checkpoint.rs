@@ -362,7 +362,11 @@ mod tests {
         bytes[body..].copy_from_slice(&h.finish().to_le_bytes());
         std::fs::write(&path, &bytes).unwrap();
         let err = Checkpoint::read(&path, None).unwrap_err();
-        assert!(err.to_string().contains("only resumed by the version that wrote it"), "{err}");
+        assert!(
+            err.to_string()
+                .contains("only resumed by the version that wrote it"),
+            "{err}"
+        );
         std::fs::write(&path, b"hello").unwrap();
         let err = Checkpoint::read(&path, None).unwrap_err();
         assert!(err.to_string().contains("not a sedlbm checkpoint"), "{err}");

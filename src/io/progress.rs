@@ -122,11 +122,10 @@ impl Progress {
             }
             LogMode::Json => {
                 if due(&mut self.last_line, Duration::from_secs(5)) {
-                    println!(
-                        "{}",
+                    json_line(
                         json!({"event": "progress", "step": s.step, "steps": s.steps, "t_over_tau_s": s.t_stokes,
                                "steps_per_s": s.steps_per_s, "eta_s": s.eta_s(),
-                               "v_par_over_vt": s.last.map(|l| l.0), "dv_par_over_vt": s.last.map(|l| l.1)})
+                               "v_par_over_vt": s.last.map(|l| l.0), "dv_par_over_vt": s.last.map(|l| l.1)}),
                     );
                 }
             }
@@ -142,7 +141,7 @@ impl Progress {
                 None => eprintln!("{kind}: {message}"),
             },
             LogMode::Plain => eprintln!("{kind}: {message}"),
-            LogMode::Json => println!("{}", json!({"event": kind, "message": message})),
+            LogMode::Json => json_line(json!({"event": kind, "message": message})),
             LogMode::Quiet => {}
         }
     }
@@ -153,6 +152,15 @@ impl Progress {
             bar.finish_and_clear();
         }
     }
+}
+
+/// Prints one JSON line on standard output; a closed pipe (a reader that went away) is not an
+/// error of the run, so write failures are ignored.
+pub fn json_line(value: serde_json::Value) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(out, "{value}");
+    let _ = out.flush();
 }
 
 /// A duration in seconds as `1h02m`, `3m05s` or `12s`.
