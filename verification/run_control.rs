@@ -167,7 +167,7 @@ fn bad_input_fails_before_any_work_with_a_clear_message() {
             "stability limit",
             &out,
         ),
-        ("[physics]\nre_p = 1e-4\n", "lattice viscosity", &out),
+        ("[physics]\nre_p = 1e-5\n", "lattice viscosity", &out),
         ("[physics]\nl_over_dp = 20000\n", "GiB", &out),
         (
             "[numerics]\nkernel = \"fastest\"\n",

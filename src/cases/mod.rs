@@ -312,14 +312,15 @@ pub fn derive(inputs: &CaseInputs) -> Result<LatticeCase, CaseError> {
     // (the one implemented) is stable up to |U| ≈ 0.04 at ν = 1e-4, ≥ 0.10 at ν = 1e-3 and
     // ≥ 0.2 at ν ≥ 1e-2. The settling speed is the velocity scale of a case (fluctuations and
     // the induced flow are a few V_t): above the limit the run would blow up, so it is refused;
-    // above a quarter of it, warned about. Viscosities from 1e-4 to 0.1 are verified; the
-    // paper's own cases reach ν ≈ 2e-6 (Re_p = 2.53 at d_p/h = 0.1), so below 1e-4 only a
-    // warning, and a refusal two decades below the lowest verified value or above 0.1.
+    // above a quarter of it, warned about. Viscosities from 1e-4 to 0.1 are verified on flows
+    // (note §7b–d) and 0.3 on Stokes suspensions (Hasimoto, Caflisch–Luke); the paper's own
+    // cases reach ν ≈ 2e-6 (Re_p = 2.53 at d_p/h = 0.1). So: warnings outside [1e-4, 0.1], a
+    // refusal two decades below the lowest verified value or above ν = 1 (τ = 3.5).
     check(
         "re_p",
         inputs.re_p,
-        (1e-6..=0.1).contains(&nu),
-        &format!("the lattice viscosity nu = V_t d_p/Re_p = {nu:.3e} lies outside [1e-6, 0.1], beyond the scheme's verified range (scheme note 7b-d); change steps_per_stokes (nu grows as 1/steps_per_stokes), dp_over_h or re_p"),
+        (1e-6..=1.0).contains(&nu),
+        &format!("the lattice viscosity nu = V_t d_p/Re_p = {nu:.3e} lies outside [1e-6, 1], far beyond the scheme's verified range (scheme note 7b-d); change steps_per_stokes (nu grows as 1/steps_per_stokes), dp_over_h or re_p"),
     )?;
     let u_stable = if nu < 1e-3 {
         0.04
@@ -334,6 +335,9 @@ pub fn derive(inputs: &CaseInputs) -> Result<LatticeCase, CaseError> {
         v_t <= u_stable,
         &format!("the settling speed V_t = r_p/steps_per_stokes = {v_t:.3e} (Mach {mach:.3}) exceeds {u_stable}, the linear stability limit of the scheme at nu = {nu:.2e} (scheme note 7d); use at least {:.0} steps per Stokes time", (r / u_stable).ceil()),
     )?;
+    if nu > 0.1 {
+        warnings.push(format!("lattice viscosity nu = {nu:.3e} is above 0.1, the largest viscosity verified on flows (scheme note 7b); Stokes suspensions are verified at 0.3 (Hasimoto, Caflisch-Luke)"));
+    }
     if nu < 1e-4 {
         warnings.push(format!("lattice viscosity nu = {nu:.3e} is below 1e-4, the lowest viscosity whose stability is verified (scheme note 7d); use fewer steps per Stokes time or a larger d_p/h"));
     }

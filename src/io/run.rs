@@ -341,7 +341,9 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
     let loaded = if resume {
         if !ckpt_path.exists() {
             return Err(RunError::Resume(format!(
-                "{} has no checkpoint to resume (start the run without --resume)",
+                "{} has no checkpoint to resume (the run stopped before its first one); start it again with `sedlbm run {} --out {}`",
+                out.display(),
+                out.join(RESOLVED_CASE).display(),
                 out.display()
             )));
         }
@@ -350,7 +352,8 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
                 .map_err(|e| RunError::Resume(e.to_string()))?,
         )
     } else {
-        if ckpt_path.exists() || out.join(RESOLVED_CASE).exists() {
+        // a folder whose run stopped before its first checkpoint holds nothing to lose
+        if ckpt_path.exists() {
             return Err(RunError::Resume(format!(
                 "{} holds a run already: continue it with `sedlbm run --resume {}`, or choose another --out folder",
                 out.display(),
