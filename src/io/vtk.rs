@@ -142,3 +142,68 @@ pub fn write_collection(entries: &[(f64, String)], path: &Path) -> std::io::Resu
     s.push_str("  </Collection>\n</VTKFile>\n");
     atomic::write(path, s.as_bytes())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cases::setup::{build_system, initial_positions};
+    use crate::cases::{derive, CaseInputs};
+    use crate::fluid::FastKernel;
+
+    fn point_array(data: &Attributes, name: &str) -> Vec<f64> {
+        data.point
+            .iter()
+            .find_map(|a| match a {
+                Attribute::DataArray(d) if d.name == name => d.data.clone().into_vec::<f64>(),
+                _ => None,
+            })
+            .unwrap_or_else(|| panic!("no array {name}"))
+    }
+
+    /// What is written reads back (vtkio's XML reader) with the values of the system.
+    #[test]
+    fn written_files_read_back_with_their_values() {
+        let inputs = CaseInputs {
+            l_over_dp: 24.0,
+            phi: 0.02,
+            steps_per_stokes: 20.0,
+            ..CaseInputs::paper_base()
+        };
+        let case = derive(&inputs).unwrap();
+        let mut system = build_system(&inputs, &case, &initial_positions(&inputs, &case));
+        for _ in 0..5 {
+            system.step(&FastKernel::default()).unwrap();
+        }
+        let dir = std::env::temp_dir().join(format!("sedlbm-vtk-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (fluid, particles) = (dir.join("f.vti"), dir.join("p.vtp"));
+        write_fluid(&system, &fluid).unwrap();
+        write_particles(&system, case.v_t, &particles).unwrap();
+        let grid = system.fluid.grid().clone();
+        let n = grid.n();
+        match Vtk::import(&fluid).unwrap().data {
+            DataSet::ImageData { pieces, .. } => {
+                let piece = pieces[0].load_piece_data(None).unwrap();
+                let rho = point_array(&piece.data, "rho");
+                assert_eq!(rho, interior(&grid, &system.fluid.rho.data));
+                let u = point_array(&piece.data, "u");
+                assert_eq!(u.len(), 3 * n[0] * n[1] * n[2]);
+                assert!(u.iter().any(|&v| v != 0.0));
+            }
+            other => panic!("not image data: {other:?}"),
+        }
+        match Vtk::import(&particles).unwrap().data {
+            DataSet::PolyData { pieces, .. } => {
+                let piece = pieces[0].load_piece_data(None).unwrap();
+                let v = point_array(&piece.data, "velocity");
+                assert_eq!(v[3], system.particles.v[0][1]);
+                assert_eq!(
+                    piece.points.into_vec::<f64>().unwrap()[5],
+                    system.particles.x[2][1]
+                );
+            }
+            other => panic!("not poly data: {other:?}"),
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
