@@ -4,6 +4,7 @@
 //! all in the zero-volume-flux frame. They are made from the files of the run folder
 //! (`timeseries.csv`, `velocities.csv`), so `sedlbm plot DIR` redoes them at any time.
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -68,6 +69,54 @@ fn range(values: &[&[f64]]) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// Axes with labels on `area`.
+fn axes<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    x: (f64, f64),
+    y: (f64, f64),
+    x_desc: &str,
+    y_desc: &str,
+) -> Result<Chart<'a, DB>, String> {
+    let mut chart = ChartBuilder::on(area)
+        .margin(12)
+        .margin_right(36)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x.0..x.1, y.0..y.1)
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style((FONT, 16))
+        .light_line_style(WHITE)
+        .draw()
+        .map_err(|e| e.to_string())?;
+    Ok(chart)
+}
+
+/// Draws the legend of `chart`.
+fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut Chart<'a, DB>) -> Result<(), String> {
+    chart
+        .configure_series_labels()
+        .label_font((FONT, 16))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| e.to_string())
+}
+
+/// A white page with a title; returns the area below the title.
+fn page<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+) -> Result<DrawingArea<DB, Shift>, String> {
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    root.titled(title, (FONT, 22)).map_err(|e| e.to_string())
+}
+
 type Series<'a> = (&'a str, &'a [f64], RGBColor);
 
 fn line_panel<DB: DrawingBackend>(
@@ -78,21 +127,7 @@ fn line_panel<DB: DrawingBackend>(
 ) -> Result<(), String> {
     let (y0, y1) = range(&series.iter().map(|s| s.1).collect::<Vec<_>>());
     let t1 = t.last().copied().unwrap_or(1.0).max(1e-12);
-    let mut chart = ChartBuilder::on(area)
-        .margin(12)
-        .margin_right(36)
-        .x_label_area_size(45)
-        .y_label_area_size(70)
-        .build_cartesian_2d(0.0..t1, y0..y1)
-        .map_err(|e| e.to_string())?;
-    chart
-        .configure_mesh()
-        .x_desc("t / tau_s")
-        .y_desc(y_desc)
-        .label_style((FONT, 16))
-        .light_line_style(WHITE)
-        .draw()
-        .map_err(|e| e.to_string())?;
+    let mut chart = axes(area, (0.0, t1), (y0, y1), "t / tau_s", y_desc)?;
     for &(label, y, color) in series {
         chart
             .draw_series(LineSeries::new(
@@ -105,27 +140,15 @@ fn line_panel<DB: DrawingBackend>(
                 PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2))
             });
     }
-    chart
-        .configure_series_labels()
-        .label_font((FONT, 16))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|e| e.to_string())
+    legend(&mut chart)
 }
 
 fn time_series<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     cols: &[Vec<f64>],
 ) -> Result<(), String> {
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let root = root
-        .titled(
-            "sedlbm: particle velocities, zero-volume-flux frame",
-            (FONT, 22),
-        )
-        .map_err(|e| e.to_string())?;
-    let panels = root.split_evenly((2, 1));
+    let area = page(root, "sedlbm: particle velocities, zero-volume-flux frame")?;
+    let panels = area.split_evenly((2, 1));
     line_panel(
         &panels[0],
         &cols[0],
@@ -141,20 +164,14 @@ fn time_series<DB: DrawingBackend>(
             ("dV_perp/V_t", &cols[3], GREEN),
         ],
     )?;
-    root.present().map_err(|e| e.to_string())
+    area.present().map_err(|e| e.to_string())
 }
 
 fn histogram<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     cols: &[Vec<f64>],
 ) -> Result<(), String> {
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let root = root
-        .titled(
-            "sedlbm: particle velocities at the end of the run",
-            (FONT, 22),
-        )
-        .map_err(|e| e.to_string())?;
+    let area = page(root, "sedlbm: particle velocities at the end of the run")?;
     let perp: Vec<f64> = cols[1].iter().chain(&cols[2]).copied().collect();
     let (lo, hi) = range(&[&cols[0], &perp]);
     const BINS: usize = 60;
@@ -170,21 +187,13 @@ fn histogram<DB: DrawingBackend>(
     };
     let (par, per) = (counts(&cols[0]), counts(&perp));
     let top = par.iter().chain(&per).fold(0.0f64, |a, &b| a.max(b)) * 1.1;
-    let mut chart = ChartBuilder::on(&root)
-        .margin(12)
-        .margin_right(36)
-        .x_label_area_size(45)
-        .y_label_area_size(70)
-        .build_cartesian_2d(lo..hi, 0.0..top.max(1e-12))
-        .map_err(|e| e.to_string())?;
-    chart
-        .configure_mesh()
-        .x_desc("V / V_t")
-        .y_desc("probability density")
-        .label_style((FONT, 16))
-        .light_line_style(WHITE)
-        .draw()
-        .map_err(|e| e.to_string())?;
+    let mut chart = axes(
+        &area,
+        (lo, hi),
+        (0.0, top.max(1e-12)),
+        "V / V_t",
+        "probability density",
+    )?;
     for (label, c, color, filled) in [
         ("parallel (settling positive)", &par, BLUE, true),
         ("perpendicular (x and y pooled)", &per, RED, false),
@@ -203,14 +212,8 @@ fn histogram<DB: DrawingBackend>(
             .label(label)
             .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 20, y + 6)], style));
     }
-    chart
-        .configure_series_labels()
-        .label_font((FONT, 16))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|e| e.to_string())?;
-    root.present().map_err(|e| e.to_string())
+    legend(&mut chart)?;
+    area.present().map_err(|e| e.to_string())
 }
 
 /// Makes `timeseries.{png,svg}` and, if `velocities.csv` exists, `histogram.{png,svg}` in
