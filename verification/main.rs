@@ -30,6 +30,7 @@ const FAMILIES: &[&str] = &[
     "kernels/fluid",
     "kernels/coupled/",
     "determinism/threads",
+    "statistics/",
 ];
 
 /// Runs the quick cases whose name starts with `prefix` and fails with the table if any row fails.
@@ -152,4 +153,9 @@ fn kernels_coupled() {
 #[test]
 fn determinism_threads() {
     assert_family_passes(FAMILIES[18]);
+}
+
+#[test]
+fn statistics() {
+    assert_family_passes(FAMILIES[19]);
 }

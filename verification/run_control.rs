@@ -121,6 +121,7 @@ fn interrupted_and_resumed_runs_end_bit_identical() {
     for file in [
         "timeseries.csv",
         "velocities.csv",
+        "correlation.csv",
         "fluid.pvd",
         "vtk/particles_000006000.vtp",
     ] {
@@ -129,6 +130,11 @@ fn interrupted_and_resumed_runs_end_bit_identical() {
         assert!(a == b, "{file} differs after interruptions");
     }
     assert_eq!(state_hash(&whole), state_hash(&cut));
+    let window = |dir: &Path| {
+        let s = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+        serde_json::from_str::<serde_json::Value>(&s).unwrap()["window"].to_string()
+    };
+    assert_eq!(window(&whole), window(&cut));
     std::fs::remove_dir_all(&root).unwrap();
 }
 

@@ -91,17 +91,29 @@ pub fn run(args: RunArgs, cli_threads: Option<usize>) -> ExitCode {
     match result {
         Ok(RunOutcome::Completed(summary)) => {
             let w = &summary.window;
+            let pm = |e: &crate::statistics::series::SeriesEstimate| {
+                format!("{:.5} ± {:.5}", e.mean, e.stderr)
+            };
+            let xi = w.correlation.as_ref().map_or(String::new(), |c| {
+                format!(
+                    ", xi/separation = {} (horizontal), {} (vertical)",
+                    c.xi_horizontal_over_separation
+                        .map_or("-".into(), |x| format!("{x:.3}")),
+                    c.xi_vertical_over_separation
+                        .map_or("-".into(), |x| format!("{x:.3}"))
+                )
+            });
             let text = format!(
-                "{} steps ({} in this process, {:.1} s, {:.0} steps/s); averaged from {} tau_s over {} samples: <V_par>/V_t = {:.5}, dV_par/V_t = {:.5}, dV_perp/V_t = {:.5}; results in {}",
+                "{} steps ({} in this process, {:.1} s, {:.0} steps/s); from {} tau_s, {} samples (±: block-averaging standard error): <V_par>/V_t = {}, dV_par/V_t = {}, dV_perp/V_t = {}{xi}; results in {}",
                 summary.steps,
                 summary.steps_this_process,
                 summary.wall_s,
                 summary.steps_per_s,
                 w.from_stokes,
-                w.samples,
-                w.v_par_over_vt,
-                w.dv_par_over_vt,
-                w.dv_perp_over_vt,
+                w.v_par_over_vt.samples,
+                pm(&w.v_par_over_vt),
+                pm(&w.dv_par_over_vt),
+                pm(&w.dv_perp_over_vt),
                 out.display()
             );
             match mode {

@@ -29,6 +29,8 @@ pub const FILE_NAME: &str = "checkpoint.bin";
 /// Format version of the layout above.
 pub const FORMAT: u32 = 1;
 const MAGIC: &[u8; 8] = b"SEDLBMCK";
+/// Prefix of the arrays that hold statistics accumulators.
+const ACCUMULATOR: &str = "accumulator/";
 
 /// What a checkpoint holds besides the arrays.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -60,8 +62,10 @@ pub struct Header {
 pub struct Checkpoint {
     /// Coupled state.
     pub state: SavedState,
-    /// The time series so far (the statistics accumulators: averages are formed from it).
+    /// The time series so far (averages and their errors are formed from it).
     pub samples: Vec<Snapshot>,
+    /// Further statistics accumulators (e.g. correlation sums), by name.
+    pub accumulators: Vec<(String, Vec<f64>)>,
     /// Fingerprint hash of the case.
     pub case_hash: String,
     /// Seed of the placement.
@@ -157,6 +161,12 @@ impl Checkpoint {
             .map(|(k, v)| (k.as_str(), v.as_slice()))
             .collect();
         arrays.push(("samples", &samples));
+        let accumulators: Vec<(String, &[f64])> = self
+            .accumulators
+            .iter()
+            .map(|(k, v)| (format!("{ACCUMULATOR}{k}"), v.as_slice()))
+            .collect();
+        arrays.extend(accumulators.iter().map(|(k, v)| (k.as_str(), *v)));
         let header = Header {
             version: build.version,
             git_revision: build.git_revision,
@@ -261,6 +271,7 @@ impl Checkpoint {
         };
         let mut arrays = Vec::with_capacity(header.arrays.len());
         let mut samples = Vec::new();
+        let mut accumulators = Vec::new();
         for (key, len) in &header.arrays {
             let raw = take(8 * len)?;
             let data: Vec<f64> = raw
@@ -272,6 +283,8 @@ impl Checkpoint {
                     .chunks_exact(SNAPSHOT_WORDS)
                     .map(snapshot_from)
                     .collect();
+            } else if let Some(name) = key.strip_prefix(ACCUMULATOR) {
+                accumulators.push((name.to_string(), data));
             } else {
                 arrays.push((key.clone(), data));
             }
@@ -292,6 +305,7 @@ impl Checkpoint {
                 ids,
             },
             samples,
+            accumulators,
             case_hash: header.case_hash,
             seed: header.seed,
         })
@@ -322,6 +336,7 @@ mod tests {
                 particle_momentum: -5.0,
                 mass: 1000.0,
             }],
+            accumulators: vec![("sums".into(), vec![1.5, 2.0])],
             case_hash: case_hash("x"),
             seed: 7,
         }

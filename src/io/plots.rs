@@ -1,6 +1,7 @@
 //! Plots of a run (plotters, PNG and SVG, with the embedded DejaVu Sans font so that no system
 //! font is needed): the time series of `⟨V_∥⟩/V_t` and `ΔV_∥,⊥/V_t` (the quantities of the
-//! paper's Fig. 4) and histograms of the particle velocities at the end of the run (cf. Fig. 3),
+//! paper's Fig. 4), histograms of the particle velocities at the end of the run (cf. Fig. 3) and
+//! the time-averaged correlation of δV_∥ (cf. Fig. 10),
 //! all in the zero-volume-flux frame. They are made from the files of the run folder
 //! (`timeseries.csv`, `velocities.csv`), so `sedlbm plot DIR` redoes them at any time.
 
@@ -119,15 +120,17 @@ fn page<DB: DrawingBackend>(
 
 type Series<'a> = (&'a str, &'a [f64], RGBColor);
 
+/// Lines of `series` over `t` (from 0 to its last value).
 fn line_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     t: &[f64],
+    x_desc: &str,
     y_desc: &str,
     series: &[Series],
 ) -> Result<(), String> {
     let (y0, y1) = range(&series.iter().map(|s| s.1).collect::<Vec<_>>());
     let t1 = t.last().copied().unwrap_or(1.0).max(1e-12);
-    let mut chart = axes(area, (0.0, t1), (y0, y1), "t / tau_s", y_desc)?;
+    let mut chart = axes(area, (0.0, t1), (y0, y1), x_desc, y_desc)?;
     for &(label, y, color) in series {
         chart
             .draw_series(LineSeries::new(
@@ -152,12 +155,14 @@ fn time_series<DB: DrawingBackend>(
     line_panel(
         &panels[0],
         &cols[0],
+        "t / tau_s",
         "<V_par> / V_t",
         &[("<V_par>/V_t", &cols[1], BLUE)],
     )?;
     line_panel(
         &panels[1],
         &cols[0],
+        "t / tau_s",
         "dV / V_t",
         &[
             ("dV_par/V_t", &cols[2], RED),
@@ -216,8 +221,29 @@ fn histogram<DB: DrawingBackend>(
     area.present().map_err(|e| e.to_string())
 }
 
-/// Makes `timeseries.{png,svg}` and, if `velocities.csv` exists, `histogram.{png,svg}` in
-/// `dir`; returns the files written.
+fn correlation<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    cols: &[Vec<f64>],
+) -> Result<(), String> {
+    let area = page(
+        root,
+        "sedlbm: correlation of dV_par, averaged over the window",
+    )?;
+    line_panel(
+        &area,
+        &cols[0],
+        "r / (r_p phi^-1/3)",
+        "C(r)",
+        &[
+            ("horizontal (x, y)", &cols[1], BLUE),
+            ("vertical (gravity)", &cols[2], RED),
+        ],
+    )?;
+    area.present().map_err(|e| e.to_string())
+}
+
+/// Makes `timeseries.{png,svg}` and, where `velocities.csv` and `correlation.csv` exist,
+/// `histogram.{png,svg}` and `correlation.{png,svg}` in `dir`; returns the files written.
 pub fn plot_run(dir: &Path) -> Result<Vec<PathBuf>, String> {
     register_font();
     let mut written = Vec::new();
@@ -242,6 +268,15 @@ pub fn plot_run(dir: &Path) -> Result<Vec<PathBuf>, String> {
         histogram(BitMapBackend::new(&png, SIZE).into_drawing_area(), &v)?;
         let svg = dir.join("histogram.svg");
         histogram(SVGBackend::new(&svg, SIZE).into_drawing_area(), &v)?;
+        written.extend([png, svg]);
+    }
+    let corr = dir.join("correlation.csv");
+    if corr.exists() {
+        let c = read_columns(&corr, &["r_over_separation", "c_horizontal", "c_vertical"])?;
+        let png = dir.join("correlation.png");
+        correlation(BitMapBackend::new(&png, SIZE).into_drawing_area(), &c)?;
+        let svg = dir.join("correlation.svg");
+        correlation(SVGBackend::new(&svg, SIZE).into_drawing_area(), &c)?;
         written.extend([png, svg]);
     }
     Ok(written)

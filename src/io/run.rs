@@ -17,6 +17,7 @@ use crate::cases::{derive, LatticeCase};
 use crate::coupling::CoupledSystem;
 use crate::fluid::kernel_by_name;
 use crate::provenance::Build;
+use crate::statistics::window::{CorrelationAccumulator, CorrelationSummary, WindowStatistics};
 use crate::statistics::{snapshot, zero_volume_flux_frame, Snapshot};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -59,23 +60,6 @@ pub enum RunError {
     },
 }
 
-/// Averages of the normalised statistics over the averaging window.
-#[derive(Clone, Copy, Debug, Serialize)]
-pub struct WindowAverages {
-    /// Start of the window in Stokes times.
-    pub from_stokes: f64,
-    /// Number of samples averaged.
-    pub samples: usize,
-    /// `⟨V_∥⟩/V_t`.
-    pub v_par_over_vt: f64,
-    /// `⟨V_⊥⟩/V_t`.
-    pub v_perp_over_vt: f64,
-    /// `ΔV_∥/V_t`.
-    pub dv_par_over_vt: f64,
-    /// `ΔV_⊥/V_t`.
-    pub dv_perp_over_vt: f64,
-}
-
 /// What `summary.json` holds.
 #[derive(Clone, Debug, Serialize)]
 pub struct RunSummary {
@@ -95,8 +79,8 @@ pub struct RunSummary {
     pub state_hash: String,
     /// The last sample.
     pub last: Snapshot,
-    /// Means over the averaging window.
-    pub window: WindowAverages,
+    /// Means over the averaging window with standard errors, and the δV_∥ correlation.
+    pub window: WindowStatistics,
     /// The frame of the reported velocities.
     pub frame: &'static str,
 }
@@ -201,25 +185,6 @@ pub fn check_stability(system: &CoupledSystem, limit: f64) -> Result<(), String>
     Ok(())
 }
 
-/// Averages over the samples at or after `from` Stokes times.
-fn window(samples: &[Snapshot], from: f64, steps_per_stokes: f64, v_t: f64) -> WindowAverages {
-    let inside: Vec<&Snapshot> = samples
-        .iter()
-        .filter(|s| s.step as f64 / steps_per_stokes >= from - 1e-9)
-        .collect();
-    let mean = |f: &dyn Fn(&Snapshot) -> f64| {
-        inside.iter().map(|s| f(s)).sum::<f64>() / inside.len().max(1) as f64 / v_t
-    };
-    WindowAverages {
-        from_stokes: from,
-        samples: inside.len(),
-        v_par_over_vt: mean(&|s| s.v_par),
-        v_perp_over_vt: mean(&|s| s.v_perp),
-        dv_par_over_vt: mean(&|s| s.dv_par),
-        dv_perp_over_vt: mean(&|s| s.dv_perp),
-    }
-}
-
 /// Per-particle velocities in the zero-volume-flux frame, over `V_t`, in id order.
 fn velocities_csv(system: &CoupledSystem, v_t: f64) -> String {
     let frame = zero_volume_flux_frame(system);
@@ -237,6 +202,15 @@ fn velocities_csv(system: &CoupledSystem, v_t: f64) -> String {
             rel[0] / v_t,
             rel[1] / v_t
         ));
+    }
+    s
+}
+
+/// The time-averaged correlation of δV_∥ as CSV.
+fn correlation_csv(c: &CorrelationSummary) -> String {
+    let mut s = String::from("r_over_h,r_over_separation,c_horizontal,c_vertical\n");
+    for (r, (h, v)) in c.horizontal.iter().zip(&c.vertical).enumerate() {
+        s.push_str(&format!("{r},{},{h},{v}\n", r as f64 / c.separation));
     }
     s
 }
@@ -377,7 +351,10 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
     let ckpt_every = interval(file.run.checkpoint_every_stokes, s);
     let vt = case.v_t;
     let mut samples: Vec<Snapshot> = Vec::new();
+    let mut correlation = CorrelationAccumulator::default();
+    let window_start = interval(file.run.average_from(), s).min(steps);
     if let Some(c) = &loaded {
+        correlation = CorrelationAccumulator::from_arrays(&c.accumulators);
         system
             .restore_state(&c.state)
             .map_err(|e| RunError::Resume(format!("{}: {e}", ckpt_path.display())))?;
@@ -423,16 +400,18 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
         ),
     );
     progress.start(start_step, steps);
-    let write_checkpoint = |system: &CoupledSystem, samples: &[Snapshot]| {
-        Checkpoint {
-            state: system.save_state(),
-            samples: samples.to_vec(),
-            case_hash: case_hash.clone(),
-            seed: inputs.seed,
-        }
-        .write(&ckpt_path)
-        .map_err(output_error(&ckpt_path))
-    };
+    let write_checkpoint =
+        |system: &CoupledSystem, samples: &[Snapshot], correlation: &CorrelationAccumulator| {
+            Checkpoint {
+                state: system.save_state(),
+                samples: samples.to_vec(),
+                accumulators: correlation.to_arrays(),
+                case_hash: case_hash.clone(),
+                seed: inputs.seed,
+            }
+            .write(&ckpt_path)
+            .map_err(output_error(&ckpt_path))
+        };
     let began = Instant::now();
     let fail = |step: u64, message: String| RunError::Simulation {
         step,
@@ -458,13 +437,16 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
             writeln!(csv, "{}", csv_line(&snap, s, vt)).map_err(output_error(&csv_path))?;
             csv.flush().map_err(output_error(&csv_path))?;
             samples.push(snap);
+            if n >= window_start {
+                correlation.add(&system);
+            }
         }
         if outputs.due(n) {
             outputs.write(&system, vt, s)?;
         }
         let signal = stop();
         if n % ckpt_every == 0 || n == steps || signal.is_some() {
-            write_checkpoint(&system, &samples)?;
+            write_checkpoint(&system, &samples, &correlation)?;
         }
         let done = n - start_step;
         progress.update(&Status {
@@ -493,7 +475,7 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
         samples.push(snapshot(&system));
     }
     if !ckpt_path.exists() || start_step == steps {
-        write_checkpoint(&system, &samples)?;
+        write_checkpoint(&system, &samples, &correlation)?;
     }
     let wall_s = began.elapsed().as_secs_f64();
     let ran = steps.saturating_sub(start_step);
@@ -505,7 +487,13 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
         steps_per_s: ran as f64 / wall_s.max(1e-9),
         state_hash: format!("{:016x}", system.state_hash()),
         last: *samples.last().expect("at least one sample"),
-        window: window(&samples, file.run.average_from(), s, vt),
+        window: WindowStatistics::new(
+            &samples,
+            window_start,
+            s,
+            vt,
+            correlation.summary(case.r_p, case.phi),
+        ),
         frame: "zero volume flux (validation note Table 0.5)",
         lattice: case,
     };
@@ -517,6 +505,10 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
             .as_bytes(),
     )
     .map_err(output_error(&summary_path))?;
+    if let Some(c) = &summary.window.correlation {
+        let path = out.join("correlation.csv");
+        atomic::write(&path, correlation_csv(c).as_bytes()).map_err(output_error(&path))?;
+    }
     let vel_path = out.join("velocities.csv");
     atomic::write(&vel_path, velocities_csv(&system, vt).as_bytes())
         .map_err(output_error(&vel_path))?;

@@ -6,6 +6,10 @@
 //! `V − U`. "Parallel" means along gravity (positive when settling), "perpendicular" pools the
 //! two horizontal components.
 
+pub mod correlation;
+pub mod series;
+pub mod window;
+
 use crate::cases::setup::GRAVITY_DIRECTION;
 use crate::coupling::CoupledSystem;
 use crate::fluid::diagnostics::{sum_interior, totals};

@@ -8,6 +8,7 @@ pub mod kernels;
 pub mod measure;
 pub mod particles;
 pub mod report;
+pub mod statistics;
 
 use crate::fluid::FluidKernel;
 pub use report::{Check, Report, Row};
@@ -88,6 +89,7 @@ pub fn all_cases() -> Vec<Case> {
     let mut cases = fluid::cases();
     cases.extend(particles::cases());
     cases.extend(kernels::cases());
+    cases.extend(statistics::cases());
     cases
 }
 

@@ -1,0 +1,134 @@
+//! The mean of a correlated time series and its standard error.
+//!
+//! Samples of a suspension taken 5 τ_s apart are not independent (validation note D6), so the
+//! naive `σ/√N` understates the error. Two estimates are given:
+//! * block averaging (Flyvbjerg & Petersen, J. Chem. Phys. 91, 461, 1989): the series is halved
+//!   repeatedly by averaging neighbours; the standard error of the mean of the block means,
+//!   `SE_k = s_k/√(n_k − 1)`, grows with the block size until the blocks are longer than the
+//!   correlation time and then stays on a plateau; `SE_k` is known to a relative error of
+//!   `1/√(2(n_k − 1))`. The estimate taken is the first level from which every larger level
+//!   (with at least [`MIN_BLOCKS`] blocks) lies within two of its own errors above it;
+//! * the integral correlation time `τ_int = 1/2 + Σ_{k≥1} ρ_k` (in samples), summed up to the
+//!   first lag whose autocorrelation `ρ_k` is not positive, so that `SE² ≈ 2 τ_int σ²/N` and
+//!   the series holds `N/(2τ_int)` independent samples.
+
+/// Fewest blocks a level of the block analysis may have.
+pub const MIN_BLOCKS: usize = 8;
+
+/// The mean of a series with its uncertainty.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SeriesEstimate {
+    /// Number of samples.
+    pub samples: usize,
+    /// Mean.
+    pub mean: f64,
+    /// Standard deviation of the samples.
+    pub std_dev: f64,
+    /// Standard error of the mean from block averaging.
+    pub stderr: f64,
+    /// Block length (in samples) at which the block estimate was taken.
+    pub block: usize,
+    /// Whether the block estimate reached a plateau (otherwise the series is too short for its
+    /// correlation time and `stderr` is a lower bound).
+    pub converged: bool,
+    /// Integral correlation time in samples.
+    pub correlation_time: f64,
+    /// `N/(2τ_int)`, the number of independent samples.
+    pub independent_samples: f64,
+}
+
+fn mean_var(x: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    let mean = x.iter().sum::<f64>() / n;
+    let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
+    (mean, var)
+}
+
+/// The integral correlation time of `x` in samples (see the module documentation).
+pub fn integral_correlation_time(x: &[f64]) -> f64 {
+    let (mean, var) = mean_var(x);
+    if x.len() < 2 || var == 0.0 {
+        return 0.5;
+    }
+    let n = x.len();
+    let mut tau = 0.5;
+    for lag in 1..n / 2 {
+        let rho = (0..n - lag)
+            .map(|i| (x[i] - mean) * (x[i + lag] - mean))
+            .sum::<f64>()
+            / ((n - lag) as f64 * var);
+        if rho <= 0.0 {
+            break;
+        }
+        tau += rho;
+    }
+    tau
+}
+
+/// The mean of `x` with its standard error (needs at least two samples; with fewer the errors
+/// are NaN).
+pub fn block_average(x: &[f64]) -> SeriesEstimate {
+    let n = x.len();
+    let (mean, var) = if n == 0 {
+        (f64::NAN, f64::NAN)
+    } else {
+        mean_var(x)
+    };
+    // (block length, SE, error of SE) per level
+    let mut levels: Vec<(usize, f64, f64)> = Vec::new();
+    let mut blocks = x.to_vec();
+    let mut length = 1;
+    while blocks.len() >= MIN_BLOCKS.max(2) {
+        let m = blocks.len() as f64;
+        let (_, v) = mean_var(&blocks);
+        let se = (v / (m - 1.0)).sqrt();
+        levels.push((length, se, se / (2.0 * (m - 1.0)).sqrt()));
+        blocks = blocks
+            .chunks_exact(2)
+            .map(|p| 0.5 * (p[0] + p[1]))
+            .collect();
+        length *= 2;
+    }
+    let plateau = (0..levels.len()).find(|&k| {
+        let (_, se, err) = levels[k];
+        levels[k + 1..].iter().all(|&(_, s, _)| s <= se + 2.0 * err)
+    });
+    let (block, stderr, converged) = match (plateau, levels.last()) {
+        // the last level satisfies the condition trivially: a plateau needs a level after it
+        (Some(k), _) if k + 1 < levels.len() => (levels[k].0, levels[k].1, true),
+        (_, Some(&(b, se, _))) => (b, se, false),
+        (_, None) => (n, f64::NAN, false),
+    };
+    let tau = integral_correlation_time(x);
+    SeriesEstimate {
+        samples: n,
+        mean,
+        std_dev: var.sqrt(),
+        stderr,
+        block,
+        converged,
+        correlation_time: tau,
+        independent_samples: n as f64 / (2.0 * tau),
+    }
+}
+
+/// An AR(1) series `x_{i+1} = a x_i + √(1 − a²) ξ_i` with unit variance (Gaussian ξ from the
+/// seeded generator): its integral correlation time is `(1 + a)/(2(1 − a))` samples and the
+/// variance of its mean `(1 + a)/((1 − a) N)` for large N. Used by the verification.
+pub fn ar1_series(a: f64, n: usize, seed: u64) -> Vec<f64> {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+    let mut gauss = || {
+        // Box–Muller
+        let u: f64 = 1.0 - rng.random::<f64>();
+        let v: f64 = rng.random::<f64>();
+        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
+    };
+    let mut x = Vec::with_capacity(n);
+    let mut state = gauss();
+    for _ in 0..n {
+        x.push(state);
+        state = a * state + (1.0 - a * a).sqrt() * gauss();
+    }
+    x
+}
