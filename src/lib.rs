@@ -21,6 +21,7 @@ pub mod lattice;
 pub mod particles;
 pub mod provenance;
 pub mod statistics;
+pub mod studies;
 
 #[path = "../verification/cases/mod.rs"]
 pub mod verification;

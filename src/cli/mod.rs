@@ -4,7 +4,9 @@ mod bench;
 mod case;
 mod init;
 mod plot;
+mod reproduce;
 mod run;
+mod signals;
 mod verify;
 
 use clap::{Parser, Subcommand};
@@ -34,6 +36,8 @@ enum Command {
     Run(run::RunArgs),
     /// Redo the plots of a run folder.
     Plot(plot::PlotArgs),
+    /// Run one of the paper's studies and write its report.
+    Reproduce(reproduce::ReproduceArgs),
     /// Measure the speed of the kernels and of the coupled step.
     Bench(bench::BenchArgs),
 }
@@ -64,6 +68,7 @@ pub fn main() -> ExitCode {
         Command::Init(args) => init::run(args),
         Command::Run(args) => run::run(args, cli.threads),
         Command::Plot(args) => plot::run(args),
+        Command::Reproduce(args) => reproduce::run(args),
         Command::Bench(args) => bench::run_command(args),
     })
 }

@@ -5,11 +5,8 @@ use crate::io::progress::{json_line, LogMode, Progress};
 use crate::io::run::RESOLVED_CASE;
 use crate::io::{run_case, RunError, RunOptions, RunOutcome};
 use clap::Args;
-use signal_hook::consts::{SIGINT, SIGTERM};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Arc;
 
 /// Arguments of `sedlbm run`.
 #[derive(Args, Debug)]
@@ -46,18 +43,12 @@ pub fn run(args: RunArgs, cli_threads: Option<usize>) -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    // a second signal while the checkpoint is written ends the process at once
-    let signal = Arc::new(AtomicUsize::new(0));
-    for sig in [SIGINT, SIGTERM] {
-        let flag = Arc::clone(&signal);
-        if let Err(e) = signal_hook::flag::register_usize(sig, flag, sig as usize) {
-            eprintln!("error: cannot install the signal handler: {e}");
+    let stop = match super::signals::stop_on_signals() {
+        Ok(stop) => stop,
+        Err(e) => {
+            eprintln!("error: {e}");
             return ExitCode::from(2);
         }
-    }
-    let stop = move || match signal.load(Ordering::Relaxed) {
-        0 => None,
-        s => Some(s as i32),
     };
     let mode = if args.quiet {
         LogMode::Quiet

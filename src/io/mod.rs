@@ -3,6 +3,7 @@
 //! ([`plots`]) and progress reporting ([`progress`]).
 
 pub mod atomic;
+pub mod campaign;
 pub mod checkpoint;
 pub mod plots;
 pub mod progress;

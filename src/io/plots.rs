@@ -102,6 +102,7 @@ fn axes<'a, DB: DrawingBackend>(
 fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut Chart<'a, DB>) -> Result<(), String> {
     chart
         .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
         .label_font((FONT, 16))
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
@@ -280,4 +281,86 @@ pub fn plot_run(dir: &Path) -> Result<Vec<PathBuf>, String> {
         written.extend([png, svg]);
     }
     Ok(written)
+}
+
+/// A named series of `(x, y, standard error)`.
+pub type Series3 = (String, Vec<(f64, f64, f64)>);
+
+/// Points with error bars per group and reference lines, as `STEM.png` and `STEM.svg`.
+pub fn points_plot(
+    stem: &Path,
+    title: &str,
+    x_desc: &str,
+    y_desc: &str,
+    groups: &[Series3],
+    lines: &[Series3],
+) -> Result<Vec<PathBuf>, String> {
+    register_font();
+    let png = stem.with_extension("png");
+    let svg = stem.with_extension("svg");
+    draw_points(
+        BitMapBackend::new(&png, SIZE).into_drawing_area(),
+        title,
+        x_desc,
+        y_desc,
+        groups,
+        lines,
+    )?;
+    draw_points(
+        SVGBackend::new(&svg, SIZE).into_drawing_area(),
+        title,
+        x_desc,
+        y_desc,
+        groups,
+        lines,
+    )?;
+    Ok(vec![png, svg])
+}
+
+fn draw_points<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    x_desc: &str,
+    y_desc: &str,
+    groups: &[Series3],
+    lines: &[Series3],
+) -> Result<(), String> {
+    let area = page(root, title)?;
+    let all = || groups.iter().chain(lines).flat_map(|s| s.1.iter());
+    let xs: Vec<f64> = all().map(|p| p.0).collect();
+    let ys: Vec<f64> = all()
+        .flat_map(|p| {
+            let e = if p.2.is_finite() { p.2 } else { 0.0 };
+            [p.1 - e, p.1 + e]
+        })
+        .collect();
+    let (x0, x1) = range(&[&xs]);
+    let (y0, y1) = range(&[&ys]);
+    let mut chart = axes(&area, (x0, x1), (y0, y1), x_desc, y_desc)?;
+    let palette = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK];
+    for (k, (name, pts)) in groups.iter().enumerate() {
+        let color = palette[k % palette.len()];
+        let finite: Vec<&(f64, f64, f64)> = pts.iter().filter(|p| p.1.is_finite()).collect();
+        chart
+            .draw_series(finite.iter().map(|&&(x, y, e)| {
+                let e = if e.is_finite() { e } else { 0.0 };
+                ErrorBar::new_vertical(x, y - e, y, y + e, color.filled(), 8)
+            }))
+            .map_err(|e| e.to_string())?
+            .label(name.as_str())
+            .legend(move |(x, y)| Circle::new((x + 10, y), 4, color.filled()));
+    }
+    for (k, (name, pts)) in lines.iter().enumerate() {
+        let color = palette[k % palette.len()];
+        let mut pts = pts.clone();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let style = color.mix(0.6).stroke_width(1);
+        chart
+            .draw_series(LineSeries::new(pts.iter().map(|p| (p.0, p.1)), style))
+            .map_err(|e| e.to_string())?
+            .label(name.as_str())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
+    }
+    legend(&mut chart)?;
+    area.present().map_err(|e| e.to_string())
 }

@@ -1,0 +1,323 @@
+//! Running a study ([`crate::studies`]): every point is a run folder under
+//! `OUT/STUDY/runs/LABEL` (a finished run is never recomputed, an interrupted one resumes from
+//! its checkpoint), independent points run in parallel (`jobs`), and the study's results are
+//! written as `summary.json`, `results.csv`, `report.md` and one plot per quantity.
+
+use super::atomic;
+use super::plots;
+use super::progress::{LogMode, Progress};
+use super::run::{run_case, RunOptions, RunOutcome};
+use crate::studies::{quantity, ratio, Point, Study};
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// How a study ended.
+#[derive(Debug)]
+pub enum StudyOutcome {
+    /// Every point ran; the report is written.
+    Completed {
+        /// Files of the report.
+        files: Vec<PathBuf>,
+    },
+    /// A signal stopped the points after their checkpoints.
+    Interrupted {
+        /// The signal.
+        signal: i32,
+    },
+}
+
+fn run_dir(study_dir: &Path, p: &Point) -> PathBuf {
+    study_dir.join("runs").join(&p.label)
+}
+
+fn read_summary(dir: &Path) -> Option<Value> {
+    let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
+    serde_json::from_str(&text).ok()
+}
+
+/// Runs one point to its end (or to a signal); `Ok(None)` when it finished.
+fn run_point(
+    study_dir: &Path,
+    p: &Point,
+    threads: usize,
+    stop: &(dyn Fn() -> Option<i32> + Sync),
+) -> Result<Option<i32>, String> {
+    let dir = run_dir(study_dir, p);
+    if read_summary(&dir).is_some() {
+        return Ok(None);
+    }
+    let resume = dir.join(super::checkpoint::FILE_NAME).exists();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| e.to_string())?;
+    let outcome = pool.install(|| {
+        run_case(
+            &p.case,
+            &dir,
+            RunOptions {
+                resume,
+                stop,
+                progress: Progress::new(LogMode::Quiet),
+            },
+        )
+    });
+    match outcome {
+        Ok(RunOutcome::Completed(_)) => Ok(None),
+        Ok(RunOutcome::Interrupted { signal, .. }) => Ok(Some(signal)),
+        Err(e) => Err(format!("{}: {e}", p.label)),
+    }
+}
+
+/// Runs every point of `study` into `out/STUDY` with `jobs` points at a time (the worker
+/// threads are shared among them), then writes the report. `log` receives one line per event.
+pub fn reproduce(
+    study: &Study,
+    out: &Path,
+    jobs: usize,
+    stop: &(dyn Fn() -> Option<i32> + Sync),
+    log: &(dyn Fn(&str) + Sync),
+) -> Result<StudyOutcome, String> {
+    let study_dir = out.join(study.name);
+    super::run::check_writable(&study_dir).map_err(|e| e.to_string())?;
+    let began = Instant::now();
+    let total = study.points.len();
+    let jobs = jobs.clamp(1, total.max(1));
+    let threads = (rayon::current_num_threads() / jobs).max(1);
+    log(&format!(
+        "{} ({} preset): {total} runs, {jobs} at a time with {threads} threads each, in {}",
+        study.name,
+        study.preset.name(),
+        study_dir.display()
+    ));
+    for c in &study.changes {
+        log(&format!("quick preset: {c}"));
+    }
+    let next = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
+    let failure: Mutex<Option<String>> = Mutex::new(None);
+    let interrupted: Mutex<Option<i32>> = Mutex::new(None);
+    std::thread::scope(|scope| {
+        for _ in 0..jobs {
+            scope.spawn(|| loop {
+                if failure.lock().expect("lock").is_some()
+                    || interrupted.lock().expect("lock").is_some()
+                {
+                    return;
+                }
+                let k = next.fetch_add(1, Ordering::SeqCst);
+                let Some(p) = study.points.get(k) else {
+                    return;
+                };
+                let start = Instant::now();
+                match run_point(&study_dir, p, threads, stop) {
+                    Ok(None) => {
+                        let d = done.fetch_add(1, Ordering::SeqCst) + 1;
+                        log(&format!(
+                            "run {} done ({d}/{total}, {:.0} s)",
+                            p.label,
+                            start.elapsed().as_secs_f64()
+                        ));
+                    }
+                    Ok(Some(signal)) => {
+                        *interrupted.lock().expect("lock") = Some(signal);
+                    }
+                    Err(e) => {
+                        *failure.lock().expect("lock") = Some(e);
+                    }
+                }
+            });
+        }
+    });
+    if let Some(e) = failure.into_inner().expect("lock") {
+        return Err(e);
+    }
+    if let Some(signal) = interrupted.into_inner().expect("lock") {
+        log(&format!(
+            "interrupted by signal {signal}: the runs keep their checkpoints; run the same command again to continue"
+        ));
+        return Ok(StudyOutcome::Interrupted { signal });
+    }
+    let files = write_report(study, &study_dir, began.elapsed().as_secs_f64())?;
+    log(&format!(
+        "report: {}",
+        study_dir.join("report.md").display()
+    ));
+    Ok(StudyOutcome::Completed { files })
+}
+
+/// One row of the study's results.
+struct ResultRow<'a> {
+    point: &'a Point,
+    quantity: &'static str,
+    value: f64,
+    stderr: f64,
+    reference: Option<(f64, &'static str)>,
+}
+
+fn collect<'a>(study: &'a Study, study_dir: &Path) -> Result<Vec<ResultRow<'a>>, String> {
+    let summary = |p: &Point| {
+        read_summary(&run_dir(study_dir, p)).ok_or_else(|| format!("{}: no summary.json", p.label))
+    };
+    let mut rows = Vec::new();
+    for p in study.points.iter().filter(|p| !p.single) {
+        let s = summary(p)?;
+        for &(name, reference) in &study.quantities {
+            let value = if name == "v_par_over_v1" {
+                // the single-particle run of the same Re_p, grid and box
+                let single = study
+                    .points
+                    .iter()
+                    .find(|q| q.single && q.case.physics.re_p == p.case.physics.re_p)
+                    .ok_or_else(|| format!("{}: no single-particle run", p.label))?;
+                let v1 = quantity(&summary(single)?, "v_par_over_vt");
+                quantity(&s, "v_par_over_vt")
+                    .zip(v1)
+                    .map(|(a, b)| ratio(a, b))
+            } else {
+                quantity(&s, name)
+            };
+            let (value, stderr) = value.unwrap_or((f64::NAN, f64::NAN));
+            rows.push(ResultRow {
+                point: p,
+                quantity: name,
+                value,
+                stderr,
+                reference: reference.and_then(|r| r(&p.case)),
+            });
+        }
+    }
+    Ok(rows)
+}
+
+fn write_report(study: &Study, dir: &Path, wall_s: f64) -> Result<Vec<PathBuf>, String> {
+    let rows = collect(study, dir)?;
+    let io = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
+    let window = |p: &Point| [p.case.run.average_from(), p.case.run.duration_stokes];
+    let points: Vec<Value> = rows
+        .iter()
+        .map(|r| {
+            let c = &r.point.case;
+            json!({
+                "run": r.point.label, "re_p": c.physics.re_p, "phi": c.physics.phi,
+                "l_over_dp": c.physics.l_over_dp, "dp_over_h": c.physics.dp_over_h,
+                "density_ratio": c.physics.density_ratio,
+                "volume_fraction_terms": c.physics.volume_fraction_terms,
+                "steps_per_stokes": c.numerics.steps_per_stokes,
+                "duration_stokes": c.run.duration_stokes, "window_stokes": window(r.point),
+                "quantity": r.quantity, "value": finite(r.value), "stderr": finite(r.stderr),
+                "reference": r.reference.map(|x| x.0), "reference_source": r.reference.map(|x| x.1),
+            })
+        })
+        .collect();
+    let summary = json!({
+        "study": study.name, "preset": study.preset.name(), "title": study.title,
+        "wall_s": wall_s, "quick_preset_changes": study.changes, "points": points,
+    });
+    let mut files = Vec::new();
+    let path = dir.join("summary.json");
+    atomic::write(
+        &path,
+        serde_json::to_string_pretty(&summary)
+            .expect("json")
+            .as_bytes(),
+    )
+    .map_err(|e| io(&path, e))?;
+    files.push(path);
+
+    let mut csv = String::from("run,group,x,re_p,phi,l_over_dp,dp_over_h,quantity,value,stderr,reference,reference_source\n");
+    let mut md = format!(
+        "# {}: {}\n\nPreset `{}`; wall time of this invocation {:.0} s. Values are window means ± block-averaging standard errors (`-`: none, e.g. ξ from the averaged correlation).\n\n",
+        study.name,
+        study.title,
+        study.preset.name(),
+        wall_s
+    );
+    if !study.changes.is_empty() {
+        md.push_str("The quick preset changed from the paper's set-up:\n\n");
+        for c in &study.changes {
+            md.push_str(&format!("* {c}\n"));
+        }
+        md.push('\n');
+    }
+    md.push_str(&format!("| run | x = {} | Re_p | phi_p | L/d_p | d_p/h | steps/tau_s | duration, window (tau_s) | quantity | value ± SE | reference | ratio |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n", study.x_name));
+    for r in &rows {
+        let c = &r.point.case;
+        let w = window(r.point);
+        let reference = r
+            .reference
+            .map_or("-".to_string(), |(v, s)| format!("{v:.4} ({s})"));
+        let ratio = r
+            .reference
+            .map_or("-".to_string(), |(v, _)| format!("{:.3}", r.value / v));
+        let se = if r.stderr.is_finite() {
+            format!("{:.4}", r.stderr)
+        } else {
+            "-".into()
+        };
+        md.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} | {} | {}, [{}, {}] | {} | {:.4} ± {se} | {reference} | {ratio} |\n",
+            r.point.label, r.point.x, c.physics.re_p, c.physics.phi, c.physics.l_over_dp,
+            c.physics.dp_over_h, c.numerics.steps_per_stokes, c.run.duration_stokes, w[0], w[1],
+            r.quantity, r.value
+        ));
+        csv.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            r.point.label,
+            r.point.group,
+            r.point.x,
+            c.physics.re_p,
+            c.physics.phi,
+            c.physics.l_over_dp,
+            c.physics.dp_over_h,
+            r.quantity,
+            r.value,
+            r.stderr,
+            r.reference.map_or(String::new(), |x| x.0.to_string()),
+            r.reference.map_or("", |x| x.1)
+        ));
+    }
+    for (name, content) in [("results.csv", csv), ("report.md", md)] {
+        let path = dir.join(name);
+        atomic::write(&path, content.as_bytes()).map_err(|e| io(&path, e))?;
+        files.push(path);
+    }
+    // one plot per quantity: a series per group with error bars, the references as lines
+    for &(q, _) in &study.quantities {
+        let mut groups: Vec<plots::Series3> = Vec::new();
+        let mut lines: Vec<plots::Series3> = Vec::new();
+        for r in rows.iter().filter(|r| r.quantity == q) {
+            let g = &r.point.group;
+            match groups.iter_mut().find(|s| &s.0 == g) {
+                Some(s) => s.1.push((r.point.x, r.value, r.stderr)),
+                None => groups.push((g.clone(), vec![(r.point.x, r.value, r.stderr)])),
+            }
+            if let Some((v, src)) = r.reference {
+                let name = format!("{src}, {g}");
+                match lines.iter_mut().find(|s| s.0 == name) {
+                    Some(s) => s.1.push((r.point.x, v, 0.0)),
+                    None => lines.push((name, vec![(r.point.x, v, 0.0)])),
+                }
+            }
+        }
+        // identical reference lines of several groups are drawn once
+        lines.dedup_by(|a, b| a.1 == b.1);
+        let stem = dir.join(q);
+        files.extend(plots::points_plot(
+            &stem,
+            &format!("{}: {}", study.name, q),
+            study.x_name,
+            q,
+            &groups,
+            &lines,
+        )?);
+    }
+    Ok(files)
+}
+
+fn finite(v: f64) -> Option<f64> {
+    v.is_finite().then_some(v)
+}

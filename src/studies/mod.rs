@@ -1,0 +1,485 @@
+//! The paper's studies as campaigns of cases (Sec. III): which runs each figure needs, in the
+//! paper's sizes (`paper`) or reduced ones (`quick`, which says what it changed), the
+//! quantities read from each run, and the reference lines of the paper and the literature.
+//! Running them is `crate::io::campaign`; this module only defines and evaluates.
+
+use crate::cases::file::CaseFile;
+use serde_json::Value;
+
+/// Sizes of a study.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Preset {
+    /// Smaller boxes, fewer steps per Stokes time, shorter runs.
+    Quick,
+    /// The paper's sizes and durations (Sec. III: 1000 steps per τ_s, 5000 τ_s, averages over
+    /// the last 2500 sampled every 5).
+    Paper,
+}
+
+impl Preset {
+    /// Parses `quick` or `paper`.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        match s {
+            "quick" => Ok(Self::Quick),
+            "paper" => Ok(Self::Paper),
+            other => Err(format!("unknown preset '{other}'; use quick or paper")),
+        }
+    }
+
+    /// Its name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Quick => "quick",
+            Self::Paper => "paper",
+        }
+    }
+}
+
+/// One run of a study.
+#[derive(Clone, Debug)]
+pub struct Point {
+    /// Folder name of the run (unique in the study).
+    pub label: String,
+    /// Series it belongs to in the plots (e.g. `Re_p = 0.05`).
+    pub group: String,
+    /// Abscissa in the plots.
+    pub x: f64,
+    /// The case.
+    pub case: CaseFile,
+    /// A single-particle run that normalises this group's settling velocity (`V_1`).
+    pub single: bool,
+}
+
+/// A reference value for a quantity at a point: `(value, source)`.
+pub type Reference = fn(&CaseFile) -> Option<(f64, &'static str)>;
+
+/// A study: its runs, the quantities it reports and their references.
+#[derive(Clone, Debug)]
+pub struct Study {
+    /// Name (`fig5`, ...).
+    pub name: &'static str,
+    /// What it shows.
+    pub title: &'static str,
+    /// The preset.
+    pub preset: Preset,
+    /// Name of the abscissa.
+    pub x_name: &'static str,
+    /// Quantities reported per point, each with its reference (if the paper or the literature
+    /// states one).
+    pub quantities: Vec<(&'static str, Option<Reference>)>,
+    /// The runs.
+    pub points: Vec<Point>,
+    /// What the quick preset changed from the paper's set-up.
+    pub changes: Vec<String>,
+}
+
+/// The studies available, with what each shows.
+pub const STUDIES: &[(&str, &str)] = &[
+    ("fig4", "time development of <V_par>/V_t and the amplitudes, Re_p = 0.52"),
+    ("fig5", "<V_par> over V_t and over the single-particle V_1 versus phi_p at Re_p = 0.05 and 0.33, against Richardson-Zaki n = 4.65"),
+    ("fig6", "fluctuation amplitudes over <V_par> versus phi_p at Re_p = 0.05 and 0.33, against 3 phi^(1/3) and phi^(1/3)"),
+    ("fig7", "fluctuation amplitudes versus Re_p at phi_p = 0.01 and 0.005, d_p/h = 0.1 and 0.25"),
+    ("fig8", "fluctuation amplitudes versus the Stokes number at Re_p = 0.33"),
+    ("fig9", "fluctuation amplitudes versus Re_p at St = 0.09"),
+    ("fig10", "correlation of dV_par and its length xi versus Re_p"),
+    ("fig11", "fluctuation amplitudes versus the domain size, four sets"),
+    ("fig13", "ordered (FCC) suspensions with and without the volume-fraction terms: <V_par>/V_t versus phi_p"),
+    ("fig14", "xi and the amplitudes versus Re_p with and without the volume-fraction terms"),
+];
+
+/// Studies of the issue that are not available yet, with the reason.
+pub const NOT_YET: &[(&str, &str)] = &[
+    ("fig3", "needs histograms accumulated over the averaging window (a run writes the final velocities only)"),
+    ("eq20", "needs the fit of Eq. (20) over the fig11 sets"),
+    ("fig12", "needs gamma_a from the eq20 fit"),
+];
+
+/// Richardson–Zaki `(1 − φ)^4.65` (Eq. 1 with k = 1, the paper's Fig. 5 line).
+fn richardson_zaki(c: &CaseFile) -> Option<(f64, &'static str)> {
+    Some(((1.0 - c.physics.phi).powf(4.65), "Richardson-Zaki n=4.65"))
+}
+
+/// Segrè et al. as the paper states it at low Re_p: `ΔV_∥/⟨V_∥⟩ = 3φ^{1/3}` (Fig. 6a).
+fn segre_par(c: &CaseFile) -> Option<(f64, &'static str)> {
+    Some((3.0 * c.physics.phi.cbrt(), "3 phi^(1/3) (Fig. 6a)"))
+}
+
+/// `ΔV_⊥/⟨V_∥⟩ = φ^{1/3}` (Fig. 6a).
+fn segre_perp(c: &CaseFile) -> Option<(f64, &'static str)> {
+    Some((c.physics.phi.cbrt(), "phi^(1/3) (Fig. 6a)"))
+}
+
+/// Experiments at low Re_p: ξ ≈ 20 interparticle separations (Sec. III C; validation note
+/// Table D).
+fn xi_experiment(_: &CaseFile) -> Option<(f64, &'static str)> {
+    Some((20.0, "about 20 separations, experiments at low Re_p"))
+}
+
+/// The case of a point: the paper's base case with changes.
+fn base(preset: Preset) -> CaseFile {
+    let mut f = CaseFile::default();
+    f.physics.seed = 1;
+    if preset == Preset::Quick {
+        f.physics.l_over_dp = 80.0;
+        f.numerics.steps_per_stokes = 20.0;
+        f.run.duration_stokes = 300.0;
+        f.run.average_from_stokes = Some(100.0);
+        f.run.sample_every_stokes = 1.0;
+        f.run.checkpoint_every_stokes = 50.0;
+    }
+    f
+}
+
+fn quick_changes(preset: Preset, extra: &[&str]) -> Vec<String> {
+    if preset == Preset::Paper {
+        return Vec::new();
+    }
+    let mut c = vec![
+        "L/d_p = 80 instead of 200 (20^3 nodes at d_p/h = 0.25; amplitudes grow with L up to L_s, Sec. III D)".to_string(),
+        "20 steps per Stokes time instead of 1000 (see the time-step study in the README)".to_string(),
+        "300 Stokes times, averaged from 100 and sampled every 1, instead of 5000, from 2500, every 5".to_string(),
+    ];
+    c.extend(extra.iter().map(|s| s.to_string()));
+    c
+}
+
+fn point(label: String, group: String, x: f64, case: CaseFile) -> Point {
+    Point {
+        label,
+        group,
+        x,
+        case,
+        single: false,
+    }
+}
+
+fn amplitudes() -> Vec<(&'static str, Option<Reference>)> {
+    vec![
+        ("v_par_over_vt", None),
+        ("dv_par_over_v_par", Some(segre_par as Reference)),
+        ("dv_perp_over_v_par", Some(segre_perp as Reference)),
+    ]
+}
+
+/// A sweep of `values` at each of `groups`: `set(case, group, value)` makes each point.
+fn sweep(
+    preset: Preset,
+    groups: &[(&str, f64)],
+    values: &[f64],
+    set: impl Fn(&mut CaseFile, f64, f64),
+) -> Vec<Point> {
+    let mut points = Vec::new();
+    for &(gname, g) in groups {
+        for &v in values {
+            let mut c = base(preset);
+            set(&mut c, g, v);
+            points.push(point(format!("{gname}_x={v}"), gname.to_string(), v, c));
+        }
+    }
+    points
+}
+
+/// The study `name` in `preset`.
+pub fn study(name: &str, preset: Preset) -> Result<Study, String> {
+    let quick = preset == Preset::Quick;
+    let phis: &[f64] = if quick {
+        &[0.001, 0.005, 0.01]
+    } else {
+        &[0.001, 0.0025, 0.005, 0.0075, 0.01]
+    };
+    let res: &[f64] = if quick {
+        &[0.05, 0.33, 1.0]
+    } else {
+        &[0.02, 0.05, 0.1, 0.2, 0.33, 0.52, 1.0, 2.53]
+    };
+    let (title, x_name, quantities, points, extra): (_, _, _, Vec<Point>, Vec<&str>) = match name {
+        "fig4" => {
+            let mut c = base(preset);
+            c.physics.re_p = 0.52;
+            (
+                "time development, Re_p = 0.52, phi_p = 0.01",
+                "t / tau_s",
+                amplitudes(),
+                vec![point("re=0.52".into(), "Re_p = 0.52".into(), 0.52, c)],
+                vec![],
+            )
+        }
+        "fig5" | "fig6" => {
+            let mut points = sweep(
+                preset,
+                &[("re=0.05", 0.05), ("re=0.33", 0.33)],
+                phis,
+                |c, re, phi| {
+                    c.physics.re_p = re;
+                    c.physics.phi = phi;
+                },
+            );
+            let quantities = if name == "fig5" {
+                for re in [0.05, 0.33] {
+                    let mut c = base(preset);
+                    c.physics.re_p = re;
+                    c.physics.particles = Some(1);
+                    // a single particle reaches its terminal velocity within a few τ_s
+                    c.run.duration_stokes = if quick { 50.0 } else { 200.0 };
+                    c.run.average_from_stokes = Some(if quick { 20.0 } else { 100.0 });
+                    c.run.sample_every_stokes = 1.0;
+                    points.push(Point {
+                        single: true,
+                        ..point(format!("re={re}_single"), format!("re={re}"), 0.0, c)
+                    });
+                }
+                vec![
+                    ("v_par_over_vt", Some(richardson_zaki as Reference)),
+                    ("v_par_over_v1", Some(richardson_zaki as Reference)),
+                ]
+            } else {
+                amplitudes()
+            };
+            for p in &mut points {
+                p.group = format!("Re_p = {}", p.case.physics.re_p);
+            }
+            (
+                if name == "fig5" {
+                    "hindered settling versus phi_p (Richardson-Zaki)"
+                } else {
+                    "fluctuation amplitudes versus phi_p (Segre scaling)"
+                },
+                "phi_p",
+                quantities,
+                points,
+                vec!["phi_p in {0.001, 0.005, 0.01} only"],
+            )
+        }
+        "fig7" => {
+            let mut points = Vec::new();
+            for phi in [0.01, 0.005] {
+                for dp in [0.1, 0.25] {
+                    for &re in res {
+                        let mut c = base(preset);
+                        c.physics.re_p = re;
+                        c.physics.phi = phi;
+                        c.physics.dp_over_h = dp;
+                        points.push(point(
+                            format!("phi={phi}_dp={dp}_re={re}"),
+                            format!("phi_p = {phi}, d_p/h = {dp}"),
+                            re,
+                            c,
+                        ));
+                    }
+                }
+            }
+            (
+                "fluctuation amplitudes versus Re_p",
+                "Re_p",
+                amplitudes(),
+                points,
+                vec!["Re_p in {0.05, 0.33, 1} only"],
+            )
+        }
+        "fig8" => (
+            "fluctuation amplitudes versus St = rho_r Re_p/9 at Re_p = 0.33",
+            "St",
+            amplitudes(),
+            [2.0, 2.5, 3.0, 4.0]
+                .iter()
+                .map(|&rho| {
+                    let mut c = base(preset);
+                    c.physics.re_p = 0.33;
+                    c.physics.density_ratio = rho;
+                    let st = rho * 0.33 / 9.0;
+                    point(format!("rho={rho}"), "Re_p = 0.33".into(), st, c)
+                })
+                .collect(),
+            vec![],
+        ),
+        "fig9" => (
+            "fluctuation amplitudes versus Re_p at St = 0.09",
+            "Re_p",
+            amplitudes(),
+            [0.2, 0.33, 0.45]
+                .iter()
+                .map(|&re| {
+                    let mut c = base(preset);
+                    c.physics.re_p = re;
+                    // St = ρ_r Re_p / 9 (Sec. III C)
+                    c.physics.density_ratio = 9.0 * 0.09 / re;
+                    point(format!("re={re}"), "St = 0.09".into(), re, c)
+                })
+                .collect(),
+            vec![],
+        ),
+        "fig10" | "fig14" => {
+            let res10: &[f64] = if quick {
+                &[0.05, 0.33]
+            } else {
+                &[0.03, 0.05, 0.1, 0.2, 0.33, 0.52]
+            };
+            let groups: &[(&str, bool)] = if name == "fig14" {
+                &[("vf=on", true), ("vf=off", false)]
+            } else {
+                &[("vf=on", true)]
+            };
+            let mut points = Vec::new();
+            for &(g, vf) in groups {
+                for &re in res10 {
+                    let mut c = base(preset);
+                    c.physics.re_p = re;
+                    c.physics.volume_fraction_terms = vf;
+                    points.push(point(format!("{g}_re={re}"), g.to_string(), re, c));
+                }
+            }
+            let mut q = vec![
+                ("xi_over_separation", Some(xi_experiment as Reference)),
+                ("xi_vertical_over_separation", None),
+            ];
+            if name == "fig14" {
+                q.extend(amplitudes());
+            }
+            (
+                "correlation length of dV_par versus Re_p",
+                "Re_p",
+                q,
+                points,
+                vec!["Re_p in {0.05, 0.33} only; in a 20^3 box the correlation may not cross zero (xi is then not reported)"],
+            )
+        }
+        "fig11" => {
+            let sizes: &[f64] = if quick {
+                &[40.0, 80.0, 120.0]
+            } else {
+                &[40.0, 80.0, 120.0, 160.0, 200.0, 240.0, 280.0]
+            };
+            let sets = [
+                ("a: phi=0.01 Re=0.33", 0.01, 0.33),
+                ("b: phi=0.01 Re=0.05", 0.01, 0.05),
+                ("c: phi=0.005 Re=0.33", 0.005, 0.33),
+                ("d: phi=0.001 Re=0.33", 0.001, 0.33),
+            ];
+            let mut points = Vec::new();
+            for (g, phi, re) in sets {
+                for &l in sizes {
+                    let mut c = base(preset);
+                    c.physics.phi = phi;
+                    c.physics.re_p = re;
+                    c.physics.l_over_dp = l;
+                    // abscissa L/(r_p φ^{−1/3}) = (L/d_p)·2φ^{1/3}
+                    let x = l * 2.0 * phi.cbrt();
+                    points.push(point(format!("{}_l={l}", &g[..1]), g.to_string(), x, c));
+                }
+            }
+            (
+                "fluctuation amplitudes versus L/(r_p phi^(-1/3))",
+                "L / (r_p phi^(-1/3))",
+                amplitudes(),
+                points,
+                vec!["L/d_p in {40, 80, 120} only"],
+            )
+        }
+        "fig13" => {
+            let phis13: &[f64] = if quick {
+                &[0.005, 0.02, 0.05]
+            } else {
+                &[0.001, 0.005, 0.01, 0.02, 0.05, 0.1]
+            };
+            let mut points = Vec::new();
+            for (g, vf) in [("vf=on", true), ("vf=off", false)] {
+                for &phi in phis13 {
+                    let mut c = base(preset);
+                    c.physics.placement = crate::cases::PlacementKind::Fcc;
+                    c.physics.phi = phi;
+                    c.physics.volume_fraction_terms = vf;
+                    // an ordered array settles steadily: short runs suffice
+                    c.run.duration_stokes = if quick { 50.0 } else { 500.0 };
+                    c.run.average_from_stokes = Some(if quick { 25.0 } else { 250.0 });
+                    points.push(point(format!("{g}_phi={phi}"), g.to_string(), 1.0 - phi, c));
+                }
+            }
+            (
+                "ordered suspensions: <V_par>/V_t versus 1 - phi_p",
+                "1 - phi_p",
+                vec![("v_par_over_vt", Some(richardson_zaki as Reference))],
+                points,
+                vec!["phi_p in {0.005, 0.02, 0.05}, 50 Stokes times"],
+            )
+        }
+        other => {
+            if let Some((_, why)) = NOT_YET.iter().find(|s| s.0 == other) {
+                return Err(format!("study '{other}' is not available yet: {why}"));
+            }
+            return Err(format!(
+                "unknown study '{other}'; available: {}",
+                STUDIES.iter().map(|s| s.0).collect::<Vec<_>>().join(", ")
+            ));
+        }
+    };
+    Ok(Study {
+        name: STUDIES
+            .iter()
+            .find(|s| s.0 == name)
+            .map(|s| s.0)
+            .expect("listed"),
+        title,
+        preset,
+        x_name,
+        quantities,
+        points,
+        changes: quick_changes(preset, &extra),
+    })
+}
+
+/// `(value, standard error)` of a quantity in a run's `summary.json`.
+pub fn quantity(summary: &Value, name: &str) -> Option<(f64, f64)> {
+    let w = &summary["window"];
+    let est = |key: &str| {
+        let e = &w[key];
+        Some((
+            e["mean"].as_f64()?,
+            e["stderr"].as_f64().unwrap_or(f64::NAN),
+        ))
+    };
+    match name {
+        "xi_over_separation" => Some((
+            w["correlation"]["xi_horizontal_over_separation"].as_f64()?,
+            f64::NAN,
+        )),
+        "xi_vertical_over_separation" => Some((
+            w["correlation"]["xi_vertical_over_separation"].as_f64()?,
+            f64::NAN,
+        )),
+        other => est(other),
+    }
+}
+
+/// `a/b` with the standard error from the relative errors in quadrature.
+pub fn ratio((a, sa): (f64, f64), (b, sb): (f64, f64)) -> (f64, f64) {
+    let r = a / b;
+    (r, r.abs() * ((sa / a).powi(2) + (sb / b).powi(2)).sqrt())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_listed_study_has_valid_unique_points() {
+        for preset in [Preset::Quick, Preset::Paper] {
+            for (name, _) in STUDIES {
+                let s = study(name, preset).unwrap();
+                let mut labels: Vec<&str> = s.points.iter().map(|p| p.label.as_str()).collect();
+                labels.sort();
+                let n = labels.len();
+                labels.dedup();
+                assert_eq!(n, labels.len(), "{name}: labels must be unique");
+                for p in &s.points {
+                    crate::cases::derive(&p.case.inputs())
+                        .unwrap_or_else(|e| panic!("{name}/{}: {e}", p.label));
+                }
+                assert_eq!(preset == Preset::Quick, !s.changes.is_empty());
+            }
+        }
+        assert!(study("eq20", Preset::Quick)
+            .unwrap_err()
+            .contains("not available yet"));
+        assert!(study("fig99", Preset::Quick).unwrap_err().contains("fig5"));
+    }
+}
