@@ -7,6 +7,7 @@ mod plot;
 mod reproduce;
 mod run;
 mod signals;
+mod stats;
 mod verify;
 
 use clap::{Parser, Subcommand};
@@ -36,6 +37,8 @@ enum Command {
     Run(run::RunArgs),
     /// Redo the plots of a run folder.
     Plot(plot::PlotArgs),
+    /// Window statistics of a run folder from its saved time series.
+    Stats(stats::StatsArgs),
     /// Run one of the paper's studies and write its report.
     Reproduce(reproduce::ReproduceArgs),
     /// Measure the speed of the kernels and of the coupled step.
@@ -69,6 +72,7 @@ pub fn main() -> ExitCode {
         Command::Run(args) => run::run(args, cli.threads),
         Command::Plot(args) => plot::run(args),
         Command::Reproduce(args) => reproduce::run(args),
+        Command::Stats(args) => stats::run(args),
         Command::Bench(args) => bench::run_command(args),
     })
 }

@@ -155,6 +155,8 @@ struct ResultRow<'a> {
     quantity: &'static str,
     value: f64,
     stderr: f64,
+    /// Whether the block analysis reached a plateau (otherwise the error is a lower bound).
+    converged: bool,
     reference: Option<(f64, &'static str)>,
 }
 
@@ -166,6 +168,9 @@ fn collect<'a>(study: &'a Study, study_dir: &Path) -> Result<Vec<ResultRow<'a>>,
     for p in study.points.iter().filter(|p| !p.single) {
         let s = summary(p)?;
         for &(name, reference) in &study.quantities {
+            let plateau =
+                |s: &Value, q: &str| s["window"][q]["converged"].as_bool().unwrap_or(true);
+            let mut converged = plateau(&s, name);
             let value = if name == "v_par_over_v1" {
                 // the single-particle run of the same Re_p, grid and box
                 let single = study
@@ -173,7 +178,9 @@ fn collect<'a>(study: &'a Study, study_dir: &Path) -> Result<Vec<ResultRow<'a>>,
                     .iter()
                     .find(|q| q.single && q.case.physics.re_p == p.case.physics.re_p)
                     .ok_or_else(|| format!("{}: no single-particle run", p.label))?;
-                let v1 = quantity(&summary(single)?, "v_par_over_vt");
+                let single = summary(single)?;
+                converged = plateau(&s, "v_par_over_vt") && plateau(&single, "v_par_over_vt");
+                let v1 = quantity(&single, "v_par_over_vt");
                 quantity(&s, "v_par_over_vt")
                     .zip(v1)
                     .map(|(a, b)| ratio(a, b))
@@ -186,6 +193,7 @@ fn collect<'a>(study: &'a Study, study_dir: &Path) -> Result<Vec<ResultRow<'a>>,
                 quantity: name,
                 value,
                 stderr,
+                converged,
                 reference: reference.and_then(|r| r(&p.case)),
             });
         }
@@ -209,6 +217,7 @@ fn write_report(study: &Study, dir: &Path, wall_s: f64) -> Result<Vec<PathBuf>, 
                 "steps_per_stokes": c.numerics.steps_per_stokes,
                 "duration_stokes": c.run.duration_stokes, "window_stokes": window(r.point),
                 "quantity": r.quantity, "value": finite(r.value), "stderr": finite(r.stderr),
+                "stderr_converged": r.converged,
                 "reference": r.reference.map(|x| x.0), "reference_source": r.reference.map(|x| x.1),
             })
         })
@@ -230,12 +239,13 @@ fn write_report(study: &Study, dir: &Path, wall_s: f64) -> Result<Vec<PathBuf>, 
 
     let mut csv = String::from("run,group,x,re_p,phi,l_over_dp,dp_over_h,quantity,value,stderr,reference,reference_source\n");
     let mut md = format!(
-        "# {}: {}\n\nPreset `{}`; wall time of this invocation {:.0} s. Values are window means ± block-averaging standard errors (`-`: none, e.g. ξ from the averaged correlation).\n\n",
+        "# {}: {}\n\nPreset `{}`; wall time of this invocation {:.0} s. Values are window means ± block-averaging standard errors (`-`: none, e.g. ξ from the averaged correlation; `*`: the block analysis found no plateau, the series is short for its correlation time and the error is a lower bound).\n\n",
         study.name,
         study.title,
         study.preset.name(),
         wall_s
     );
+    md.push_str("Each run's folder `runs/LABEL/` holds its time series, plots (`timeseries.png`, `histogram.png`, `correlation.png`), VTK output if any, and `summary.json`.\n\n");
     if !study.changes.is_empty() {
         md.push_str("The quick preset changed from the paper's set-up:\n\n");
         for c in &study.changes {
@@ -253,10 +263,11 @@ fn write_report(study: &Study, dir: &Path, wall_s: f64) -> Result<Vec<PathBuf>, 
         let ratio = r
             .reference
             .map_or("-".to_string(), |(v, _)| format!("{:.3}", r.value / v));
-        let se = if r.stderr.is_finite() {
-            format!("{:.4}", r.stderr)
-        } else {
-            "-".into()
+        let se = match (r.stderr.is_finite(), r.converged) {
+            (false, _) => "-".to_string(),
+            (true, true) => format!("{:.4}", r.stderr),
+            // no plateau: the block error is a lower bound
+            (true, false) => format!("{:.4}*", r.stderr),
         };
         md.push_str(&format!(
             "| {} | {} | {} | {} | {} | {} | {} | {}, [{}, {}] | {} | {:.4} ± {se} | {reference} | {ratio} |\n",
@@ -320,4 +331,100 @@ fn write_report(study: &Study, dir: &Path, wall_s: f64) -> Result<Vec<PathBuf>, 
 
 fn finite(v: f64) -> Option<f64> {
     v.is_finite().then_some(v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cases::file::CaseFile;
+    use crate::studies::Preset;
+
+    fn tiny(re: f64, phi: f64) -> CaseFile {
+        let mut c = CaseFile::default();
+        c.physics.re_p = re;
+        c.physics.phi = phi;
+        c.physics.l_over_dp = 32.0;
+        c.numerics.steps_per_stokes = 10.0;
+        c.run.duration_stokes = 20.0;
+        c.run.sample_every_stokes = 1.0;
+        c.run.checkpoint_every_stokes = 2.0;
+        c
+    }
+
+    /// Two points and a single-particle run: the report holds both quantities per point with the
+    /// reference, and a second invocation recomputes nothing.
+    #[test]
+    fn a_study_runs_reports_and_is_not_recomputed() {
+        let mut single = tiny(0.05, 0.01);
+        single.physics.particles = Some(1);
+        let study = Study {
+            name: "fig5",
+            title: "test",
+            preset: Preset::Quick,
+            x_name: "phi_p",
+            quantities: crate::studies::study("fig5", Preset::Quick)
+                .unwrap()
+                .quantities,
+            points: vec![
+                Point {
+                    label: "a".into(),
+                    group: "g".into(),
+                    x: 0.01,
+                    case: tiny(0.05, 0.01),
+                    single: false,
+                },
+                Point {
+                    label: "b".into(),
+                    group: "g".into(),
+                    x: 0.02,
+                    case: tiny(0.05, 0.02),
+                    single: false,
+                },
+                Point {
+                    label: "s".into(),
+                    group: "g".into(),
+                    x: 0.0,
+                    case: single,
+                    single: true,
+                },
+            ],
+            changes: vec!["tiny".into()],
+        };
+        let out = std::env::temp_dir().join(format!("sedlbm-study-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        let never = || None;
+        let quiet = |_: &str| {};
+        let outcome = reproduce(&study, &out, 2, &never, &quiet).unwrap();
+        assert!(matches!(outcome, StudyOutcome::Completed { .. }));
+        let dir = out.join("fig5");
+        let summary: Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
+                .unwrap();
+        let points = summary["points"].as_array().unwrap();
+        assert_eq!(points.len(), 4);
+        for p in points {
+            assert!(p["value"].as_f64().unwrap() > 0.5, "{p}");
+            assert!(p["stderr"].as_f64().is_some(), "{p}");
+            assert_eq!(p["reference_source"], "Richardson-Zaki n=4.65");
+            assert_eq!(p["window_stokes"], json!([10.0, 20.0]));
+        }
+        for f in [
+            "report.md",
+            "results.csv",
+            "v_par_over_vt.png",
+            "v_par_over_v1.svg",
+        ] {
+            assert!(dir.join(f).exists(), "{f}");
+        }
+        let stamp = |l: &str| {
+            std::fs::metadata(dir.join("runs").join(l).join("summary.json"))
+                .unwrap()
+                .modified()
+                .unwrap()
+        };
+        let before = stamp("a");
+        reproduce(&study, &out, 1, &never, &quiet).unwrap();
+        assert_eq!(stamp("a"), before, "a finished run was recomputed");
+        std::fs::remove_dir_all(&out).unwrap();
+    }
 }

@@ -23,8 +23,8 @@ fn register_font() {
     });
 }
 
-/// Columns of a CSV file with a header line.
-fn read_columns(path: &Path, wanted: &[&str]) -> Result<Vec<Vec<f64>>, String> {
+/// Columns of a CSV file with a header line (the run folder's `timeseries.csv`, ...).
+pub fn read_columns(path: &Path, wanted: &[&str]) -> Result<Vec<Vec<f64>>, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut lines = text.lines();
     let header: Vec<&str> = lines
