@@ -122,6 +122,7 @@ fn interrupted_and_resumed_runs_end_bit_identical() {
         "timeseries.csv",
         "velocities.csv",
         "correlation.csv",
+        "histogram.csv",
         "fluid.pvd",
         "vtk/particles_000006000.vtp",
     ] {

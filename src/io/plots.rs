@@ -173,7 +173,86 @@ fn time_series<DB: DrawingBackend>(
     area.present().map_err(|e| e.to_string())
 }
 
-fn histogram<DB: DrawingBackend>(
+/// One histogram panel: bars from `edges[k]` to `edges[k + 1]` for each `(label, densities)`,
+/// the first filled, the second outlined.
+fn histogram_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    edges: &[f64],
+    x_desc: &str,
+    bars: [(&str, &[f64]); 2],
+) -> Result<(), String> {
+    // show only the bins that hold something
+    let used: Vec<usize> = (0..edges.len() - 1)
+        .filter(|&b| bars.iter().any(|(_, d)| d[b] > 0.0))
+        .collect();
+    let (lo, hi) = match (used.first(), used.last()) {
+        (Some(&a), Some(&b)) => (edges[a], edges[b + 1]),
+        _ => (edges[0], edges[edges.len() - 1]),
+    };
+    let top = bars
+        .iter()
+        .flat_map(|(_, d)| d.iter())
+        .fold(0.0f64, |a, &b| a.max(b))
+        * 1.1;
+    let mut chart = axes(
+        area,
+        (lo, hi),
+        (0.0, top.max(1e-12)),
+        x_desc,
+        "probability density",
+    )?;
+    for (k, (label, d)) in bars.into_iter().enumerate() {
+        let style = if k == 0 {
+            BLUE.mix(0.5).filled()
+        } else {
+            RED.stroke_width(2)
+        };
+        chart
+            .draw_series(
+                d.iter()
+                    .enumerate()
+                    .filter(|(_, &h)| h > 0.0)
+                    .map(|(b, &h)| Rectangle::new([(edges[b], 0.0), (edges[b + 1], h)], style)),
+            )
+            .map_err(|e| e.to_string())?
+            .label(label)
+            .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 20, y + 6)], style));
+    }
+    legend(&mut chart)
+}
+
+const PAR: &str = "parallel (settling positive)";
+const PERP: &str = "perpendicular (x and y pooled)";
+
+/// Histograms accumulated over the window (`histogram.csv`): velocities and fluctuations.
+fn window_histograms<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    cols: &[Vec<f64>],
+) -> Result<(), String> {
+    let area = page(
+        root,
+        "sedlbm: particle velocities over the averaging window",
+    )?;
+    let panels = area.split_evenly((2, 1));
+    let mut edges = cols[0].clone();
+    edges.push(*cols[1].last().unwrap_or(&1.0));
+    histogram_panel(
+        &panels[0],
+        &edges,
+        "V / V_t",
+        [(PAR, &cols[2]), (PERP, &cols[3])],
+    )?;
+    histogram_panel(
+        &panels[1],
+        &edges,
+        "dV / <V_par>",
+        [(PAR, &cols[4]), (PERP, &cols[5])],
+    )?;
+    area.present().map_err(|e| e.to_string())
+}
+
+/// Histograms of the final velocities (`velocities.csv`).
+fn final_histograms<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     cols: &[Vec<f64>],
 ) -> Result<(), String> {
@@ -185,40 +264,18 @@ fn histogram<DB: DrawingBackend>(
     let counts = |v: &[f64]| {
         let mut c = vec![0.0f64; BINS];
         for &x in v {
-            let b = (((x - lo) / width) as usize).min(BINS - 1);
-            c[b] += 1.0;
+            c[(((x - lo) / width) as usize).min(BINS - 1)] += 1.0;
         }
         let total = v.len().max(1) as f64 * width;
         c.iter().map(|k| k / total).collect::<Vec<f64>>()
     };
-    let (par, per) = (counts(&cols[0]), counts(&perp));
-    let top = par.iter().chain(&per).fold(0.0f64, |a, &b| a.max(b)) * 1.1;
-    let mut chart = axes(
+    let edges: Vec<f64> = (0..=BINS).map(|b| lo + b as f64 * width).collect();
+    histogram_panel(
         &area,
-        (lo, hi),
-        (0.0, top.max(1e-12)),
+        &edges,
         "V / V_t",
-        "probability density",
+        [(PAR, &counts(&cols[0])), (PERP, &counts(&perp))],
     )?;
-    for (label, c, color, filled) in [
-        ("parallel (settling positive)", &par, BLUE, true),
-        ("perpendicular (x and y pooled)", &per, RED, false),
-    ] {
-        let style = if filled {
-            color.mix(0.5).filled()
-        } else {
-            color.stroke_width(2)
-        };
-        chart
-            .draw_series(c.iter().enumerate().map(|(b, &h)| {
-                let x0 = lo + b as f64 * width;
-                Rectangle::new([(x0, 0.0), (x0 + width, h)], style)
-            }))
-            .map_err(|e| e.to_string())?
-            .label(label)
-            .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 20, y + 6)], style));
-    }
-    legend(&mut chart)?;
     area.present().map_err(|e| e.to_string())
 }
 
@@ -262,13 +319,20 @@ pub fn plot_run(dir: &Path) -> Result<Vec<PathBuf>, String> {
     let svg = dir.join("timeseries.svg");
     time_series(SVGBackend::new(&svg, SIZE).into_drawing_area(), &ts)?;
     written.extend([png, svg]);
+    let hist = dir.join("histogram.csv");
     let vel = dir.join("velocities.csv");
-    if vel.exists() {
+    let (png, svg) = (dir.join("histogram.png"), dir.join("histogram.svg"));
+    if hist.exists() {
+        let mut wanted = vec!["bin_start", "bin_end"];
+        wanted.extend(crate::statistics::window::HISTOGRAMS);
+        let h = read_columns(&hist, &wanted)?;
+        window_histograms(BitMapBackend::new(&png, SIZE).into_drawing_area(), &h)?;
+        window_histograms(SVGBackend::new(&svg, SIZE).into_drawing_area(), &h)?;
+        written.extend([png, svg]);
+    } else if vel.exists() {
         let v = read_columns(&vel, &["v_par_over_vt", "v_x_over_vt", "v_y_over_vt"])?;
-        let png = dir.join("histogram.png");
-        histogram(BitMapBackend::new(&png, SIZE).into_drawing_area(), &v)?;
-        let svg = dir.join("histogram.svg");
-        histogram(SVGBackend::new(&svg, SIZE).into_drawing_area(), &v)?;
+        final_histograms(BitMapBackend::new(&png, SIZE).into_drawing_area(), &v)?;
+        final_histograms(SVGBackend::new(&svg, SIZE).into_drawing_area(), &v)?;
         written.extend([png, svg]);
     }
     let corr = dir.join("correlation.csv");

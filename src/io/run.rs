@@ -17,7 +17,9 @@ use crate::cases::{derive, LatticeCase};
 use crate::coupling::CoupledSystem;
 use crate::fluid::kernel_by_name;
 use crate::provenance::Build;
-use crate::statistics::window::{CorrelationAccumulator, CorrelationSummary, WindowStatistics};
+use crate::statistics::window::{
+    CorrelationAccumulator, CorrelationSummary, HistogramAccumulator, WindowStatistics, HISTOGRAMS,
+};
 use crate::statistics::{snapshot, zero_volume_flux_frame, Snapshot};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -352,9 +354,11 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
     let vt = case.v_t;
     let mut samples: Vec<Snapshot> = Vec::new();
     let mut correlation = CorrelationAccumulator::default();
+    let mut histograms = HistogramAccumulator::default();
     let window_start = interval(file.run.average_from(), s).min(steps);
     if let Some(c) = &loaded {
         correlation = CorrelationAccumulator::from_arrays(&c.accumulators);
+        histograms = HistogramAccumulator::from_arrays(&c.accumulators);
         system
             .restore_state(&c.state)
             .map_err(|e| RunError::Resume(format!("{}: {e}", ckpt_path.display())))?;
@@ -400,18 +404,20 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
         ),
     );
     progress.start(start_step, steps);
-    let write_checkpoint =
-        |system: &CoupledSystem, samples: &[Snapshot], correlation: &CorrelationAccumulator| {
-            Checkpoint {
-                state: system.save_state(),
-                samples: samples.to_vec(),
-                accumulators: correlation.to_arrays(),
-                case_hash: case_hash.clone(),
-                seed: inputs.seed,
-            }
-            .write(&ckpt_path)
-            .map_err(output_error(&ckpt_path))
-        };
+    let write_checkpoint = |system: &CoupledSystem,
+                            samples: &[Snapshot],
+                            correlation: &CorrelationAccumulator,
+                            histograms: &HistogramAccumulator| {
+        Checkpoint {
+            state: system.save_state(),
+            samples: samples.to_vec(),
+            accumulators: [correlation.to_arrays(), histograms.to_arrays()].concat(),
+            case_hash: case_hash.clone(),
+            seed: inputs.seed,
+        }
+        .write(&ckpt_path)
+        .map_err(output_error(&ckpt_path))
+    };
     let began = Instant::now();
     let fail = |step: u64, message: String| RunError::Simulation {
         step,
@@ -439,6 +445,7 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
             samples.push(snap);
             if n >= window_start {
                 correlation.add(&system);
+                histograms.add(&system, vt);
             }
         }
         if outputs.due(n) {
@@ -446,7 +453,7 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
         }
         let signal = stop();
         if n % ckpt_every == 0 || n == steps || signal.is_some() {
-            write_checkpoint(&system, &samples, &correlation)?;
+            write_checkpoint(&system, &samples, &correlation, &histograms)?;
         }
         let done = n - start_step;
         progress.update(&Status {
@@ -475,7 +482,7 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
         samples.push(snapshot(&system));
     }
     if !ckpt_path.exists() || start_step == steps {
-        write_checkpoint(&system, &samples, &correlation)?;
+        write_checkpoint(&system, &samples, &correlation, &histograms)?;
     }
     let wall_s = began.elapsed().as_secs_f64();
     let ran = steps.saturating_sub(start_step);
@@ -508,6 +515,14 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
     if let Some(c) = &summary.window.correlation {
         let path = out.join("correlation.csv");
         atomic::write(&path, correlation_csv(c).as_bytes()).map_err(output_error(&path))?;
+    }
+    if let Some(rows) = histograms.densities() {
+        let mut text = format!("bin_start,bin_end,{}\n", HISTOGRAMS.join(","));
+        for (a, b, d) in rows {
+            text.push_str(&format!("{a},{b},{},{},{},{}\n", d[0], d[1], d[2], d[3]));
+        }
+        let path = out.join("histogram.csv");
+        atomic::write(&path, text.as_bytes()).map_err(output_error(&path))?;
     }
     let vel_path = out.join("velocities.csv");
     atomic::write(&vel_path, velocities_csv(&system, vt).as_bytes())

@@ -169,3 +169,112 @@ impl CorrelationAccumulator {
         }
     }
 }
+
+/// Range of the histograms, in units of `V_t` (velocities) or `⟨V_∥⟩` (fluctuations).
+pub const HISTOGRAM_RANGE: (f64, f64) = (-3.0, 3.0);
+/// Bins of the histograms.
+pub const HISTOGRAM_BINS: usize = 120;
+/// Names of the histogrammed quantities.
+pub const HISTOGRAMS: [&str; 4] = [
+    "v_par_over_vt",
+    "v_perp_over_vt",
+    "dv_par_over_v_par",
+    "dv_perp_over_v_par",
+];
+
+/// Histograms of the particle velocities over the samples of the window (Fig. 3): `V_∥/V_t`,
+/// `V_⊥/V_t` (x and y pooled) and the fluctuations `δV/⟨V_∥⟩`, zero-volume-flux frame; values
+/// outside [`HISTOGRAM_RANGE`] are counted apart.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct HistogramAccumulator {
+    /// Counts per quantity of [`HISTOGRAMS`]: the bins, then below and above the range.
+    pub counts: Vec<Vec<f64>>,
+}
+
+impl HistogramAccumulator {
+    /// Adds the current velocities.
+    pub fn add(&mut self, system: &CoupledSystem, v_t: f64) {
+        if self.counts.is_empty() {
+            self.counts = vec![vec![0.0; HISTOGRAM_BINS + 2]; HISTOGRAMS.len()];
+        }
+        let frame = zero_volume_flux_frame(system);
+        let p = &system.particles;
+        let n = p.len();
+        let rel = |a: usize, k: usize| p.v[a][k] - frame[a];
+        let par: Vec<f64> = (0..n)
+            .map(|k| (0..3).map(|a| rel(a, k) * GRAVITY_DIRECTION[a]).sum())
+            .collect();
+        let mean_par = par.iter().sum::<f64>() / n.max(1) as f64;
+        let mean_perp = [0, 1].map(|a| (0..n).map(|k| rel(a, k)).sum::<f64>() / n.max(1) as f64);
+        let (lo, hi) = HISTOGRAM_RANGE;
+        let width = (hi - lo) / HISTOGRAM_BINS as f64;
+        let mut put = |q: usize, x: f64| {
+            let c = &mut self.counts[q];
+            if x < lo {
+                c[HISTOGRAM_BINS] += 1.0;
+            } else if x >= hi || x.is_nan() {
+                c[HISTOGRAM_BINS + 1] += 1.0;
+            } else {
+                c[(((x - lo) / width) as usize).min(HISTOGRAM_BINS - 1)] += 1.0;
+            }
+        };
+        for k in 0..n {
+            put(0, par[k] / v_t);
+            put(2, (par[k] - mean_par) / mean_par);
+            for a in 0..2 {
+                put(1, rel(a, k) / v_t);
+                put(3, (rel(a, k) - mean_perp[a]) / mean_par);
+            }
+        }
+    }
+
+    /// Probability densities per bin (`None` before the first sample): rows of
+    /// `(bin start, bin end, density of each quantity)`.
+    pub fn densities(&self) -> Option<Vec<(f64, f64, [f64; 4])>> {
+        if self.counts.is_empty() {
+            return None;
+        }
+        let (lo, hi) = HISTOGRAM_RANGE;
+        let width = (hi - lo) / HISTOGRAM_BINS as f64;
+        let totals: Vec<f64> = self.counts.iter().map(|c| c.iter().sum::<f64>()).collect();
+        Some(
+            (0..HISTOGRAM_BINS)
+                .map(|b| {
+                    let x0 = lo + b as f64 * width;
+                    let d =
+                        std::array::from_fn(|q| self.counts[q][b] / (totals[q].max(1.0) * width));
+                    (x0, x0 + width, d)
+                })
+                .collect(),
+        )
+    }
+
+    /// As named arrays (for checkpoints).
+    pub fn to_arrays(&self) -> Vec<(String, Vec<f64>)> {
+        self.counts
+            .iter()
+            .zip(HISTOGRAMS)
+            .map(|(c, name)| (format!("histogram_{name}"), c.clone()))
+            .collect()
+    }
+
+    /// From the arrays of [`Self::to_arrays`] (none: empty).
+    pub fn from_arrays(arrays: &[(String, Vec<f64>)]) -> Self {
+        let counts: Vec<Vec<f64>> = HISTOGRAMS
+            .iter()
+            .filter_map(|name| {
+                arrays
+                    .iter()
+                    .find(|(k, _)| *k == format!("histogram_{name}"))
+                    .map(|(_, v)| v.clone())
+            })
+            .collect();
+        Self {
+            counts: if counts.len() == HISTOGRAMS.len() {
+                counts
+            } else {
+                Vec::new()
+            },
+        }
+    }
+}

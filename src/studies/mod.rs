@@ -75,6 +75,7 @@ pub struct Study {
 
 /// The studies available, with what each shows.
 pub const STUDIES: &[(&str, &str)] = &[
+    ("fig3", "histograms of V and dV over the window, Re_p = 0.05, phi_p = 0.01 (in runs/*/histogram.png)"),
     ("fig4", "time development of <V_par>/V_t and the amplitudes, Re_p = 0.52"),
     ("fig5", "<V_par> over V_t and over the single-particle V_1 versus phi_p at Re_p = 0.05 and 0.33, against Richardson-Zaki n = 4.65"),
     ("fig6", "fluctuation amplitudes over <V_par> versus phi_p at Re_p = 0.05 and 0.33, against 3 phi^(1/3) and phi^(1/3)"),
@@ -89,7 +90,6 @@ pub const STUDIES: &[(&str, &str)] = &[
 
 /// Studies of the issue that are not available yet, with the reason.
 pub const NOT_YET: &[(&str, &str)] = &[
-    ("fig3", "needs histograms accumulated over the averaging window (a run writes the final velocities only)"),
     ("eq20", "needs the fit of Eq. (20) over the fig11 sets"),
     ("fig12", "needs gamma_a from the eq20 fit"),
 ];
@@ -193,6 +193,23 @@ pub fn study(name: &str, preset: Preset) -> Result<Study, String> {
         &[0.02, 0.05, 0.1, 0.2, 0.33, 0.52, 1.0, 2.53]
     };
     let (title, x_name, quantities, points, extra): (_, _, _, Vec<Point>, Vec<&str>) = match name {
+        "fig3" => (
+            "velocity histograms over the window, Re_p = 0.05, phi_p = 0.01",
+            "Re_p",
+            vec![
+                ("v_par_over_vt", None),
+                ("v_perp_over_vt", None),
+                ("dv_par_over_v_par", Some(segre_par as Reference)),
+                ("dv_perp_over_v_par", Some(segre_perp as Reference)),
+            ],
+            vec![point(
+                "re=0.05".into(),
+                "Re_p = 0.05".into(),
+                0.05,
+                base(preset),
+            )],
+            vec![],
+        ),
         "fig4" => {
             let mut c = base(preset);
             c.physics.re_p = 0.52;
