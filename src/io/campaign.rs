@@ -7,7 +7,8 @@ use super::atomic;
 use super::plots;
 use super::progress::{LogMode, Progress};
 use super::run::{run_case, RunOptions, RunOutcome};
-use crate::studies::{quantity, ratio, Point, Study};
+use crate::studies::fits::{power_law, richardson_zaki, segre_saturation, Fit};
+use crate::studies::{quantity, ratio, FitKind, Point, Study};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -82,6 +83,7 @@ pub fn reproduce(
     log: &(dyn Fn(&str) + Sync),
 ) -> Result<StudyOutcome, String> {
     let study_dir = out.join(study.name);
+    let runs_root = out.join(study.runs_of);
     super::run::check_writable(&study_dir).map_err(|e| e.to_string())?;
     let began = Instant::now();
     let total = study.points.len();
@@ -113,7 +115,7 @@ pub fn reproduce(
                     return;
                 };
                 let start = Instant::now();
-                match run_point(&study_dir, p, threads, stop) {
+                match run_point(&runs_root, p, threads, stop) {
                     Ok(None) => {
                         let d = done.fetch_add(1, Ordering::SeqCst) + 1;
                         log(&format!(
@@ -141,7 +143,7 @@ pub fn reproduce(
         ));
         return Ok(StudyOutcome::Interrupted { signal });
     }
-    let files = write_report(study, &study_dir, began.elapsed().as_secs_f64())?;
+    let files = write_report(study, &runs_root, &study_dir, began.elapsed().as_secs_f64())?;
     log(&format!(
         "report: {}",
         study_dir.join("report.md").display()
@@ -158,6 +160,8 @@ struct ResultRow<'a> {
     /// Whether the block analysis reached a plateau (otherwise the error is a lower bound).
     converged: bool,
     reference: Option<(f64, &'static str)>,
+    /// The run's actual φ (random placement rounds the count, FCC to whole cells).
+    phi: f64,
 }
 
 fn collect<'a>(study: &'a Study, study_dir: &Path) -> Result<Vec<ResultRow<'a>>, String> {
@@ -195,14 +199,21 @@ fn collect<'a>(study: &'a Study, study_dir: &Path) -> Result<Vec<ResultRow<'a>>,
                 stderr,
                 converged,
                 reference: reference.and_then(|r| r(&p.case)),
+                phi: s["lattice"]["phi"].as_f64().unwrap_or(p.case.physics.phi),
             });
         }
     }
     Ok(rows)
 }
 
-fn write_report(study: &Study, dir: &Path, wall_s: f64) -> Result<Vec<PathBuf>, String> {
-    let rows = collect(study, dir)?;
+fn write_report(
+    study: &Study,
+    runs_root: &Path,
+    dir: &Path,
+    wall_s: f64,
+) -> Result<Vec<PathBuf>, String> {
+    let rows = collect(study, runs_root)?;
+    let (fit_md, fit_json) = fits(study, &rows);
     let io = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
     let window = |p: &Point| [p.case.run.average_from(), p.case.run.duration_stokes];
     let points: Vec<Value> = rows
@@ -225,6 +236,7 @@ fn write_report(study: &Study, dir: &Path, wall_s: f64) -> Result<Vec<PathBuf>, 
     let summary = json!({
         "study": study.name, "preset": study.preset.name(), "title": study.title,
         "wall_s": wall_s, "quick_preset_changes": study.changes, "points": points,
+        "fits": fit_json,
     });
     let mut files = Vec::new();
     let path = dir.join("summary.json");
@@ -291,6 +303,7 @@ fn write_report(study: &Study, dir: &Path, wall_s: f64) -> Result<Vec<PathBuf>, 
             r.reference.map_or("", |x| x.1)
         ));
     }
+    md.push_str(&fit_md);
     for (name, content) in [("results.csv", csv), ("report.md", md)] {
         let path = dir.join(name);
         atomic::write(&path, content.as_bytes()).map_err(|e| io(&path, e))?;
@@ -327,6 +340,119 @@ fn write_report(study: &Study, dir: &Path, wall_s: f64) -> Result<Vec<PathBuf>, 
         )?);
     }
     Ok(files)
+}
+
+/// The groups of the rows of `quantity`, in order of appearance.
+fn groups<'r, 'a>(
+    rows: &'r [ResultRow<'a>],
+    quantity: &str,
+) -> Vec<(String, Vec<&'r ResultRow<'a>>)> {
+    let mut out: Vec<(String, Vec<&ResultRow>)> = Vec::new();
+    for r in rows
+        .iter()
+        .filter(|r| r.quantity == quantity && r.value.is_finite())
+    {
+        match out.iter_mut().find(|g| g.0 == r.point.group) {
+            Some(g) => g.1.push(r),
+            None => out.push((r.point.group.clone(), vec![r])),
+        }
+    }
+    out
+}
+
+fn pm(f: &Fit, k: usize) -> String {
+    format!("{:.4} ± {:.4}", f.params[k], f.stderr[k])
+}
+
+/// The fits of the study: markdown and JSON.
+fn fits(study: &Study, rows: &[ResultRow]) -> (String, Value) {
+    let mut md = String::new();
+    let mut js = Vec::new();
+    let err = |r: &ResultRow| {
+        if r.stderr.is_finite() && r.stderr > 0.0 {
+            r.stderr
+        } else {
+            1e-3
+        }
+    };
+    for kind in &study.fits {
+        match *kind {
+            FitKind::RichardsonZaki(q) => {
+                md.push_str(&format!("\n## Fit: {q} = k (1 - phi)^n\n\nWeighted by the standard errors, with each run's actual phi. The paper's line is n = 4.65; the implemented equations predict n = 3.65 in this frame (verification/README.md, S4).\n\n| group | k | n | reduced chi^2 |\n|---|---|---|---|\n"));
+                for (g, rs) in groups(rows, q) {
+                    let pts: Vec<(f64, f64, f64)> =
+                        rs.iter().map(|r| (r.phi, r.value, err(r))).collect();
+                    match richardson_zaki(&pts) {
+                        Ok(f) => {
+                            md.push_str(&format!(
+                                "| {g} | {} | {} | {:.2} |\n",
+                                pm(&f, 0),
+                                pm(&f, 1),
+                                f.reduced_chi2
+                            ));
+                            js.push(json!({"fit": "richardson_zaki", "quantity": q, "group": g, "k": f.params[0], "k_stderr": f.stderr[0], "n": f.params[1], "n_stderr": f.stderr[1], "reduced_chi2": f.reduced_chi2}));
+                        }
+                        Err(e) => md.push_str(&format!("| {g} | - | - | {e} |\n")),
+                    }
+                }
+            }
+            FitKind::Eq20 => {
+                md.push_str("\n## Fit: Eq. (20) per set\n\n`dV/<V_par> = C_1 phi^(1/3) [1 - exp(-x/C_2)]`, x = L/(r_p phi^(-1/3)); C_2 from the parallel amplitude, C_1,perp with the same C_2 shape fitted freely; gamma_a = C_1,par/C_1,perp.\n\n| set | Re_p | phi | C_1,par | C_2 | C_1,perp | gamma_a |\n|---|---|---|---|---|---|---|\n");
+                let mut c1 = Vec::new();
+                let mut c2 = Vec::new();
+                let mut ga = Vec::new();
+                let perp = groups(rows, "dv_perp_over_v_par");
+                for (g, rs) in groups(rows, "dv_par_over_v_par") {
+                    let (re, phi) = (rs[0].point.case.physics.re_p, rs[0].point.case.physics.phi);
+                    let pts: Vec<(f64, f64, f64)> =
+                        rs.iter().map(|r| (r.point.x, r.value, err(r))).collect();
+                    let pp: Vec<(f64, f64, f64)> = perp
+                        .iter()
+                        .find(|p| p.0 == g)
+                        .map(|p| p.1.iter().map(|r| (r.point.x, r.value, err(r))).collect())
+                        .unwrap_or_default();
+                    match (segre_saturation(phi, &pts), segre_saturation(phi, &pp)) {
+                        (Ok(a), Ok(b)) => {
+                            let (gam, gam_se) =
+                                ratio((a.params[0], a.stderr[0]), (b.params[0], b.stderr[0]));
+                            md.push_str(&format!(
+                                "| {g} | {re} | {phi} | {} | {} | {} | {gam:.3} ± {gam_se:.3} |\n",
+                                pm(&a, 0),
+                                pm(&a, 1),
+                                pm(&b, 0)
+                            ));
+                            c1.push((re, phi, a.params[0], a.stderr[0]));
+                            c2.push((re, phi, a.params[1], a.stderr[1]));
+                            ga.push((re, phi, gam, gam_se));
+                            js.push(json!({"fit": "eq20_set", "group": g, "re_p": re, "phi": phi, "c1_par": a.params[0], "c1_par_stderr": a.stderr[0], "c2": a.params[1], "c2_stderr": a.stderr[1], "c1_perp": b.params[0], "c1_perp_stderr": b.stderr[0], "gamma_a": gam, "gamma_a_stderr": gam_se}));
+                        }
+                        (a, b) => md.push_str(&format!(
+                            "| {g} | {re} | {phi} | {} | - | {} | - |\n",
+                            a.err().unwrap_or_default(),
+                            b.err().unwrap_or_default()
+                        )),
+                    }
+                }
+                md.push_str("\n## Fit: a Re_p^b phi^c across the sets\n\n| function | a | b | c | reduced chi^2 |\n|---|---|---|---|---|\n");
+                for (name, pts) in [("C_1,par", &c1), ("C_2", &c2), ("gamma_a", &ga)] {
+                    match power_law(pts) {
+                        Ok(f) => {
+                            md.push_str(&format!(
+                                "| {name} | {} | {} | {} | {:.2} |\n",
+                                pm(&f, 0),
+                                pm(&f, 1),
+                                pm(&f, 2),
+                                f.reduced_chi2
+                            ));
+                            js.push(json!({"fit": "power_law", "function": name, "a": f.params[0], "a_stderr": f.stderr[0], "b": f.params[1], "b_stderr": f.stderr[1], "c": f.params[2], "c_stderr": f.stderr[2]}));
+                        }
+                        Err(e) => md.push_str(&format!("| {name} | {e} | | | |\n")),
+                    }
+                }
+            }
+        }
+    }
+    (md, Value::Array(js))
 }
 
 fn finite(v: f64) -> Option<f64> {
@@ -389,6 +515,8 @@ mod tests {
                 },
             ],
             changes: vec!["tiny".into()],
+            runs_of: "fig5",
+            fits: vec![FitKind::RichardsonZaki("v_par_over_v1")],
         };
         let out = std::env::temp_dir().join(format!("sedlbm-study-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&out);

@@ -3,6 +3,8 @@
 //! quantities read from each run, and the reference lines of the paper and the literature.
 //! Running them is `crate::io::campaign`; this module only defines and evaluates.
 
+pub mod fits;
+
 use crate::cases::file::CaseFile;
 use serde_json::Value;
 
@@ -71,6 +73,20 @@ pub struct Study {
     pub points: Vec<Point>,
     /// What the quick preset changed from the paper's set-up.
     pub changes: Vec<String>,
+    /// The study whose run folders hold the runs (its own name unless it analyses another's).
+    pub runs_of: &'static str,
+    /// The fits its report makes.
+    pub fits: Vec<FitKind>,
+}
+
+/// A fit a study's report makes over its points.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FitKind {
+    /// `quantity = k (1 − φ)^n` per group (Figs. 5, 13), with the actual φ of each run.
+    RichardsonZaki(&'static str),
+    /// Eq. (20) per group, then `C₁,∥`, `C₂` and `γ_a = C₁,∥/C₁,⊥` as `a Re^b φ^c` across the
+    /// groups (Sec. III E).
+    Eq20,
 }
 
 /// The studies available, with what each shows.
@@ -84,15 +100,16 @@ pub const STUDIES: &[(&str, &str)] = &[
     ("fig9", "fluctuation amplitudes versus Re_p at St = 0.09"),
     ("fig10", "correlation of dV_par and its length xi versus Re_p"),
     ("fig11", "fluctuation amplitudes versus the domain size, four sets"),
+    ("eq20", "fit of Eq. (20) to the fig11 sets: C_1, C_2 per set, then a Re^b phi^c for C_1,par, C_2 and gamma_a (uses fig11's runs)"),
     ("fig13", "ordered (FCC) suspensions with and without the volume-fraction terms: <V_par>/V_t versus phi_p"),
     ("fig14", "xi and the amplitudes versus Re_p with and without the volume-fraction terms"),
 ];
 
 /// Studies of the issue that are not available yet, with the reason.
-pub const NOT_YET: &[(&str, &str)] = &[
-    ("eq20", "needs the fit of Eq. (20) over the fig11 sets"),
-    ("fig12", "needs gamma_a from the eq20 fit"),
-];
+pub const NOT_YET: &[(&str, &str)] = &[(
+    "fig12",
+    "needs the eq20 functions applied to large-domain phi sweeps",
+)];
 
 /// Richardson–Zaki `(1 − φ)^4.65` (Eq. 1 with k = 1, the paper's Fig. 5 line).
 fn richardson_zaki(c: &CaseFile) -> Option<(f64, &'static str)> {
@@ -360,7 +377,7 @@ pub fn study(name: &str, preset: Preset) -> Result<Study, String> {
                 vec!["Re_p in {0.05, 0.33} only; in a 20^3 box the correlation may not cross zero (xi is then not reported)"],
             )
         }
-        "fig11" => {
+        "fig11" | "eq20" => {
             let sizes: &[f64] = if quick {
                 &[40.0, 80.0, 120.0]
             } else {
@@ -429,12 +446,27 @@ pub fn study(name: &str, preset: Preset) -> Result<Study, String> {
             ));
         }
     };
+    let name = STUDIES
+        .iter()
+        .find(|s| s.0 == name)
+        .map(|s| s.0)
+        .expect("listed");
+    let (runs_of, fits) = match name {
+        "eq20" => ("fig11", vec![FitKind::Eq20]),
+        "fig5" => (
+            "fig5",
+            vec![
+                FitKind::RichardsonZaki("v_par_over_v1"),
+                FitKind::RichardsonZaki("v_par_over_vt"),
+            ],
+        ),
+        "fig13" => ("fig13", vec![FitKind::RichardsonZaki("v_par_over_vt")]),
+        other => (other, vec![]),
+    };
     Ok(Study {
-        name: STUDIES
-            .iter()
-            .find(|s| s.0 == name)
-            .map(|s| s.0)
-            .expect("listed"),
+        name,
+        runs_of,
+        fits,
         title,
         preset,
         x_name,
@@ -494,7 +526,7 @@ mod tests {
                 assert_eq!(preset == Preset::Quick, !s.changes.is_empty());
             }
         }
-        assert!(study("eq20", Preset::Quick)
+        assert!(study("fig12", Preset::Quick)
             .unwrap_err()
             .contains("not available yet"));
         assert!(study("fig99", Preset::Quick).unwrap_err().contains("fig5"));
