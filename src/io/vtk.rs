@@ -1,5 +1,6 @@
 //! VTK XML output for ParaView (through `vtkio`): the fluid as image data (`.vti`: ρ, u, φ_p,
-//! vorticity on the nodes, spacing h = 1), the particles as poly data (`.vtp`: positions with
+//! vorticity on the nodes, spacing h = 1, and the particle velocity mapped on the cells for
+//! Fig. 2-like slices), the particles as poly data (`.vtp`: positions with
 //! velocity, |V|/V_t, the interphase force on the particle and the id), and `.pvd` collections
 //! that ParaView opens as time series (time in Stokes times).
 
@@ -8,6 +9,7 @@ use crate::coupling::grid_ops::vorticity;
 use crate::coupling::mapping::fill_halo;
 use crate::coupling::CoupledSystem;
 use crate::fluid::{Grid, VectorField};
+use crate::statistics::correlation::cell_means;
 use std::path::Path;
 use vtkio::model::{
     Attribute, Attributes, ByteOrder, DataArray, DataSet, Extent, ImageDataPiece, Piece,
@@ -52,6 +54,16 @@ pub fn write_fluid(system: &CoupledSystem, path: &Path) -> std::io::Result<()> {
     }
     let mut omega = VectorField::filled(grid, [0.0; 3]);
     vorticity(grid, &u, &mut omega);
+    // the particle velocity mapped on the cells [i, i+1)³ (the paper's Fig. 2: a slice of it
+    // through the middle of the box), zero where a cell holds no particle
+    let p = &system.particles;
+    let positions: Vec<[f64; 3]> = (0..p.len()).map(|k| p.position(k)).collect();
+    let cells: Vec<Vec<f64>> = (0..3)
+        .map(|a| cell_means(&positions, &p.v[a], n[0]).0)
+        .collect();
+    let particle_velocity: Vec<f64> = (0..cells[0].len())
+        .flat_map(|i| [cells[0][i], cells[1][i], cells[2][i]])
+        .collect();
     let point = vec![
         Attribute::DataArray(
             DataArray::scalars("rho", 1).with_data(interior(grid, &system.fluid.rho.data)),
@@ -62,6 +74,7 @@ pub fn write_fluid(system: &CoupledSystem, path: &Path) -> std::io::Result<()> {
                 .with_data(interior(grid, &system.volume_fraction().data)),
         ),
         Attribute::DataArray(DataArray::vectors("vorticity").with_data(interleaved(grid, &omega))),
+        Attribute::DataArray(DataArray::vectors("particle_velocity").with_data(particle_velocity)),
     ];
     let last = n.map(|k| k as i32 - 1);
     let extent = Extent::Ranges([0..=last[0], 0..=last[1], 0..=last[2]]);
