@@ -411,7 +411,15 @@ fn fits(study: &Study, rows: &[ResultRow]) -> (String, Value) {
                         .find(|p| p.0 == g)
                         .map(|p| p.1.iter().map(|r| (r.point.x, r.value, err(r))).collect())
                         .unwrap_or_default();
+                    let xmax = pts.iter().fold(0.0f64, |m, p| m.max(p.0));
+                    // C₂ far beyond the largest box, or unknown to 100%: the amplitudes do not
+                    // saturate within the sizes run, and C₁, C₂ are not determined separately
+                    let undetermined =
+                        |f: &Fit| f.params[1] > 10.0 * xmax || f.stderr[1] > f.params[1];
                     match (segre_saturation(phi, &pts), segre_saturation(phi, &pp)) {
+                        (Ok(a), _) if undetermined(&a) => md.push_str(&format!(
+                            "| {g} | {re} | {phi} | undetermined: the amplitudes do not saturate up to x = {xmax:.1} | - | - | - |\n"
+                        )),
                         (Ok(a), Ok(b)) => {
                             let (gam, gam_se) =
                                 ratio((a.params[0], a.stderr[0]), (b.params[0], b.stderr[0]));
@@ -435,6 +443,13 @@ fn fits(study: &Study, rows: &[ResultRow]) -> (String, Value) {
                 }
                 md.push_str("\n## Fit: a Re_p^b phi^c across the sets\n\n| function | a | b | c | reduced chi^2 |\n|---|---|---|---|---|\n");
                 for (name, pts) in [("C_1,par", &c1), ("C_2", &c2), ("gamma_a", &ga)] {
+                    if pts.len() < 4 {
+                        md.push_str(&format!(
+                            "| {name} | needs at least 4 determined sets, has {} | | | |\n",
+                            pts.len()
+                        ));
+                        continue;
+                    }
                     match power_law(pts) {
                         Ok(f) => {
                             md.push_str(&format!(
