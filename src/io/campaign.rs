@@ -62,7 +62,9 @@ fn run_point(
             RunOptions {
                 resume,
                 stop,
-                progress: Progress::new(LogMode::Quiet),
+                // a line per run every 10 minutes: paper-size runs take hours
+                progress: Progress::new(LogMode::Plain)
+                    .labelled(&p.label, std::time::Duration::from_secs(600)),
             },
         )
     });

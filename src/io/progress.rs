@@ -48,6 +48,7 @@ pub struct Progress {
     bar: Option<ProgressBar>,
     last_line: Option<Instant>,
     every: Duration,
+    label: String,
 }
 
 impl Progress {
@@ -63,7 +64,16 @@ impl Progress {
             bar: None,
             last_line: None,
             every: Duration::from_secs(30),
+            label: String::new(),
         }
+    }
+
+    /// Prefixes plain lines with `label` (several runs reporting at once) and reports every
+    /// `every` instead of every 30 s.
+    pub fn labelled(mut self, label: &str, every: Duration) -> Self {
+        self.label = format!("{label}: ");
+        self.every = every;
+        self
     }
 
     /// Starts the bar at `done` of `total` steps.
@@ -113,7 +123,8 @@ impl Progress {
             LogMode::Plain => {
                 if due(&mut self.last_line, self.every) {
                     eprintln!(
-                        "step {}/{} ({:.1}%): {text}",
+                        "{}step {}/{} ({:.1}%): {text}",
+                        self.label,
                         s.step,
                         s.steps,
                         100.0 * s.step as f64 / s.steps as f64
@@ -140,7 +151,7 @@ impl Progress {
                 Some(bar) => bar.println(format!("{kind}: {message}")),
                 None => eprintln!("{kind}: {message}"),
             },
-            LogMode::Plain => eprintln!("{kind}: {message}"),
+            LogMode::Plain => eprintln!("{}{kind}: {message}", self.label),
             LogMode::Json => json_line(json!({"event": kind, "message": message})),
             LogMode::Quiet => {}
         }
