@@ -15,6 +15,18 @@ use std::sync::Once;
 const SIZE: (u32, u32) = (960, 720);
 const FONT: &str = "sans-serif";
 
+/// Draws with `$draw` into `$stem.png` and `$stem.svg` (the arguments after the drawing area
+/// are passed on); returns both paths or leaves the function with the error.
+macro_rules! both {
+    ($stem:expr, $draw:ident, $($arg:expr),*) => {{
+        let stem: PathBuf = $stem;
+        let (png, svg) = (stem.with_extension("png"), stem.with_extension("svg"));
+        $draw(BitMapBackend::new(&png, SIZE).into_drawing_area(), $($arg),*)?;
+        $draw(SVGBackend::new(&svg, SIZE).into_drawing_area(), $($arg),*)?;
+        vec![png, svg]
+    }};
+}
+
 fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
@@ -314,35 +326,22 @@ pub fn plot_run(dir: &Path) -> Result<Vec<PathBuf>, String> {
             "dv_perp_over_vt",
         ],
     )?;
-    let png = dir.join("timeseries.png");
-    time_series(BitMapBackend::new(&png, SIZE).into_drawing_area(), &ts)?;
-    let svg = dir.join("timeseries.svg");
-    time_series(SVGBackend::new(&svg, SIZE).into_drawing_area(), &ts)?;
-    written.extend([png, svg]);
+    written.extend(both!(dir.join("timeseries"), time_series, &ts));
     let hist = dir.join("histogram.csv");
     let vel = dir.join("velocities.csv");
-    let (png, svg) = (dir.join("histogram.png"), dir.join("histogram.svg"));
     if hist.exists() {
         let mut wanted = vec!["bin_start", "bin_end"];
         wanted.extend(crate::statistics::window::HISTOGRAMS);
         let h = read_columns(&hist, &wanted)?;
-        window_histograms(BitMapBackend::new(&png, SIZE).into_drawing_area(), &h)?;
-        window_histograms(SVGBackend::new(&svg, SIZE).into_drawing_area(), &h)?;
-        written.extend([png, svg]);
+        written.extend(both!(dir.join("histogram"), window_histograms, &h));
     } else if vel.exists() {
         let v = read_columns(&vel, &["v_par_over_vt", "v_x_over_vt", "v_y_over_vt"])?;
-        final_histograms(BitMapBackend::new(&png, SIZE).into_drawing_area(), &v)?;
-        final_histograms(SVGBackend::new(&svg, SIZE).into_drawing_area(), &v)?;
-        written.extend([png, svg]);
+        written.extend(both!(dir.join("histogram"), final_histograms, &v));
     }
     let corr = dir.join("correlation.csv");
     if corr.exists() {
         let c = read_columns(&corr, &["r_over_separation", "c_horizontal", "c_vertical"])?;
-        let png = dir.join("correlation.png");
-        correlation(BitMapBackend::new(&png, SIZE).into_drawing_area(), &c)?;
-        let svg = dir.join("correlation.svg");
-        correlation(SVGBackend::new(&svg, SIZE).into_drawing_area(), &c)?;
-        written.extend([png, svg]);
+        written.extend(both!(dir.join("correlation"), correlation, &c));
     }
     Ok(written)
 }
@@ -360,25 +359,15 @@ pub fn points_plot(
     lines: &[Series3],
 ) -> Result<Vec<PathBuf>, String> {
     register_font();
-    let png = stem.with_extension("png");
-    let svg = stem.with_extension("svg");
-    draw_points(
-        BitMapBackend::new(&png, SIZE).into_drawing_area(),
+    Ok(both!(
+        stem.to_path_buf(),
+        draw_points,
         title,
         x_desc,
         y_desc,
         groups,
-        lines,
-    )?;
-    draw_points(
-        SVGBackend::new(&svg, SIZE).into_drawing_area(),
-        title,
-        x_desc,
-        y_desc,
-        groups,
-        lines,
-    )?;
-    Ok(vec![png, svg])
+        lines
+    ))
 }
 
 fn draw_points<DB: DrawingBackend>(
