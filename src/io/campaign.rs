@@ -47,6 +47,25 @@ fn run_point(
     stop: &(dyn Fn() -> Option<i32> + Sync),
 ) -> Result<Option<i32>, String> {
     let dir = run_dir(study_dir, p);
+    let resolved = dir.join(super::run::RESOLVED_CASE);
+    if resolved.exists() {
+        // a folder of another case (say, the other preset) is never taken for this one
+        let there = crate::cases::file::CaseFile::read(&resolved).map_err(|e| e.to_string())?;
+        let same_run = |a: &crate::cases::file::CaseFile| {
+            (
+                a.physics_fingerprint(),
+                a.run.average_from(),
+                a.run.sample_every_stokes,
+            )
+        };
+        let longer = there.run.duration_stokes >= p.case.run.duration_stokes;
+        if same_run(&there) != same_run(&p.case) || (read_summary(&dir).is_some() && !longer) {
+            return Err(format!(
+                "{} holds a run of another case (another preset?); use another --out folder or remove it",
+                dir.display()
+            ));
+        }
+    }
     if read_summary(&dir).is_some() {
         return Ok(None);
     }
@@ -370,20 +389,23 @@ fn pm(f: &Fit, k: usize) -> String {
 fn fits(study: &Study, rows: &[ResultRow]) -> (String, Value) {
     let mut md = String::new();
     let mut js = Vec::new();
-    let err = |r: &ResultRow| {
-        if r.stderr.is_finite() && r.stderr > 0.0 {
-            r.stderr
-        } else {
-            1e-3
-        }
-    };
+    // points without a standard error (too few window samples) cannot be weighted: left out
+    let err = |r: &ResultRow| (r.stderr.is_finite() && r.stderr > 0.0).then_some(r.stderr);
+    let left_out = rows.iter().filter(|r| err(r).is_none()).count();
+    if !study.fits.is_empty() && left_out > 0 {
+        md.push_str(&format!(
+            "\n{left_out} result(s) without a standard error (fewer than 8 window samples) are left out of the fits.\n"
+        ));
+    }
     for kind in &study.fits {
         match *kind {
             FitKind::RichardsonZaki(q) => {
                 md.push_str(&format!("\n## Fit: {q} = k (1 - phi)^n\n\nWeighted by the standard errors, with each run's actual phi. The paper's line is n = 4.65; the implemented equations predict n = 3.65 in this frame (verification/README.md, S4).\n\n| group | k | n | reduced chi^2 |\n|---|---|---|---|\n"));
                 for (g, rs) in groups(rows, q) {
-                    let pts: Vec<(f64, f64, f64)> =
-                        rs.iter().map(|r| (r.phi, r.value, err(r))).collect();
+                    let pts: Vec<(f64, f64, f64)> = rs
+                        .iter()
+                        .filter_map(|r| Some((r.phi, r.value, err(r)?)))
+                        .collect();
                     match richardson_zaki(&pts) {
                         Ok(f) => {
                             md.push_str(&format!(
@@ -399,27 +421,36 @@ fn fits(study: &Study, rows: &[ResultRow]) -> (String, Value) {
                 }
             }
             FitKind::Eq20 => {
-                md.push_str("\n## Fit: Eq. (20) per set\n\n`dV/<V_par> = C_1 phi^(1/3) [1 - exp(-x/C_2)]`, x = L/(r_p phi^(-1/3)); C_2 from the parallel amplitude, C_1,perp with the same C_2 shape fitted freely; gamma_a = C_1,par/C_1,perp.\n\n| set | Re_p | phi | C_1,par | C_2 | C_1,perp | gamma_a |\n|---|---|---|---|---|---|---|\n");
+                md.push_str("\n## Fit: Eq. (20) per set\n\n`dV/<V_par> = C_1 phi^(1/3) [1 - exp(-x/C_2)]`, x = L/(r_p phi^(-1/3)); C_1,par and C_2 from the parallel amplitude, C_1,perp (with its own C_2) from the perpendicular one; gamma_a = C_1,par/C_1,perp; a set whose parallel or perpendicular C_2 is not determined is reported so.\n\n| set | Re_p | phi | C_1,par | C_2 | C_1,perp | gamma_a |\n|---|---|---|---|---|---|---|\n");
                 let mut c1 = Vec::new();
                 let mut c2 = Vec::new();
                 let mut ga = Vec::new();
                 let perp = groups(rows, "dv_perp_over_v_par");
                 for (g, rs) in groups(rows, "dv_par_over_v_par") {
                     let (re, phi) = (rs[0].point.case.physics.re_p, rs[0].point.case.physics.phi);
-                    let pts: Vec<(f64, f64, f64)> =
-                        rs.iter().map(|r| (r.point.x, r.value, err(r))).collect();
+                    let pts: Vec<(f64, f64, f64)> = rs
+                        .iter()
+                        .filter_map(|r| Some((r.point.x, r.value, err(r)?)))
+                        .collect();
                     let pp: Vec<(f64, f64, f64)> = perp
                         .iter()
                         .find(|p| p.0 == g)
-                        .map(|p| p.1.iter().map(|r| (r.point.x, r.value, err(r))).collect())
+                        .map(|p| {
+                            p.1.iter()
+                                .filter_map(|r| Some((r.point.x, r.value, err(r)?)))
+                                .collect()
+                        })
                         .unwrap_or_default();
                     let xmax = pts.iter().fold(0.0f64, |m, p| m.max(p.0));
                     // C₂ far beyond the largest box, or unknown to 100%: the amplitudes do not
                     // saturate within the sizes run, and C₁, C₂ are not determined separately
-                    let undetermined =
-                        |f: &Fit| f.params[1] > 10.0 * xmax || f.stderr[1] > f.params[1];
+                    let undetermined = |f: &Fit| {
+                        f.params[1] > 10.0 * xmax
+                            || f.stderr[1].is_nan()
+                            || f.stderr[1] > f.params[1]
+                    };
                     match (segre_saturation(phi, &pts), segre_saturation(phi, &pp)) {
-                        (Ok(a), _) if undetermined(&a) => md.push_str(&format!(
+                        (Ok(a), Ok(b)) if undetermined(&a) || undetermined(&b) => md.push_str(&format!(
                             "| {g} | {re} | {phi} | undetermined: the amplitudes do not saturate up to x = {xmax:.1} | - | - | - |\n"
                         )),
                         (Ok(a), Ok(b)) => {

@@ -242,7 +242,7 @@ impl Checkpoint {
         }
         let hlen = u64::from_le_bytes(body[12..20].try_into().expect("8 bytes")) as usize;
         let header_bytes = body
-            .get(20..20 + hlen)
+            .get(20..20usize.saturating_add(hlen))
             .ok_or_else(|| invalid("truncated header".into()))?;
         let header: Header = serde_json::from_slice(header_bytes)
             .map_err(|e| invalid(format!("unreadable header: {e}")))?;
@@ -264,7 +264,7 @@ impl Checkpoint {
         let mut at = 20 + hlen;
         let mut take = |n: usize| -> Result<&[u8], CheckpointError> {
             let s = body
-                .get(at..at + n)
+                .get(at..at.saturating_add(n))
                 .ok_or_else(|| invalid("truncated data".into()))?;
             at += n;
             Ok(s)
@@ -273,7 +273,7 @@ impl Checkpoint {
         let mut samples = Vec::new();
         let mut accumulators = Vec::new();
         for (key, len) in &header.arrays {
-            let raw = take(8 * len)?;
+            let raw = take(len.saturating_mul(8))?;
             let data: Vec<f64> = raw
                 .chunks_exact(8)
                 .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
@@ -289,7 +289,7 @@ impl Checkpoint {
                 arrays.push((key.clone(), data));
             }
         }
-        let ids: Vec<u32> = take(4 * header.particles)?
+        let ids: Vec<u32> = take(header.particles.saturating_mul(4))?
             .chunks_exact(4)
             .map(|c| u32::from_le_bytes(c.try_into().expect("4 bytes")))
             .collect();

@@ -32,6 +32,8 @@ use thiserror::Error;
 /// Name of the resolved case inside a run folder.
 pub const RESOLVED_CASE: &str = "case.resolved.toml";
 const TIMESERIES: &str = "timeseries.csv";
+/// Accumulator name of the window start (in steps) the accumulators were summed for.
+const WINDOW_START: &str = "window_start_step";
 const CSV_HEADER: &str = "t_over_tau_s,v_par_over_vt,v_perp_over_vt,dv_par_over_vt,dv_perp_over_vt,fluid_momentum,particle_momentum,mass";
 
 /// Why a run did not complete.
@@ -340,7 +342,10 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
     };
     check_writable(out)?;
     let resolved_path = out.join(RESOLVED_CASE);
-    atomic::write(&resolved_path, resolved_toml(file, &case).as_bytes())
+    // the window start is written out, so that extending the duration keeps the window
+    let mut resolved = file.clone();
+    resolved.run.average_from_stokes = Some(file.run.average_from());
+    atomic::write(&resolved_path, resolved_toml(&resolved, &case).as_bytes())
         .map_err(output_error(&resolved_path))?;
     for w in &case.warnings {
         progress.event("warning", w);
@@ -357,8 +362,31 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
     let mut histograms = HistogramAccumulator::default();
     let window_start = interval(file.run.average_from(), s).min(steps);
     if let Some(c) = &loaded {
+        if c.state.time > steps {
+            return Err(RunError::Resume(format!(
+                "the checkpoint is at step {}, beyond the {steps} steps of run.duration_stokes = {}: a run cannot be shortened",
+                c.state.time, file.run.duration_stokes
+            )));
+        }
         correlation = CorrelationAccumulator::from_arrays(&c.accumulators);
-        histograms = HistogramAccumulator::from_arrays(&c.accumulators);
+        histograms = HistogramAccumulator::from_arrays(&c.accumulators)
+            .map_err(|e| RunError::Resume(format!("{}: {e}", ckpt_path.display())))?;
+        let stored = c
+            .accumulators
+            .iter()
+            .find(|(k, _)| k == WINDOW_START)
+            .and_then(|(_, v)| v.first().copied());
+        if stored.is_some_and(|w| w as u64 != window_start) {
+            progress.event(
+                "warning",
+                &format!(
+                    "the averaging window now starts at step {window_start} instead of {}: the correlation and histograms restart with the next sample (the window means are recomputed from the time series)",
+                    stored.unwrap_or_default()
+                ),
+            );
+            correlation = CorrelationAccumulator::default();
+            histograms = HistogramAccumulator::default();
+        }
         system
             .restore_state(&c.state)
             .map_err(|e| RunError::Resume(format!("{}: {e}", ckpt_path.display())))?;
@@ -411,7 +439,12 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
         Checkpoint {
             state: system.save_state(),
             samples: samples.to_vec(),
-            accumulators: [correlation.to_arrays(), histograms.to_arrays()].concat(),
+            accumulators: [
+                correlation.to_arrays(),
+                histograms.to_arrays(),
+                vec![(WINDOW_START.to_string(), vec![window_start as f64])],
+            ]
+            .concat(),
             case_hash: case_hash.clone(),
             seed: inputs.seed,
         }

@@ -65,8 +65,8 @@ pub fn integral_correlation_time(x: &[f64]) -> f64 {
     tau
 }
 
-/// The mean of `x` with its standard error (needs at least two samples; with fewer the errors
-/// are NaN).
+/// The mean of `x` with its standard error (the block estimate needs at least [`MIN_BLOCKS`]
+/// samples; with fewer it is NaN).
 pub fn block_average(x: &[f64]) -> SeriesEstimate {
     let n = x.len();
     let (mean, var) = if n == 0 {

@@ -258,8 +258,9 @@ impl HistogramAccumulator {
             .collect()
     }
 
-    /// From the arrays of [`Self::to_arrays`] (none: empty).
-    pub fn from_arrays(arrays: &[(String, Vec<f64>)]) -> Self {
+    /// From the arrays of [`Self::to_arrays`] (none: empty); arrays of the wrong length are
+    /// an error.
+    pub fn from_arrays(arrays: &[(String, Vec<f64>)]) -> Result<Self, String> {
         let counts: Vec<Vec<f64>> = HISTOGRAMS
             .iter()
             .filter_map(|name| {
@@ -269,12 +270,13 @@ impl HistogramAccumulator {
                     .map(|(_, v)| v.clone())
             })
             .collect();
-        Self {
-            counts: if counts.len() == HISTOGRAMS.len() {
-                counts
-            } else {
-                Vec::new()
-            },
+        if counts.is_empty() {
+            return Ok(Self::default());
         }
+        if counts.len() != HISTOGRAMS.len() || counts.iter().any(|c| c.len() != HISTOGRAM_BINS + 2)
+        {
+            return Err("the histogram accumulators have the wrong shape".to_string());
+        }
+        Ok(Self { counts })
     }
 }
