@@ -53,6 +53,26 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_folder_is_claimed_once_and_a_stale_claim_taken_over() {
+        let dir = std::env::temp_dir().join(format!("sedlbm-lock-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        {
+            let _held = FolderLock::acquire(&dir).unwrap();
+            assert!(dir.join(".lock").exists());
+        }
+        assert!(!dir.join(".lock").exists());
+        // pid 1 always runs: its claim is respected
+        std::fs::write(dir.join(".lock"), "1").unwrap();
+        assert!(FolderLock::acquire(&dir)
+            .unwrap_err()
+            .contains("in use by process 1"));
+        // a pid that does not run: taken over
+        std::fs::write(dir.join(".lock"), "4000000000").unwrap();
+        assert!(FolderLock::acquire(&dir).is_ok());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
     fn replaces_the_file_and_leaves_no_temporary() {
         let dir = std::env::temp_dir().join(format!("sedlbm-atomic-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
@@ -62,5 +82,59 @@ mod tests {
         assert_eq!(std::fs::read(&path).unwrap(), b"two");
         assert!(!temporary_path(&path).exists());
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
+
+/// An exclusive claim on a folder for one process: the file `.lock` holds the owner's process
+/// id and is removed when the guard is dropped. A lock whose owner no longer runs (killed with
+/// SIGKILL, say) is taken over; one whose owner runs is refused.
+#[derive(Debug)]
+pub struct FolderLock {
+    path: PathBuf,
+}
+
+fn process_alive(pid: u32) -> bool {
+    // where /proc is absent the owner is assumed alive (the safe side)
+    !Path::new("/proc/self").exists() || Path::new(&format!("/proc/{pid}")).exists()
+}
+
+impl FolderLock {
+    /// Claims `dir` (which must exist).
+    pub fn acquire(dir: &Path) -> Result<Self, String> {
+        let path = dir.join(".lock");
+        for _ in 0..2 {
+            match OpenOptions::new().write(true).create_new(true).open(&path) {
+                Ok(mut f) => {
+                    write!(f, "{}", std::process::id())
+                        .map_err(|e| format!("{}: {e}", path.display()))?;
+                    return Ok(Self { path });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let owner = std::fs::read_to_string(&path)
+                        .ok()
+                        .and_then(|s| s.trim().parse::<u32>().ok());
+                    match owner {
+                        Some(pid) if pid != std::process::id() && process_alive(pid) => {
+                            return Err(format!(
+                                "{} is in use by process {pid}; wait for it or stop it first",
+                                dir.display()
+                            ))
+                        }
+                        // a stale lock (its owner is gone) or an unreadable one: take it over
+                        _ => {
+                            let _ = std::fs::remove_file(&path);
+                        }
+                    }
+                }
+                Err(e) => return Err(format!("{}: {e}", path.display())),
+            }
+        }
+        Err(format!("cannot claim {}", dir.display()))
+    }
+}
+
+impl Drop for FolderLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
     }
 }

@@ -316,6 +316,9 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
     }
     let case_hash = checkpoint::case_hash(&file.physics_fingerprint());
     let ckpt_path = out.join(checkpoint::FILE_NAME);
+    check_writable(out)?;
+    // one process per run folder (two would interleave its files)
+    let _lock = atomic::FolderLock::acquire(out).map_err(RunError::Resume)?;
     let loaded = if resume {
         if !ckpt_path.exists() {
             return Err(RunError::Resume(format!(
@@ -340,7 +343,6 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
         }
         None
     };
-    check_writable(out)?;
     let resolved_path = out.join(RESOLVED_CASE);
     // the window start is written out, so that extending the duration keeps the window
     let mut resolved = file.clone();
