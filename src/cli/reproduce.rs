@@ -52,10 +52,7 @@ pub fn run(args: ReproduceArgs) -> ExitCode {
     }
     let stop = match super::signals::stop_on_signals() {
         Ok(stop) => stop,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
+        Err(code) => return code,
     };
     match reproduce(&s, &args.out, args.jobs, &stop, &|line| eprintln!("{line}")) {
         Ok(StudyOutcome::Completed { files }) => {

@@ -45,10 +45,7 @@ pub fn run(args: RunArgs, cli_threads: Option<usize>) -> ExitCode {
     };
     let stop = match super::signals::stop_on_signals() {
         Ok(stop) => stop,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
+        Err(code) => return code,
     };
     let mode = if args.quiet {
         LogMode::Quiet

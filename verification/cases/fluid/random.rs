@@ -1,6 +1,6 @@
 //! Reproducible random initial states for the conservation and stability cases.
 
-use crate::fluid::{FluidLattice, Grid};
+use crate::fluid::{FluidLattice, Grid, ScalarField, VectorField};
 use crate::lattice::equilibrium::NodeState;
 use crate::lattice::{M, Q};
 use rand::{Rng, SeedableRng};
@@ -108,4 +108,32 @@ pub fn band_limited_solenoidal(grid: &Grid, m_max: i32, rms: f64, seed: u64) -> 
         s.grad_u = s.grad_u.map(|row| row.map(|v| v * scale));
     }
     states
+}
+
+/// A random force density (each component uniform in ±`force`) and mass source (uniform in
+/// `source_mean ± source`) on the interior nodes, drawn in node order from `seed`.
+pub fn random_forcing(
+    grid: &Grid,
+    seed: u64,
+    force: f64,
+    source_mean: f64,
+    source: f64,
+) -> (VectorField, ScalarField) {
+    let mut r = rng(seed);
+    // Draw the values first (in node order), then place them.
+    let draws: Vec<([f64; 3], f64)> = grid
+        .interior()
+        .map(|_| {
+            (
+                [0; 3].map(|_| symmetric(&mut r, force)),
+                source_mean + symmetric(&mut r, source),
+            )
+        })
+        .collect();
+    let n = grid.n();
+    let at = |x: [usize; 3]| draws[(x[2] * n[1] + x[1]) * n[0] + x[0]];
+    (
+        VectorField::from_fn(grid, |x| at(x).0),
+        ScalarField::from_fn(grid, |x| at(x).1),
+    )
 }

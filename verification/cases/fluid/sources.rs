@@ -2,10 +2,10 @@
 //! `Σ f^φ` to the mass and `Σ (f + u f^φ)` to the momentum (u = the node velocity of that
 //! collision), and a uniform injection of mass does not change a uniform stream.
 
-use super::random::{randomise, rng, symmetric};
+use super::random::{random_forcing, randomise};
 use crate::fluid::diagnostics::{mass_deviation, source_totals, totals};
 use crate::fluid::{
-    FluidKernel, FluidLattice, Forcing, Grid, ScalarField, SchemeParams, VectorField, YBoundary,
+    FluidKernel, FluidLattice, Forcing, Grid, ScalarField, SchemeParams, YBoundary,
 };
 use crate::lattice::equilibrium::NodeState;
 use crate::verification::measure::sticky_max;
@@ -19,21 +19,7 @@ pub fn budget_errors(kernel: &dyn FluidKernel) -> (f64, f64) {
         FluidLattice::new(grid.clone(), SchemeParams::paper(0.05), YBoundary::Periodic)
             .expect("valid");
     randomise(&mut lattice, 3, 0.01, 0.01, 1e-3);
-    let mut r = rng(4);
-    // Draw the values first (in node order), then place them.
-    let draws: Vec<([f64; 3], f64)> = grid
-        .interior()
-        .map(|_| {
-            (
-                [0; 3].map(|_| symmetric(&mut r, 1e-4)),
-                5e-5 + symmetric(&mut r, 1e-4),
-            )
-        })
-        .collect();
-    let n = grid.n();
-    let at = |x: [usize; 3]| draws[(x[2] * n[1] + x[1]) * n[0] + x[0]];
-    let force = VectorField::from_fn(&grid, |x| at(x).0);
-    let source = ScalarField::from_fn(&grid, |x| at(x).1);
+    let (force, source) = random_forcing(&grid, 4, 1e-4, 5e-5, 1e-4);
     let forcing = Forcing {
         force: Some(&force),
         uniform_force: [2e-5, -1e-5, 0.0],

@@ -7,11 +7,10 @@
 use super::BOTH;
 use crate::fluid::collision::RHO0;
 use crate::fluid::{
-    FastKernel, FluidKernel, FluidLattice, Forcing, Grid, ReferenceKernel, ScalarField,
-    SchemeParams, VectorField, YBoundary,
+    FastKernel, FluidKernel, FluidLattice, Forcing, Grid, ReferenceKernel, SchemeParams, YBoundary,
 };
 use crate::lattice::{M, M_SUM, Q};
-use crate::verification::fluid::random::{randomise, rng, symmetric};
+use crate::verification::fluid::random::{random_forcing, randomise};
 use crate::verification::measure::sticky_max;
 use crate::verification::{Case, Row, Suite};
 
@@ -26,20 +25,7 @@ pub fn population_difference(steps: usize) -> (f64, f64) {
             .expect("valid");
     randomise(&mut reference, 21, 0.02, 0.03, 2e-3);
     let mut fast = reference.clone();
-    let mut r = rng(22);
-    let draws: Vec<([f64; 3], f64)> = grid
-        .interior()
-        .map(|_| {
-            (
-                [0; 3].map(|_| symmetric(&mut r, 1e-4)),
-                2e-5 + symmetric(&mut r, 1e-4),
-            )
-        })
-        .collect();
-    let n = grid.n();
-    let at = |x: [usize; 3]| draws[(x[2] * n[1] + x[1]) * n[0] + x[0]];
-    let force = VectorField::from_fn(&grid, |x| at(x).0);
-    let source = ScalarField::from_fn(&grid, |x| at(x).1);
+    let (force, source) = random_forcing(&grid, 22, 1e-4, 2e-5, 1e-4);
     let forcing = Forcing {
         force: Some(&force),
         uniform_force: [1e-5, 0.0, -2e-5],
