@@ -9,11 +9,10 @@ use std::sync::Arc;
 pub fn stop_on_signals() -> Result<impl Fn() -> Option<i32> + Sync, std::process::ExitCode> {
     let signal = Arc::new(AtomicUsize::new(0));
     for sig in [SIGINT, SIGTERM] {
-        signal_hook::flag::register_usize(sig, Arc::clone(&signal), sig as usize)
-            .map_err(|e| {
-                eprintln!("error: cannot install the signal handler: {e}");
-                std::process::ExitCode::from(2)
-            })?;
+        signal_hook::flag::register_usize(sig, Arc::clone(&signal), sig as usize).map_err(|e| {
+            eprintln!("error: cannot install the signal handler: {e}");
+            std::process::ExitCode::from(2)
+        })?;
     }
     Ok(move || match signal.load(Ordering::Relaxed) {
         0 => None,

@@ -12,7 +12,7 @@ use super::checkpoint::{self, Checkpoint};
 use super::progress::{Progress, Status};
 use super::{atomic, plots, vtk};
 use crate::cases::file::CaseFile;
-use crate::cases::setup::{build_system, initial_positions, GRAVITY_DIRECTION};
+use crate::cases::setup::{build_system, initial_positions};
 use crate::cases::{derive, LatticeCase};
 use crate::coupling::CoupledSystem;
 use crate::fluid::kernel_by_name;
@@ -20,7 +20,7 @@ use crate::provenance::Build;
 use crate::statistics::window::{
     CorrelationAccumulator, CorrelationSummary, HistogramAccumulator, WindowStatistics, HISTOGRAMS,
 };
-use crate::statistics::{snapshot, zero_volume_flux_frame, Snapshot};
+use crate::statistics::{frame_velocities, snapshot, Snapshot};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::fs::OpenOptions;
@@ -191,20 +191,18 @@ pub fn check_stability(system: &CoupledSystem, limit: f64) -> Result<(), String>
 
 /// Per-particle velocities in the zero-volume-flux frame, over `V_t`, in id order.
 fn velocities_csv(system: &CoupledSystem, v_t: f64) -> String {
-    let frame = zero_volume_flux_frame(system);
+    let v = frame_velocities(system);
     let p = &system.particles;
     let mut order: Vec<usize> = (0..p.len()).collect();
     order.sort_unstable_by_key(|&k| p.id[k]);
     let mut s = String::from("id,v_par_over_vt,v_x_over_vt,v_y_over_vt\n");
     for k in order {
-        let rel = [0, 1, 2].map(|a| p.v[a][k] - frame[a]);
-        let par: f64 = (0..3).map(|a| rel[a] * GRAVITY_DIRECTION[a]).sum();
         s.push_str(&format!(
             "{},{},{},{}\n",
             p.id[k],
-            par / v_t,
-            rel[0] / v_t,
-            rel[1] / v_t
+            v.par[k] / v_t,
+            v.horizontal[0][k] / v_t,
+            v.horizontal[1][k] / v_t
         ));
     }
     s

@@ -57,6 +57,28 @@ pub fn zero_volume_flux_frame(system: &CoupledSystem) -> [f64; 3] {
     std::array::from_fn(|a| (vp * system.particles.v[a].iter().sum::<f64>() + fluid[a]) / volume)
 }
 
+/// Per-particle velocities in the zero-volume-flux frame, in storage order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrameVelocities {
+    /// Along gravity, positive when settling.
+    pub par: Vec<f64>,
+    /// The two horizontal components (x, y).
+    pub horizontal: [Vec<f64>; 2],
+}
+
+/// The particle velocities relative to [`zero_volume_flux_frame`].
+pub fn frame_velocities(system: &CoupledSystem) -> FrameVelocities {
+    let frame = zero_volume_flux_frame(system);
+    let p = &system.particles;
+    let rel = |a: usize, k: usize| p.v[a][k] - frame[a];
+    FrameVelocities {
+        par: (0..p.len())
+            .map(|k| (0..3).map(|a| rel(a, k) * GRAVITY_DIRECTION[a]).sum())
+            .collect(),
+        horizontal: [0, 1].map(|a| (0..p.len()).map(|k| rel(a, k)).collect()),
+    }
+}
+
 /// Samples the suspension at the current time.
 pub fn snapshot(system: &CoupledSystem) -> Snapshot {
     let frame = zero_volume_flux_frame(system);

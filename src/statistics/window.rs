@@ -5,8 +5,7 @@
 
 use super::correlation::{cell_means, correlation_sums, first_zero, normalised, separation};
 use super::series::{block_average, SeriesEstimate};
-use super::{zero_volume_flux_frame, Snapshot};
-use crate::cases::setup::GRAVITY_DIRECTION;
+use super::{frame_velocities, FrameVelocities, Snapshot};
 use crate::coupling::CoupledSystem;
 use serde::Serialize;
 
@@ -99,15 +98,8 @@ fn add_into(acc: &mut Vec<(f64, f64)>, sums: &[(f64, f64)]) {
 impl CorrelationAccumulator {
     /// Adds the current state (fluctuations about the mean in the zero-volume-flux frame).
     pub fn add(&mut self, system: &CoupledSystem) {
-        let frame = zero_volume_flux_frame(system);
+        let par = frame_velocities(system).par;
         let p = &system.particles;
-        let par: Vec<f64> = (0..p.len())
-            .map(|k| {
-                (0..3)
-                    .map(|a| (p.v[a][k] - frame[a]) * GRAVITY_DIRECTION[a])
-                    .sum()
-            })
-            .collect();
         let mean = par.iter().sum::<f64>() / par.len().max(1) as f64;
         let delta: Vec<f64> = par.iter().map(|v| v - mean).collect();
         let positions: Vec<[f64; 3]> = (0..p.len()).map(|k| p.position(k)).collect();
@@ -197,15 +189,12 @@ impl HistogramAccumulator {
         if self.counts.is_empty() {
             self.counts = vec![vec![0.0; HISTOGRAM_BINS + 2]; HISTOGRAMS.len()];
         }
-        let frame = zero_volume_flux_frame(system);
-        let p = &system.particles;
-        let n = p.len();
-        let rel = |a: usize, k: usize| p.v[a][k] - frame[a];
-        let par: Vec<f64> = (0..n)
-            .map(|k| (0..3).map(|a| rel(a, k) * GRAVITY_DIRECTION[a]).sum())
-            .collect();
+        let FrameVelocities { par, horizontal } = frame_velocities(system);
+        let n = par.len();
         let mean_par = par.iter().sum::<f64>() / n.max(1) as f64;
-        let mean_perp = [0, 1].map(|a| (0..n).map(|k| rel(a, k)).sum::<f64>() / n.max(1) as f64);
+        let mean_perp = horizontal
+            .each_ref()
+            .map(|h| h.iter().sum::<f64>() / n.max(1) as f64);
         let (lo, hi) = HISTOGRAM_RANGE;
         let width = (hi - lo) / HISTOGRAM_BINS as f64;
         let mut put = |q: usize, x: f64| {
@@ -222,8 +211,8 @@ impl HistogramAccumulator {
             put(0, par[k] / v_t);
             put(2, (par[k] - mean_par) / mean_par);
             for a in 0..2 {
-                put(1, rel(a, k) / v_t);
-                put(3, (rel(a, k) - mean_perp[a]) / mean_par);
+                put(1, horizontal[a][k] / v_t);
+                put(3, (horizontal[a][k] - mean_perp[a]) / mean_par);
             }
         }
     }
