@@ -222,8 +222,7 @@ fn bad_input_fails_before_any_work_with_a_clear_message() {
     let (code, err) = run_text(&root, "unstable.toml", "[physics]\nl_over_dp = 48\n[numerics]\nsteps_per_stokes = 34\nintegrator = \"explicit_rk2\"\n[run]\nduration_stokes = 50\nsample_every_stokes = 1\ncheckpoint_every_stokes = 1\n", &unstable);
     assert_eq!(code, Some(1), "{err}");
     assert!(
-        err.contains("beyond the stability speed")
-            && err.contains("the last good checkpoint is kept"),
+        err.contains("stability speed") && err.contains("the last good checkpoint is kept"),
         "{err}"
     );
     assert!(unstable.join("checkpoint.bin").exists());

@@ -32,6 +32,8 @@ use thiserror::Error;
 /// Name of the resolved case inside a run folder.
 pub const RESOLVED_CASE: &str = "case.resolved.toml";
 const TIMESERIES: &str = "timeseries.csv";
+/// Steps between the stability checks of the fluid and the particles (see the run loop).
+pub const STABILITY_CHECK_EVERY: u64 = 10;
 /// Accumulator name of the window start (in steps) the accumulators were summed for.
 const WINDOW_START: &str = "window_start_step";
 const CSV_HEADER: &str = "t_over_tau_s,v_par_over_vt,v_perp_over_vt,dv_par_over_vt,dv_perp_over_vt,fluid_momentum,particle_momentum,mass";
@@ -470,8 +472,16 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
         system
             .step(kernel.as_ref())
             .map_err(|e| fail(n, e.to_string()))?;
-        check_stability(&system, case.stability_speed).map_err(|e| fail(n, e))?;
-        if n % every == 0 || n == steps {
+        let signal = stop();
+        let sample = n % every == 0 || n == steps;
+        let write = n % ckpt_every == 0 || n == steps || signal.is_some();
+        // a full pass costs ~5% of a base-case step: every few steps, and always before a sample
+        // or a checkpoint, so that no checkpoint holds an unstable state (particle velocities are
+        // checked for non-finite values in every step)
+        if n % STABILITY_CHECK_EVERY == 0 || sample || write {
+            check_stability(&system, case.stability_speed).map_err(|e| fail(n, e))?;
+        }
+        if sample {
             let snap = snapshot(&system);
             writeln!(csv, "{}", csv_line(&snap, s, vt)).map_err(output_error(&csv_path))?;
             csv.flush().map_err(output_error(&csv_path))?;
@@ -484,8 +494,7 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
         if outputs.due(n) {
             outputs.write(&system, vt, s)?;
         }
-        let signal = stop();
-        if n % ckpt_every == 0 || n == steps || signal.is_some() {
+        if write {
             write_checkpoint(&system, &samples, &correlation, &histograms)?;
         }
         let done = n - start_step;
