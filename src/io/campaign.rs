@@ -192,6 +192,8 @@ fn collect<'a>(study: &'a Study, study_dir: &Path) -> Result<Vec<ResultRow<'a>>,
     let mut rows = Vec::new();
     for p in study.points.iter().filter(|p| !p.single) {
         let s = summary(p)?;
+        let mut actual = p.case.clone();
+        actual.physics.phi = s["lattice"]["phi"].as_f64().unwrap_or(p.case.physics.phi);
         for &(name, reference) in &study.quantities {
             let plateau =
                 |s: &Value, q: &str| s["window"][q]["converged"].as_bool().unwrap_or(true);
@@ -219,8 +221,10 @@ fn collect<'a>(study: &'a Study, study_dir: &Path) -> Result<Vec<ResultRow<'a>>,
                 value,
                 stderr,
                 converged,
-                reference: reference.and_then(|r| r(&p.case)),
-                phi: s["lattice"]["phi"].as_f64().unwrap_or(p.case.physics.phi),
+                // references at the run's actual φ (the particle count is rounded, to whole
+                // FCC cells for ordered placement)
+                reference: reference.and_then(|r| r(&actual)),
+                phi: actual.physics.phi,
             });
         }
     }
@@ -242,7 +246,7 @@ fn write_report(
         .map(|r| {
             let c = &r.point.case;
             json!({
-                "run": r.point.label, "re_p": c.physics.re_p, "phi": c.physics.phi,
+                "run": r.point.label, "re_p": c.physics.re_p, "phi": c.physics.phi, "phi_actual": r.phi,
                 "l_over_dp": c.physics.l_over_dp, "dp_over_h": c.physics.dp_over_h,
                 "density_ratio": c.physics.density_ratio,
                 "volume_fraction_terms": c.physics.volume_fraction_terms,
@@ -286,7 +290,7 @@ fn write_report(
         }
         md.push('\n');
     }
-    md.push_str(&format!("| run | x = {} | Re_p | phi_p | L/d_p | d_p/h | steps/tau_s | duration, window (tau_s) | quantity | value ± SE | reference | ratio |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n", study.x_name));
+    md.push_str(&format!("| run | x = {} | Re_p | phi_p (actual) | L/d_p | d_p/h | steps/tau_s | duration, window (tau_s) | quantity | value ± SE | reference | ratio |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n", study.x_name));
     for r in &rows {
         let c = &r.point.case;
         let w = window(r.point);
@@ -304,7 +308,7 @@ fn write_report(
         };
         md.push_str(&format!(
             "| {} | {} | {} | {} | {} | {} | {} | {}, [{}, {}] | {} | {:.4} ± {se} | {reference} | {ratio} |\n",
-            r.point.label, r.point.x, c.physics.re_p, c.physics.phi, c.physics.l_over_dp,
+            r.point.label, r.point.x, c.physics.re_p, r.phi, c.physics.l_over_dp,
             c.physics.dp_over_h, c.numerics.steps_per_stokes, c.run.duration_stokes, w[0], w[1],
             r.quantity, r.value
         ));
