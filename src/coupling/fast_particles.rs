@@ -18,7 +18,9 @@
 
 use super::mapping::{stencil, Stencil};
 use super::self_interaction::SelfInteraction;
+use crate::fluid::fast::SimdLevel;
 use crate::fluid::{Grid, ScalarField, VectorField};
+use crate::particles::lanes::{Lanes, WIDTH};
 use crate::particles::motion::FluidSample;
 use crate::particles::store::wrap;
 use crate::particles::{Integrator, ParticleModel, Particles};
@@ -79,6 +81,163 @@ pub struct ParticleInputs<'a> {
     pub correction: Option<&'a SelfInteraction>,
     /// Whether the back-coupling is divided by φ_l (for the correction's own force).
     pub volume_fraction_terms: bool,
+}
+
+/// One chunk's slices of the per-particle outputs of [`FastParticles::advance`].
+struct ChunkOutputs<'a> {
+    /// Index of the chunk's first particle.
+    first: usize,
+    dx: &'a mut [[f64; 3]],
+    v: [&'a mut [f64]; 3],
+    fluid_force: [&'a mut [f64]; 3],
+}
+
+/// What particle `p` sees of the fluid: Eq. (17) over the packed node values, with the
+/// self-interaction correction if applied (`own`: the force it gave the fluid last step).
+#[inline(always)]
+fn sample_particle(
+    inp: &ParticleInputs,
+    packed: &[[f64; PACKED]],
+    pos: [f64; 3],
+    own: [f64; 3],
+    volume: f64,
+) -> FluidSample {
+    let st = stencil(inp.grid, pos);
+    let mut acc = [0.0; PACKED];
+    for corner in 0..8 {
+        let node = &packed[st.idx[corner]];
+        let w = st.w[corner];
+        for q in 0..PACKED {
+            acc[q] += w * node[q];
+        }
+    }
+    let mut sample = FluidSample {
+        u: [acc[0], acc[1], acc[2]],
+        omega: [acc[3], acc[4], acc[5]],
+        accel: [acc[6], acc[7], acc[8]],
+        phi: acc[9],
+    };
+    if let Some(si) = inp.correction {
+        let liquid = if inp.volume_fraction_terms {
+            1.0 - sample.phi
+        } else {
+            1.0
+        };
+        let own = own.map(|f| f / liquid);
+        si.correct(&st, pos, own, volume, &mut sample);
+    }
+    sample
+}
+
+/// Samples and advances one chunk, [`WIDTH`] particles at a time in SIMD lanes (the last
+/// batch is padded with copies of its last particle, whose results are dropped); the sums run
+/// over the particles in storage order.
+#[inline(always)]
+fn advance_chunk(
+    inp: &ParticleInputs,
+    packed: &[[f64; PACKED]],
+    x: &[Vec<f64>; 3],
+    out: ChunkOutputs,
+    volume: f64,
+    dt: f64,
+) -> ParticleSums {
+    let ChunkOutputs {
+        first,
+        dx,
+        v,
+        fluid_force: f,
+    } = out;
+    let mut sums = ParticleSums::default();
+    let len = dx.len();
+    for batch in (0..len).step_by(WIDTH) {
+        let filled = (len - batch).min(WIDTH);
+        let mut sample = FluidSample::<Lanes>::default();
+        let mut v0 = [Lanes::default(); 3];
+        for lane in 0..WIDTH {
+            let k = batch + lane.min(filled - 1);
+            let p = first + k;
+            let own = [f[0][k], f[1][k], f[2][k]];
+            let one = sample_particle(inp, packed, [x[0][p], x[1][p], x[2][p]], own, volume);
+            for a in 0..3 {
+                sample.u[a].0[lane] = one.u[a];
+                sample.omega[a].0[lane] = one.omega[a];
+                sample.accel[a].0[lane] = one.accel[a];
+                v0[a].0[lane] = v[a][k];
+            }
+            sample.phi.0[lane] = one.phi;
+        }
+        let step = inp.model.advance(inp.integrator, v0, &sample, dt);
+        let fg = inp.model.gravity_force(&sample);
+        for lane in 0..filled {
+            let k = batch + lane;
+            let new_v = step.v.map(|c| c.0[lane]);
+            if sums.non_finite.is_none() && !new_v.iter().all(|v| v.is_finite()) {
+                sums.non_finite = Some(first + k);
+            }
+            for a in 0..3 {
+                let to_fluid = -step.impulse[a].0[lane] / dt;
+                v[a][k] = new_v[a];
+                f[a][k] = to_fluid;
+                dx[k][a] = step.dx[a].0[lane];
+                sums.gravity[a] += fg[a].0[lane];
+                sums.interphase[a] -= to_fluid;
+            }
+        }
+    }
+    sums
+}
+
+/// [`advance_chunk`] compiled for each instruction-set level. The lanes give the same bits
+/// at every level (no product and sum are fused), so this only chooses the register width.
+mod chunk_variants {
+    use super::*;
+
+    type Args<'a, 'b> = (
+        &'a ParticleInputs<'a>,
+        &'a [[f64; PACKED]],
+        &'a [Vec<f64>; 3],
+        ChunkOutputs<'b>,
+        f64,
+        f64,
+    );
+
+    fn baseline((inp, packed, x, out, volume, dt): Args) -> ParticleSums {
+        advance_chunk(inp, packed, x, out, volume, dt)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn avx2((inp, packed, x, out, volume, dt): Args) -> ParticleSums {
+        advance_chunk(inp, packed, x, out, volume, dt)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    fn avx512((inp, packed, x, out, volume, dt): Args) -> ParticleSums {
+        advance_chunk(inp, packed, x, out, volume, dt)
+    }
+
+    /// Runs the chunk at `level` (which [`SimdLevel::detect`] found on this CPU).
+    pub(super) fn run<'a, 'b>(
+        level: SimdLevel,
+        inp: &'a ParticleInputs<'a>,
+        packed: &'a [[f64; PACKED]],
+        x: &'a [Vec<f64>; 3],
+        out: ChunkOutputs<'b>,
+        volume: f64,
+        dt: f64,
+    ) -> ParticleSums {
+        let args = (inp, packed, x, out, volume, dt);
+        match level {
+            // SAFETY: the level was detected on this CPU, so it has the enabled features
+            #[cfg(target_arch = "x86_64")]
+            SimdLevel::Avx512 => unsafe { avx512(args) },
+            // SAFETY: as above
+            #[cfg(target_arch = "x86_64")]
+            SimdLevel::Avx2 => unsafe { avx2(args) },
+            _ => baseline(args),
+        }
+    }
 }
 
 impl FastParticles {
@@ -153,8 +312,8 @@ impl FastParticles {
         let n = particles.len();
         self.dx.resize(n, [0.0; 3]);
         let packed = &self.packed;
-        let grid = inp.grid;
         let volume = inp.model.sphere.volume();
+        let level = SimdLevel::detect();
         let x = &particles.x;
         let [v0, v1, v2] = &mut particles.v;
         let [f0, f1, f2] = &mut particles.fluid_force;
@@ -176,55 +335,13 @@ impl FastParticles {
         let sums: Vec<ParticleSums> = work
             .into_par_iter()
             .map(|(c, ((dx, ((v0, v1), v2)), ((f0, f1), f2)))| {
-                let mut sums = ParticleSums::default();
-                for k in 0..dx.len() {
-                    let p = c * CHUNK + k;
-                    let pos = [x[0][p], x[1][p], x[2][p]];
-                    let st = stencil(grid, pos);
-                    let mut acc = [0.0; PACKED];
-                    for corner in 0..8 {
-                        let node = &packed[st.idx[corner]];
-                        let w = st.w[corner];
-                        for q in 0..PACKED {
-                            acc[q] += w * node[q];
-                        }
-                    }
-                    let mut sample = FluidSample {
-                        u: [acc[0], acc[1], acc[2]],
-                        omega: [acc[3], acc[4], acc[5]],
-                        accel: [acc[6], acc[7], acc[8]],
-                        phi: acc[9],
-                    };
-                    if let Some(si) = inp.correction {
-                        let liquid = if inp.volume_fraction_terms {
-                            1.0 - sample.phi
-                        } else {
-                            1.0
-                        };
-                        let own = [f0[k] / liquid, f1[k] / liquid, f2[k] / liquid];
-                        si.correct(&st, pos, own, volume, &mut sample);
-                    }
-                    let step =
-                        inp.model
-                            .advance(inp.integrator, [v0[k], v1[k], v2[k]], &sample, dt);
-                    if sums.non_finite.is_none() && !step.v.iter().all(|v| v.is_finite()) {
-                        sums.non_finite = Some(p);
-                    }
-                    let fg = inp.model.gravity_force(&sample);
-                    let to_fluid = step.impulse.map(|i| -i / dt);
-                    v0[k] = step.v[0];
-                    v1[k] = step.v[1];
-                    v2[k] = step.v[2];
-                    f0[k] = to_fluid[0];
-                    f1[k] = to_fluid[1];
-                    f2[k] = to_fluid[2];
-                    dx[k] = step.dx;
-                    for a in 0..3 {
-                        sums.gravity[a] += fg[a];
-                        sums.interphase[a] -= to_fluid[a];
-                    }
-                }
-                sums
+                let chunk = ChunkOutputs {
+                    first: c * CHUNK,
+                    dx,
+                    v: [v0, v1, v2],
+                    fluid_force: [f0, f1, f2],
+                };
+                chunk_variants::run(level, inp, packed, x, chunk, volume, dt)
             })
             .collect();
         let mut total = ParticleSums::default();

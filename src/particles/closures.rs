@@ -5,7 +5,12 @@
 //! `verification/README.md`). Symbols: `d` particle diameter, `r = d/2`, `V_p = πd³/6`,
 //! `ρ_l` fluid density, `ν` kinematic viscosity, `μ = ρ_l ν`, slip `w = u − V`,
 //! `Re = |w| d/ν` (S&D's `Re_p = 2|w| r_p/ν`), drag correction `f(Re) = C_D Re/24`.
+//!
+//! The functions of the particle state are generic over [`Real`]: `f64` for one particle, or
+//! a batch of particles in SIMD lanes with the same bits per particle (see `lanes`). Branches
+//! of a closure are evaluated as masks and selected per lane.
 
+use super::lanes::{Mask, Real};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 use thiserror::Error;
@@ -150,14 +155,26 @@ impl Default for ClosureOptions {
 }
 
 /// Drag correction `f(Re) = C_D Re/24` (Table I), finite at `Re → 0`.
-pub fn drag_correction(re: f64, law: DragLaw) -> f64 {
-    if re > 1000.0 {
-        0.44 * re / 24.0
-    } else if law == DragLaw::PaperPiecewise && re < 0.5 {
-        1.0
+#[inline(always)]
+pub fn drag_correction<T: Real>(re: T, law: DragLaw) -> T {
+    let one = T::splat(1.0);
+    let newton = re.cmp_gt(T::splat(1000.0));
+    let stokes = if law == DragLaw::PaperPiecewise {
+        re.cmp_lt(T::splat(0.5))
     } else {
-        1.0 + 0.15 * re.powf(0.687)
+        T::splat_mask(false)
+    };
+    if (stokes & !newton).all() {
+        return one;
     }
+    // C_D = 0.44 above Re = 1000; Schiller–Naumann 1 + 0.15 Re^0.687 between
+    let newton_value = re * 0.44 / 24.0;
+    let schiller_naumann = re.powf(0.687) * 0.15 + 1.0;
+    T::select(
+        newton,
+        newton_value,
+        T::select(stokes, one, schiller_naumann),
+    )
 }
 
 /// Drag coefficient `C_D(Re) = 24 f(Re)/Re` (Table I).
@@ -166,11 +183,12 @@ pub fn drag_coefficient(re: f64, law: DragLaw) -> f64 {
 }
 
 /// Hindrance function `g(φ)` (Table I / Di Felice 1999).
-pub fn hindrance(phi: f64, form: Hindrance) -> f64 {
+#[inline(always)]
+pub fn hindrance<T: Real>(phi: T, form: Hindrance) -> T {
     match form {
-        Hindrance::TableI => (1.0 - phi).powf(-2.65),
-        Hindrance::TextAsPrinted => (1.0 - phi).powf(2.65),
-        Hindrance::None => 1.0,
+        Hindrance::TableI => (T::splat(1.0) - phi).powf(-2.65),
+        Hindrance::TextAsPrinted => (T::splat(1.0) - phi).powf(2.65),
+        Hindrance::None => T::splat(1.0),
     }
 }
 
@@ -204,38 +222,41 @@ impl SpherePhysics {
     }
 
     /// Slip Reynolds number `Re = |w| d/ν`.
-    pub fn reynolds(&self, slip_magnitude: f64) -> f64 {
+    #[inline(always)]
+    pub fn reynolds<T: Real>(&self, slip_magnitude: T) -> T {
         slip_magnitude * self.d / self.nu
     }
 
     /// Drag coefficient `K` with `F_D = K (u − V)` (Table I with [`DragDensity`]):
     /// `K = 3π ρ ν d f(Re) g(φ)`, ρ = ρ_l (default) or ρ_p (as printed).
-    pub fn drag_factor(&self, slip_magnitude: f64, phi: f64, options: &ClosureOptions) -> f64 {
+    pub fn drag_factor<T: Real>(&self, slip_magnitude: T, phi: T, options: &ClosureOptions) -> T {
         self.drag_factor_with(self.drag_prefactor(phi, options), slip_magnitude, options)
     }
 
     /// The part of the drag factor that does not depend on the slip, `3π ρ ν d g(φ)`.
-    pub fn drag_prefactor(&self, phi: f64, options: &ClosureOptions) -> f64 {
+    #[inline(always)]
+    pub fn drag_prefactor<T: Real>(&self, phi: T, options: &ClosureOptions) -> T {
         let rho = match options.drag_density {
             DragDensity::Fluid => self.rho_l,
             DragDensity::ParticleAsPrinted => self.rho_p,
         };
-        3.0 * PI * rho * self.nu * self.d * hindrance(phi, options.hindrance)
+        hindrance(phi, options.hindrance) * (3.0 * PI * rho * self.nu * self.d)
     }
 
     /// `K = prefactor · f(Re)` for a given slip (see [`Self::drag_prefactor`]).
-    #[inline]
-    pub fn drag_factor_with(
+    #[inline(always)]
+    pub fn drag_factor_with<T: Real>(
         &self,
-        prefactor: f64,
-        slip_magnitude: f64,
+        prefactor: T,
+        slip_magnitude: T,
         options: &ClosureOptions,
-    ) -> f64 {
+    ) -> T {
         prefactor * drag_correction(self.reynolds(slip_magnitude), options.drag_law)
     }
 
     /// Drag force `F_D = K (u − V)` (Table I).
-    pub fn drag_force(&self, slip: [f64; 3], phi: f64, options: &ClosureOptions) -> [f64; 3] {
+    #[inline(always)]
+    pub fn drag_force<T: Real>(&self, slip: [T; 3], phi: T, options: &ClosureOptions) -> [T; 3] {
         let k = self.drag_factor(norm(slip), phi, options);
         slip.map(|w| k * w)
     }
@@ -244,58 +265,68 @@ impl SpherePhysics {
     /// `C_L = 4.1126 Re_s^{−1/2} f_CL`, `Re_s = 4 r² |ω|/ν`, `β = Re_s/(2 Re)`.
     /// Zero when the slip or the vorticity vanishes. In the limit Re → 0 it is Saffman's
     /// `1.615 μ d² √(|ω|/ν) |w|` (f_CL → 1).
-    pub fn lift_force(
+    #[inline(always)]
+    pub fn lift_force<T: Real>(
         &self,
-        slip: [f64; 3],
-        omega: [f64; 3],
+        slip: [T; 3],
+        omega: [T; 3],
         options: &ClosureOptions,
-    ) -> [f64; 3] {
+    ) -> [T; 3] {
+        let zero = T::splat(0.0);
+        if options.lift == LiftModel::Off {
+            return [zero; 3];
+        }
         let w = norm(slip);
         let om = norm(omega);
-        if options.lift == LiftModel::Off || w == 0.0 || om == 0.0 {
-            return [0.0; 3];
+        let vanishes = w.cmp_eq(zero) | om.cmp_eq(zero);
+        if vanishes.all() {
+            return [zero; 3];
         }
         let r = self.radius();
         let re = self.reynolds(w);
-        let re_s = 4.0 * r * r * om / self.nu;
-        let beta = 0.5 * re_s / re;
+        let re_s = om * (4.0 * r * r) / self.nu;
+        let beta = re_s * 0.5 / re;
         let exponent = match options.lift {
-            LiftModel::SaffmanMeiAsPrinted => 0.1 * re,
-            _ => -0.1 * re,
+            LiftModel::SaffmanMeiAsPrinted => re * 0.1,
+            _ => re * -0.1,
         };
-        let f_cl = if re <= 40.0 {
-            (1.0 - 0.3314 * beta.sqrt()) * exponent.exp() + 0.3314 * beta.sqrt()
-        } else {
-            0.0524 * (beta * re).sqrt()
-        };
-        let c_l = 4.1126 / re_s.sqrt() * f_cl;
+        let root_beta = beta.sqrt();
+        // Mei's correction: the Re ≤ 40 branch and the one above
+        let f_low = (T::splat(1.0) - root_beta * 0.3314) * exponent.exp() + root_beta * 0.3314;
+        let f_high = (beta * re).sqrt() * 0.0524;
+        let f_cl = T::select(re.cmp_le(T::splat(40.0)), f_low, f_high);
+        let c_l = T::splat(4.1126) / re_s.sqrt() * f_cl;
         let cross = cross(slip, omega);
-        let pre = PI * self.rho_l * r.powi(3) * c_l;
-        cross.map(|c| pre * c)
+        let pre = c_l * (PI * self.rho_l * r.powi(3));
+        cross.map(|c| T::select(vanishes, zero, pre * c))
     }
 
     /// Local-average mixture density `ρ̄ = (1 − φ)ρ_l + φρ_p` (App. B).
-    pub fn mixture_density(&self, phi: f64) -> f64 {
-        (1.0 - phi) * self.rho_l + phi * self.rho_p
+    #[inline(always)]
+    pub fn mixture_density<T: Real>(&self, phi: T) -> T {
+        (T::splat(1.0) - phi) * self.rho_l + phi * self.rho_p
     }
 
     /// Net gravity `F_G = (ρ_p − ρ̄) V_p g` (Table I) for the mixture volume fraction `phi`.
-    pub fn gravity_force(&self, g: [f64; 3], phi: f64) -> [f64; 3] {
-        let pre = (self.rho_p - self.mixture_density(phi)) * self.volume();
+    #[inline(always)]
+    pub fn gravity_force<T: Real>(&self, g: [f64; 3], phi: T) -> [T; 3] {
+        let pre = (T::splat(self.rho_p) - self.mixture_density(phi)) * self.volume();
         g.map(|ga| pre * ga)
     }
 
     /// Stress-gradient force `F_S = ρ_l V_p D_t u + φ_S (ρ_p − ρ_l) V_p g` (Table I, Eq. B5),
     /// where `phi_s` is the volume fraction chosen by [`StressGradientGravity`] (0 if dropped).
-    pub fn stress_gradient_force(
+    #[inline(always)]
+    pub fn stress_gradient_force<T: Real>(
         &self,
-        fluid_acceleration: [f64; 3],
+        fluid_acceleration: [T; 3],
         g: [f64; 3],
-        phi_s: f64,
-    ) -> [f64; 3] {
+        phi_s: T,
+    ) -> [T; 3] {
         let vp = self.volume();
         std::array::from_fn(|a| {
-            self.rho_l * vp * fluid_acceleration[a] + phi_s * (self.rho_p - self.rho_l) * vp * g[a]
+            fluid_acceleration[a] * (self.rho_l * vp)
+                + phi_s * (self.rho_p - self.rho_l) * vp * g[a]
         })
     }
 
@@ -306,12 +337,14 @@ impl SpherePhysics {
 }
 
 /// Euclidean norm.
-pub fn norm(v: [f64; 3]) -> f64 {
+#[inline(always)]
+pub fn norm<T: Real>(v: [T; 3]) -> T {
     (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
 }
 
 /// Cross product `a × b`.
-pub fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+#[inline(always)]
+pub fn cross<T: Real>(a: [T; 3], b: [T; 3]) -> [T; 3] {
     [
         a[1] * b[2] - a[2] * b[1],
         a[2] * b[0] - a[0] * b[2],

@@ -19,19 +19,21 @@
 use super::closures::{
     norm, ClosureOptions, FluidAcceleration, MixtureDensity, SpherePhysics, StressGradientGravity,
 };
+use super::lanes::{Mask, Real};
 use serde::{Deserialize, Serialize};
 
-/// What a particle sees of the fluid (interpolated with Eq. 17).
+/// What a particle sees of the fluid (interpolated with Eq. 17); `T` is `f64` for one
+/// particle or a batch in SIMD lanes (see `lanes`).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct FluidSample {
+pub struct FluidSample<T = f64> {
     /// Fluid velocity `u`.
-    pub u: [f64; 3],
+    pub u: [T; 3],
     /// Vorticity `ω = ∇ × u`.
-    pub omega: [f64; 3],
+    pub omega: [T; 3],
     /// Fluid acceleration `D_t u` (already reduced according to [`FluidAcceleration`]).
-    pub accel: [f64; 3],
+    pub accel: [T; 3],
     /// Local particle volume fraction `φ_p`.
-    pub phi: f64,
+    pub phi: T,
 }
 
 /// The time integrator of the particle equations.
@@ -58,15 +60,15 @@ pub struct ParticleModel {
     pub options: ClosureOptions,
 }
 
-/// The result of one step for one particle.
+/// The result of one step for one particle (or a batch of them).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Step {
+pub struct Step<T = f64> {
     /// New velocity `V^{n+1}`.
-    pub v: [f64; 3],
+    pub v: [T; 3],
     /// Displacement over the step.
-    pub dx: [f64; 3],
+    pub dx: [T; 3],
     /// Interphase impulse received by the particle over the step, `m_p ΔV − Δt F_G`.
-    pub impulse: [f64; 3],
+    pub impulse: [T; 3],
 }
 
 impl ParticleModel {
@@ -76,38 +78,42 @@ impl ParticleModel {
     }
 
     /// `F_G` at a particle seeing `sample` (Table I).
-    pub fn gravity_force(&self, sample: &FluidSample) -> [f64; 3] {
+    #[inline(always)]
+    pub fn gravity_force<T: Real>(&self, sample: &FluidSample<T>) -> [T; 3] {
         let phi = match self.options.gravity_mixture {
             MixtureDensity::Local => sample.phi,
-            MixtureDensity::DomainAverage => self.phi_domain,
+            MixtureDensity::DomainAverage => T::splat(self.phi_domain),
         };
         self.sphere.gravity_force(self.g, phi)
     }
 
     /// The fluid acceleration used in `F_S` and `F_A` (zero if so chosen).
-    fn acceleration(&self, sample: &FluidSample) -> [f64; 3] {
+    #[inline(always)]
+    fn acceleration<T: Real>(&self, sample: &FluidSample<T>) -> [T; 3] {
         match self.options.fluid_acceleration {
-            FluidAcceleration::Zero => [0.0; 3],
+            FluidAcceleration::Zero => [T::splat(0.0); 3],
             _ => sample.accel,
         }
     }
 
     /// Forces that do not depend on `V`: `F_G + F_S + C_m ρ_l V_p D_t u`.
-    fn velocity_independent_forces(&self, sample: &FluidSample) -> [f64; 3] {
+    #[inline(always)]
+    fn velocity_independent_forces<T: Real>(&self, sample: &FluidSample<T>) -> [T; 3] {
         let phi_s = match self.options.stress_gradient_gravity {
-            StressGradientGravity::DomainAverage => self.phi_domain,
+            StressGradientGravity::DomainAverage => T::splat(self.phi_domain),
             StressGradientGravity::Local => sample.phi,
-            StressGradientGravity::Dropped => 0.0,
+            StressGradientGravity::Dropped => T::splat(0.0),
         };
         let a = self.acceleration(sample);
         let fg = self.gravity_force(sample);
         let fs = self.sphere.stress_gradient_force(a, self.g, phi_s);
         let am = self.options.added_mass * self.sphere.rho_l * self.sphere.volume();
-        std::array::from_fn(|k| fg[k] + fs[k] + am * a[k])
+        std::array::from_fn(|k| fg[k] + fs[k] + a[k] * am)
     }
 
     /// Right-hand side `dV/dt` at velocity `v`.
-    fn rhs(&self, v: [f64; 3], fixed: [f64; 3], sample: &FluidSample) -> [f64; 3] {
+    #[inline(always)]
+    fn rhs<T: Real>(&self, v: [T; 3], fixed: [T; 3], sample: &FluidSample<T>) -> [T; 3] {
         let slip = sub(sample.u, v);
         let fd = self.sphere.drag_force(slip, sample.phi, &self.options);
         let fl = self.sphere.lift_force(slip, sample.omega, &self.options);
@@ -115,22 +121,23 @@ impl ParticleModel {
         std::array::from_fn(|k| (fixed[k] + fd[k] + fl[k]) / m)
     }
 
-    /// Advances one particle by `dt`.
-    pub fn advance(
+    /// Advances one particle (or a batch: every lane gives the bits it would alone) by `dt`.
+    #[inline(always)]
+    pub fn advance<T: Real>(
         &self,
         integrator: Integrator,
-        v0: [f64; 3],
-        sample: &FluidSample,
+        v0: [T; 3],
+        sample: &FluidSample<T>,
         dt: f64,
-    ) -> Step {
+    ) -> Step<T> {
         let fixed = self.velocity_independent_forces(sample);
         let (v1, dx) = match integrator {
             Integrator::ExplicitRk2 => {
                 let k1 = self.rhs(v0, fixed, sample);
-                let v_star: [f64; 3] = std::array::from_fn(|k| v0[k] + dt * k1[k]);
+                let v_star: [T; 3] = std::array::from_fn(|k| v0[k] + k1[k] * dt);
                 let k2 = self.rhs(v_star, fixed, sample);
-                let v1: [f64; 3] = std::array::from_fn(|k| v0[k] + 0.5 * dt * (k1[k] + k2[k]));
-                (v1, std::array::from_fn(|k| 0.5 * dt * (v0[k] + v1[k])))
+                let v1: [T; 3] = std::array::from_fn(|k| v0[k] + (k1[k] + k2[k]) * (0.5 * dt));
+                (v1, std::array::from_fn(|k| (v0[k] + v1[k]) * (0.5 * dt)))
             }
             Integrator::Exponential => self.exponential(v0, fixed, sample, dt),
         };
@@ -139,7 +146,7 @@ impl ParticleModel {
         Step {
             v: v1,
             dx,
-            impulse: std::array::from_fn(|k| mp * (v1[k] - v0[k]) - dt * fg[k]),
+            impulse: std::array::from_fn(|k| (v1[k] - v0[k]) * mp - fg[k] * dt),
         }
     }
 
@@ -148,93 +155,126 @@ impl ParticleModel {
     /// sub-steps of at most `τ/20` (at most 32 of them: beyond that the particle has relaxed
     /// within the step and its end state is the self-consistent fixed point anyway), each
     /// relaxing exactly with the drag factor iterated at its mean slip. Lift is explicit per
-    /// sub-step.
-    fn exponential(
+    /// sub-step. A single sub-step is the first relaxation itself. In a batch, each lane takes
+    /// its own number of sub-steps (the others are held).
+    #[inline(always)]
+    fn exponential<T: Real>(
         &self,
-        v0: [f64; 3],
-        fixed: [f64; 3],
-        sample: &FluidSample,
+        v0: [T; 3],
+        fixed: [T; 3],
+        sample: &FluidSample<T>,
         dt: f64,
-    ) -> ([f64; 3], [f64; 3]) {
+    ) -> ([T; 3], [T; 3]) {
         let m = self.effective_mass();
         // the slip-independent part of the drag factor (with the hindrance) once per step
         let pre = self.sphere.drag_prefactor(sample.phi, &self.options);
-        let start = |v: [f64; 3]| {
-            let slip = sub(sample.u, v);
-            let lift = self.sphere.lift_force(slip, sample.omega, &self.options);
-            (
-                lift,
-                self.sphere.drag_factor_with(pre, norm(slip), &self.options),
-            )
-        };
-        let (lift0, k0) = start(v0);
-        let (v_one, dx_one) = self.relax(pre, v0, fixed, sample, dt, lift0, k0);
+        let (lift0, k0) = self.lift_and_drag_factor(pre, v0, sample);
+        let whole = T::splat(dt);
+        let (v_one, dx_one) = self.relax(pre, v0, fixed, sample, whole, lift0, k0);
         let k1 = self
             .sphere
             .drag_factor_with(pre, norm(sub(sample.u, v_one)), &self.options);
-        if k0 == k1 {
+        let linear = k0.cmp_eq(k1);
+        if linear.all() {
             return (v_one, dx_one);
         }
-        let substeps = ((dt * k0.max(k1) / (m * 0.05)).ceil() as usize).clamp(1, 32);
-        let h = dt / substeps as f64;
-        let (mut v, mut dx) = (v0, [0.0; 3]);
-        for s in 0..substeps {
-            let (lift, k) = if s == 0 { (lift0, k0) } else { start(v) };
+        // ceil(Δt K/(m/20)) clamped to [1, 32] (a NaN count becomes 1)
+        let substeps = ((k0.max(k1) * dt) / (m * 0.05))
+            .ceil()
+            .max(T::splat(1.0))
+            .min(T::splat(32.0));
+        let single = linear | substeps.cmp_eq(T::splat(1.0));
+        if single.all() {
+            return (v_one, dx_one);
+        }
+        let h = whole / substeps;
+        let (mut v, mut dx) = (v0, [T::splat(0.0); 3]);
+        for s in 0..substeps.max_lane() as usize {
+            let active = T::splat(s as f64).cmp_lt(substeps);
+            let (lift, k) = if s == 0 {
+                (lift0, k0)
+            } else {
+                self.lift_and_drag_factor(pre, v, sample)
+            };
             let (v1, d) = self.relax(pre, v, fixed, sample, h, lift, k);
-            v = v1;
-            for k in 0..3 {
-                dx[k] += d[k];
+            for a in 0..3 {
+                v[a] = T::select(active, v1[a], v[a]);
+                dx[a] = T::select(active, dx[a] + d[a], dx[a]);
             }
         }
-        (v, dx)
+        (
+            std::array::from_fn(|a| T::select(single, v_one[a], v[a])),
+            std::array::from_fn(|a| T::select(single, dx_one[a], dx[a])),
+        )
+    }
+
+    /// The lift and the drag factor at velocity `v` (`pre`: the drag prefactor).
+    #[inline(always)]
+    fn lift_and_drag_factor<T: Real>(
+        &self,
+        pre: T,
+        v: [T; 3],
+        sample: &FluidSample<T>,
+    ) -> ([T; 3], T) {
+        let slip = sub(sample.u, v);
+        let lift = self.sphere.lift_force(slip, sample.omega, &self.options);
+        let k = self.sphere.drag_factor_with(pre, norm(slip), &self.options);
+        (lift, k)
     }
 
     /// One exact relaxation over `h` from `v0`, where the lift is `lift` and the drag factor
     /// `k_start`: the drag factor is iterated at the mean slip (at most four times; it stops
-    /// when the factor repeats, at once for Stokes drag).
+    /// when the factor repeats, at once for Stokes drag; in a batch, per lane).
     #[allow(clippy::too_many_arguments)]
-    fn relax(
+    #[inline(always)]
+    fn relax<T: Real>(
         &self,
-        pre: f64,
-        v0: [f64; 3],
-        fixed: [f64; 3],
-        sample: &FluidSample,
-        h: f64,
-        lift: [f64; 3],
-        k_start: f64,
-    ) -> ([f64; 3], [f64; 3]) {
-        let other: [f64; 3] = std::array::from_fn(|k| fixed[k] + lift[k]);
+        pre: T,
+        v0: [T; 3],
+        fixed: [T; 3],
+        sample: &FluidSample<T>,
+        h: T,
+        lift: [T; 3],
+        k_start: T,
+    ) -> ([T; 3], [T; 3]) {
+        let other: [T; 3] = std::array::from_fn(|k| fixed[k] + lift[k]);
         let m = self.effective_mass();
         let mut kd = k_start;
-        let mut result = (v0, [0.0; 3]);
+        let mut iterating = T::splat_mask(true);
+        let mut result = (v0, [T::splat(0.0); 3]);
         for iteration in 0..4 {
-            let tau = m / kd;
+            let tau = T::splat(m) / kd;
             // e^{−h/τ} − 1, accurate for small h/τ; the decay e^{−h/τ} and the mean factor
             // (1 − e^{−h/τ})/(h/τ) follow from it
             let em1 = (-h / tau).exp_m1();
-            let decay = 1.0 + em1;
+            let decay = em1 + 1.0;
             let mean_factor = -em1 * tau / h;
-            let v_inf: [f64; 3] = std::array::from_fn(|k| sample.u[k] + other[k] / kd);
-            let v1 = std::array::from_fn(|k| v_inf[k] + (v0[k] - v_inf[k]) * decay);
-            let v_mean: [f64; 3] =
+            let v_inf: [T; 3] = std::array::from_fn(|k| sample.u[k] + other[k] / kd);
+            let v_mean: [T; 3] =
                 std::array::from_fn(|k| v_inf[k] + (v0[k] - v_inf[k]) * mean_factor);
-            result = (v1, v_mean.map(|v| v * h));
+            for k in 0..3 {
+                let v1 = v_inf[k] + (v0[k] - v_inf[k]) * decay;
+                result.0[k] = T::select(iterating, v1, result.0[k]);
+                result.1[k] = T::select(iterating, v_mean[k] * h, result.1[k]);
+            }
             if iteration == 3 {
                 break;
             }
             let next =
                 self.sphere
                     .drag_factor_with(pre, norm(sub(sample.u, v_mean)), &self.options);
-            if next == kd {
+            iterating = iterating & !next.cmp_eq(kd);
+            if !iterating.any() {
                 break;
             }
-            kd = next;
+            kd = T::select(iterating, next, kd);
         }
         result
     }
 }
 
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+#[inline(always)]
+fn sub<T: Real>(a: [T; 3], b: [T; 3]) -> [T; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 
@@ -260,6 +300,78 @@ mod tests {
             phi_domain: 0.0,
             options,
         }
+    }
+
+    /// A batch in SIMD lanes gives every particle the bits it gets alone: across the drag
+    /// regimes (Stokes, Schiller–Naumann with sub-steps, Newton), both integrators, the lift
+    /// as printed, and with lanes of zero slip, zero vorticity or a non-finite state beside
+    /// ordinary ones (which must stay unaffected by it).
+    #[test]
+    fn lanes_give_each_particle_its_scalar_bits() {
+        use crate::particles::closures::{DragLaw, LiftModel};
+        use crate::particles::lanes::{Lanes, WIDTH};
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+        let mut checked = 0;
+        for re in [0.05, 0.52, 2.53, 50.0, 2000.0] {
+            for (law, lift) in [
+                (DragLaw::PaperPiecewise, LiftModel::SaffmanMei),
+                (DragLaw::SchillerNaumann, LiftModel::SaffmanMeiAsPrinted),
+            ] {
+                let mut m = model(re);
+                m.options.drag_law = law;
+                m.options.lift = lift;
+                m.phi_domain = 0.01;
+                let vt = re * m.sphere.nu / m.sphere.d;
+                for integrator in [Integrator::ExplicitRk2, Integrator::Exponential] {
+                    for dt in [1.0, 20.0] {
+                        let mut scalar = [FluidSample::default(); WIDTH];
+                        let mut v0 = [[0.0; 3]; WIDTH];
+                        for (lane, (s, v)) in scalar.iter_mut().zip(&mut v0).enumerate() {
+                            let mut r = || rng.random_range(-1.0..1.0);
+                            *s = FluidSample {
+                                u: [r() * vt, r() * vt, r() * vt],
+                                omega: [r() * 1e-3, r() * 1e-3, r() * 1e-3],
+                                accel: [r() * 1e-7, r() * 1e-7, r() * 1e-7],
+                                phi: 0.01 * (1.0 + r()),
+                            };
+                            *v = [r() * vt, r() * vt, -vt * (1.0 + r())];
+                            match lane {
+                                0 => *v = s.u,                     // no slip
+                                1 => s.omega = [0.0; 3],           // no vorticity
+                                2 if dt > 1.0 => s.phi = f64::NAN, // a broken state
+                                _ => {}
+                            }
+                        }
+                        let lanes = |f: &dyn Fn(usize) -> f64| Lanes(std::array::from_fn(f));
+                        let batch = FluidSample {
+                            u: std::array::from_fn(|a| lanes(&|l| scalar[l].u[a])),
+                            omega: std::array::from_fn(|a| lanes(&|l| scalar[l].omega[a])),
+                            accel: std::array::from_fn(|a| lanes(&|l| scalar[l].accel[a])),
+                            phi: lanes(&|l| scalar[l].phi),
+                        };
+                        let bv = std::array::from_fn(|a| lanes(&|l| v0[l][a]));
+                        let together = m.advance(integrator, bv, &batch, dt);
+                        for lane in 0..WIDTH {
+                            let alone = m.advance(integrator, v0[lane], &scalar[lane], dt);
+                            // the bits, with every NaN alike (its sign and payload may
+                            // differ between SIMD and scalar instructions)
+                            let bits = |x: [f64; 3]| {
+                                x.map(|c| if c.is_nan() { u64::MAX } else { c.to_bits() })
+                            };
+                            let got = |x: [Lanes; 3]| bits(x.map(|c| c.0[lane]));
+                            let what =
+                                format!("Re {re} {law:?} {integrator:?} dt {dt} lane {lane}");
+                            assert_eq!(got(together.v), bits(alone.v), "{what}");
+                            assert_eq!(got(together.dx), bits(alone.dx), "{what}");
+                            assert_eq!(got(together.impulse), bits(alone.impulse), "{what}");
+                            checked += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert_eq!(checked, 5 * 2 * 2 * 2 * WIDTH);
     }
 
     #[test]

@@ -1,0 +1,364 @@
+//! Lane-generic arithmetic, so that each closure and the integrator are written once and serve
+//! both one particle (`f64`, the reference path) and a batch of [`WIDTH`] particles
+//! ([`Lanes`], the fast path).
+//!
+//! Every operation of [`Lanes`] is the same IEEE operation lane by lane: the arithmetic and
+//! `sqrt` in loops the compiler turns into SIMD instructions, the transcendental functions as
+//! calls of the standard library per lane. Rust never contracts a product and a sum into a
+//! fused multiply-add, so a batch gives the bits that the particles would get one at a time.
+//! Branches become masks: a formula with two branches evaluates both and selects per lane.
+//! The formulas keep the order of their operations when moved to this form (a product or a
+//! sum of two terms may swap its operands: those are commutative in IEEE arithmetic).
+
+use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
+
+/// Particles per batch of the fast path (four doubles: one AVX2 register; measured faster
+/// than eight on AVX-512, which spills more).
+pub const WIDTH: usize = 4;
+
+/// A per-lane truth value: `bool` for one particle, [`LaneMask`] for a batch.
+pub trait Mask: Copy + BitAnd<Output = Self> + BitOr<Output = Self> + Not<Output = Self> {
+    /// True in every lane.
+    fn all(self) -> bool;
+    /// True in at least one lane.
+    fn any(self) -> bool;
+}
+
+impl Mask for bool {
+    #[inline(always)]
+    fn all(self) -> bool {
+        self
+    }
+    #[inline(always)]
+    fn any(self) -> bool {
+        self
+    }
+}
+
+/// A real number, or [`WIDTH`] of them processed together.
+pub trait Real:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + Add<f64, Output = Self>
+    + Sub<f64, Output = Self>
+    + Mul<f64, Output = Self>
+    + Div<f64, Output = Self>
+{
+    /// The truth value of a comparison.
+    type Mask: Mask;
+    /// `x` in every lane.
+    fn splat(x: f64) -> Self;
+    /// `b` in every lane.
+    fn splat_mask(b: bool) -> Self::Mask;
+    /// Square root.
+    fn sqrt(self) -> Self;
+    /// `e^x`.
+    fn exp(self) -> Self;
+    /// `e^x − 1`, accurate near 0.
+    fn exp_m1(self) -> Self;
+    /// `x^e` for a constant exponent.
+    fn powf(self, e: f64) -> Self;
+    /// The smallest integer not below `x`.
+    fn ceil(self) -> Self;
+    /// `f64::max` per lane (a NaN lane takes the other value).
+    fn max(self, other: Self) -> Self;
+    /// `f64::min` per lane (a NaN lane takes the other value).
+    fn min(self, other: Self) -> Self;
+    /// `self == other`.
+    fn cmp_eq(self, other: Self) -> Self::Mask;
+    /// `self < other`.
+    fn cmp_lt(self, other: Self) -> Self::Mask;
+    /// `self <= other`.
+    fn cmp_le(self, other: Self) -> Self::Mask;
+    /// `self > other`.
+    fn cmp_gt(self, other: Self) -> Self::Mask;
+    /// Finite (not infinite, not NaN).
+    fn is_finite(self) -> Self::Mask;
+    /// `if mask { a } else { b }` per lane.
+    fn select(mask: Self::Mask, a: Self, b: Self) -> Self;
+    /// The largest lane.
+    fn max_lane(self) -> f64;
+}
+
+impl Real for f64 {
+    type Mask = bool;
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn splat_mask(b: bool) -> bool {
+        b
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn exp(self) -> Self {
+        f64::exp(self)
+    }
+    #[inline(always)]
+    fn exp_m1(self) -> Self {
+        f64::exp_m1(self)
+    }
+    #[inline(always)]
+    fn powf(self, e: f64) -> Self {
+        f64::powf(self, e)
+    }
+    #[inline(always)]
+    fn ceil(self) -> Self {
+        f64::ceil(self)
+    }
+    #[inline(always)]
+    fn max(self, other: Self) -> Self {
+        f64::max(self, other)
+    }
+    #[inline(always)]
+    fn min(self, other: Self) -> Self {
+        f64::min(self, other)
+    }
+    #[inline(always)]
+    fn cmp_eq(self, other: Self) -> bool {
+        self == other
+    }
+    #[inline(always)]
+    fn cmp_lt(self, other: Self) -> bool {
+        self < other
+    }
+    #[inline(always)]
+    fn cmp_le(self, other: Self) -> bool {
+        self <= other
+    }
+    #[inline(always)]
+    fn cmp_gt(self, other: Self) -> bool {
+        self > other
+    }
+    #[inline(always)]
+    fn is_finite(self) -> bool {
+        f64::is_finite(self)
+    }
+    #[inline(always)]
+    fn select(mask: bool, a: Self, b: Self) -> Self {
+        if mask {
+            a
+        } else {
+            b
+        }
+    }
+    #[inline(always)]
+    fn max_lane(self) -> f64 {
+        self
+    }
+}
+
+/// [`WIDTH`] values, one per particle of a batch.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Lanes(pub [f64; WIDTH]);
+
+/// [`WIDTH`] truth values.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LaneMask(pub [bool; WIDTH]);
+
+impl Lanes {
+    #[inline(always)]
+    fn map(self, f: impl Fn(f64) -> f64) -> Self {
+        Self(std::array::from_fn(|i| f(self.0[i])))
+    }
+    #[inline(always)]
+    fn zip(self, other: Self, f: impl Fn(f64, f64) -> f64) -> Self {
+        Self(std::array::from_fn(|i| f(self.0[i], other.0[i])))
+    }
+    #[inline(always)]
+    fn test(self, other: Self, f: impl Fn(f64, f64) -> bool) -> LaneMask {
+        LaneMask(std::array::from_fn(|i| f(self.0[i], other.0[i])))
+    }
+}
+
+macro_rules! lane_ops {
+    ($($trait:ident $method:ident $op:tt),*) => {$(
+        impl $trait for Lanes {
+            type Output = Lanes;
+            #[inline(always)]
+            fn $method(self, other: Lanes) -> Lanes {
+                self.zip(other, |a, b| a $op b)
+            }
+        }
+        impl $trait<f64> for Lanes {
+            type Output = Lanes;
+            #[inline(always)]
+            fn $method(self, other: f64) -> Lanes {
+                self.map(|a| a $op other)
+            }
+        }
+    )*};
+}
+lane_ops!(Add add +, Sub sub -, Mul mul *, Div div /);
+
+impl Neg for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn neg(self) -> Lanes {
+        self.map(|a| -a)
+    }
+}
+
+macro_rules! mask_ops {
+    ($($trait:ident $method:ident $op:tt),*) => {$(
+        impl $trait for LaneMask {
+            type Output = LaneMask;
+            #[inline(always)]
+            fn $method(self, other: LaneMask) -> LaneMask {
+                LaneMask(std::array::from_fn(|i| self.0[i] $op other.0[i]))
+            }
+        }
+    )*};
+}
+mask_ops!(BitAnd bitand &, BitOr bitor |);
+
+impl Not for LaneMask {
+    type Output = LaneMask;
+    #[inline(always)]
+    fn not(self) -> LaneMask {
+        LaneMask(self.0.map(|m| !m))
+    }
+}
+
+impl Mask for LaneMask {
+    #[inline(always)]
+    fn all(self) -> bool {
+        self.0.iter().all(|&m| m)
+    }
+    #[inline(always)]
+    fn any(self) -> bool {
+        self.0.iter().any(|&m| m)
+    }
+}
+
+impl Real for Lanes {
+    type Mask = LaneMask;
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        Self([x; WIDTH])
+    }
+    #[inline(always)]
+    fn splat_mask(b: bool) -> LaneMask {
+        LaneMask([b; WIDTH])
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        self.map(f64::sqrt)
+    }
+    #[inline(always)]
+    fn exp(self) -> Self {
+        self.map(f64::exp)
+    }
+    #[inline(always)]
+    fn exp_m1(self) -> Self {
+        self.map(f64::exp_m1)
+    }
+    #[inline(always)]
+    fn powf(self, e: f64) -> Self {
+        self.map(|a| a.powf(e))
+    }
+    #[inline(always)]
+    fn ceil(self) -> Self {
+        self.map(f64::ceil)
+    }
+    #[inline(always)]
+    fn max(self, other: Self) -> Self {
+        self.zip(other, f64::max)
+    }
+    #[inline(always)]
+    fn min(self, other: Self) -> Self {
+        self.zip(other, f64::min)
+    }
+    #[inline(always)]
+    fn cmp_eq(self, other: Self) -> LaneMask {
+        self.test(other, |a, b| a == b)
+    }
+    #[inline(always)]
+    fn cmp_lt(self, other: Self) -> LaneMask {
+        self.test(other, |a, b| a < b)
+    }
+    #[inline(always)]
+    fn cmp_le(self, other: Self) -> LaneMask {
+        self.test(other, |a, b| a <= b)
+    }
+    #[inline(always)]
+    fn cmp_gt(self, other: Self) -> LaneMask {
+        self.test(other, |a, b| a > b)
+    }
+    #[inline(always)]
+    fn is_finite(self) -> LaneMask {
+        LaneMask(self.0.map(f64::is_finite))
+    }
+    #[inline(always)]
+    fn select(mask: LaneMask, a: Self, b: Self) -> Self {
+        Self(std::array::from_fn(
+            |i| if mask.0[i] { a.0[i] } else { b.0[i] },
+        ))
+    }
+    #[inline(always)]
+    fn max_lane(self) -> f64 {
+        self.0.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each lane operation gives the bits of the scalar operation.
+    #[test]
+    fn lanes_equal_scalars_bit_for_bit() {
+        let all_x = [0.3, -1.7, 2.5e-9, 1e300, -0.0, 7.25, f64::NAN, 1e-310];
+        let all_y = [1.1, 0.2, -3.0, 1e-300, 2.0, 7.25, 1.0, f64::INFINITY];
+        let lanes = |v: &[f64]| -> [f64; WIDTH] { std::array::from_fn(|i| v[i % v.len()]) };
+        for (cx, cy) in all_x.chunks(WIDTH).zip(all_y.chunks(WIDTH)) {
+            let (xs, ys) = (lanes(cx), lanes(cy));
+            let (a, b) = (Lanes(xs), Lanes(ys));
+            let same = |l: Lanes, f: &dyn Fn(f64, f64) -> f64| {
+                for i in 0..WIDTH {
+                    assert_eq!(l.0[i].to_bits(), f(xs[i], ys[i]).to_bits(), "lane {i}");
+                }
+            };
+            same(a + b, &|x, y| x + y);
+            same(a - b, &|x, y| x - y);
+            same(a * b, &|x, y| x * y);
+            same(a / b, &|x, y| x / y);
+            same(a * 0.3, &|x, _| x * 0.3);
+            same(-a, &|x, _| -x);
+            same(a.sqrt(), &|x, _| x.sqrt());
+            same(a.exp(), &|x, _| x.exp());
+            same(a.exp_m1(), &|x, _| x.exp_m1());
+            same(a.powf(-2.65), &|x, _| x.powf(-2.65));
+            same(a.ceil(), &|x, _| x.ceil());
+            same(a.max(b), &|x, y| x.max(y));
+            same(a.min(b), &|x, y| x.min(y));
+            same(Real::select(a.cmp_lt(b), a, b), &|x, y| {
+                if x < y {
+                    x
+                } else {
+                    y
+                }
+            });
+            let eq: [bool; WIDTH] = std::array::from_fn(|i| xs[i] == ys[i]);
+            let le: [bool; WIDTH] = std::array::from_fn(|i| xs[i] <= ys[i]);
+            let gt: [bool; WIDTH] = std::array::from_fn(|i| xs[i] > ys[i]);
+            assert_eq!(a.cmp_eq(b).0, eq);
+            assert_eq!(a.cmp_le(b).0, le);
+            assert_eq!(a.cmp_gt(b).0, gt);
+            assert_eq!(a.is_finite().0, xs.map(f64::is_finite));
+            assert_eq!(
+                b.max_lane(),
+                ys.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+            );
+        }
+        assert!(LaneMask([true; WIDTH]).all() && !(!LaneMask([true; WIDTH])).any());
+    }
+}
