@@ -179,3 +179,41 @@ fn golden_coupled_50_particles() {
     let summary = coupled_summary();
     with_golden_settings(|| insta::assert_snapshot!("coupled_50_particles", summary));
 }
+
+/// The summary tables of the quick-preset reports of fig5 and fig6 (`sedlbm reproduce fig5 |
+/// fig6 --preset quick`: 6 suspension runs shared by both and 2 single-particle runs, 300 τ_s
+/// each, a few minutes on 2 cores), as printed: every value ± standard error to the report's
+/// four decimals.
+///
+/// A suspension is chaotic: a change at round-off level anywhere in the step (another order
+/// of a sum, another libm) changes these numbers at the level of their standard errors after
+/// 300 τ_s, not only in the last digit. The runs are bit-identical for any thread or job count
+/// and for both FMA builds of the fast kernel (AVX2, AVX-512), which the golden pins; on a CPU
+/// with neither the kernel's baseline build differs at round-off and this test says so. When
+/// a change moves these numbers on purpose, check that every row moved by no more than its
+/// standard errors allow before accepting the new snapshot (`cargo insta review`).
+#[test]
+fn golden_quick_fig5_fig6_reports() {
+    use sedlbm::fluid::fast::SimdLevel;
+    use sedlbm::io::campaign::{reproduce, StudyOutcome};
+    use sedlbm::studies::{study, Preset};
+    assert_ne!(
+        SimdLevel::detect(),
+        SimdLevel::Baseline,
+        "these goldens are pinned for the AVX2/AVX-512 FMA builds of the fast kernel; this CPU \
+         runs its baseline build, whose round-off differs"
+    );
+    let out = std::env::temp_dir().join(format!("sedlbm-golden-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    for name in ["fig5", "fig6"] {
+        let s = study(name, Preset::Quick).expect("a listed study");
+        let outcome = reproduce(&s, &out, 2, &|| None, &|_| {}).expect("the study runs");
+        assert!(matches!(outcome, StudyOutcome::Completed { .. }));
+        let report = std::fs::read_to_string(out.join(name).join("report.md")).expect("report");
+        let table: Vec<&str> = report.lines().filter(|l| l.starts_with('|')).collect();
+        assert!(table.len() > 2, "{name}: no table in\n{report}");
+        let summary = format!("{name}, preset quick\n{}\n", table.join("\n"));
+        with_golden_settings(|| insta::assert_snapshot!(format!("quick_{name}_report"), summary));
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -30,6 +30,15 @@ pub enum StudyOutcome {
     },
 }
 
+/// `x` to `digits` significant digits (the exact value is in `results.csv` and `summary.json`).
+fn significant(x: f64, digits: usize) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let decimals = (digits as i32 - 1 - x.abs().log10().floor() as i32).max(0) as usize;
+    format!("{x:.decimals$}")
+}
+
 fn run_dir(study_dir: &Path, p: &Point) -> PathBuf {
     study_dir.join("runs").join(&p.label)
 }
@@ -308,7 +317,7 @@ fn write_report(
         };
         md.push_str(&format!(
             "| {} | {} | {} | {} | {} | {} | {} | {}, [{}, {}] | {} | {:.4} ± {se} | {reference} | {ratio} |\n",
-            r.point.label, r.point.x, c.physics.re_p, r.phi, c.physics.l_over_dp,
+            r.point.label, r.point.x, c.physics.re_p, significant(r.phi, 4), c.physics.l_over_dp,
             c.physics.dp_over_h, c.numerics.steps_per_stokes, c.run.duration_stokes, w[0], w[1],
             r.quantity, r.value
         ));
@@ -514,6 +523,14 @@ fn finite(v: f64) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn significant_digits() {
+        assert_eq!(significant(0.001000155473701438, 4), "0.001000");
+        assert_eq!(significant(0.0987654, 4), "0.09877");
+        assert_eq!(significant(12.345, 3), "12.3");
+        assert_eq!(significant(0.0, 4), "0");
+    }
     use crate::cases::file::CaseFile;
     use crate::studies::Preset;
 

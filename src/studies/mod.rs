@@ -460,6 +460,8 @@ pub fn study(name: &str, preset: Preset) -> Result<Study, String> {
                 FitKind::RichardsonZaki("v_par_over_vt"),
             ],
         ),
+        // fig6's runs are fig5's suspension runs (the same cases): either study reuses them
+        "fig6" => ("fig5", vec![]),
         "fig13" => ("fig13", vec![FitKind::RichardsonZaki("v_par_over_vt")]),
         other => (other, vec![]),
     };
