@@ -31,6 +31,7 @@ const FAMILIES: &[&str] = &[
     "kernels/coupled/",
     "determinism/threads",
     "statistics/",
+    "suspension/",
 ];
 
 /// Runs the quick cases whose name starts with `prefix` and fails with the table if any row fails.
@@ -158,4 +159,9 @@ fn determinism_threads() {
 #[test]
 fn statistics() {
     assert_family_passes(FAMILIES[19]);
+}
+
+#[test]
+fn suspension() {
+    assert_family_passes(FAMILIES[20]);
 }

@@ -2,9 +2,11 @@
 
 use crate::fluid::{kernel_by_name, FluidKernel, KERNEL_NAMES};
 use crate::verification::report::{markdown_table, table_header, table_row, Report};
+use crate::verification::suspension::{set_runs_folder, RunsFolder};
 use crate::verification::{all_cases, run_cases, Check, Suite};
 use clap::Args;
 use std::process::ExitCode;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Arguments of `sedlbm verify`.
@@ -25,6 +27,14 @@ pub struct VerifyArgs {
     /// Also write the table as markdown to this file (as pasted in the README).
     #[arg(long)]
     markdown: Option<std::path::PathBuf>,
+    /// Full suite: the campaign folder of its paper-size suspension runs (`suspension/rz`,
+    /// `suspension/segre`: `sedlbm reproduce fig5 --preset paper` runs, ≈ 33 h each on 2
+    /// cores). Interrupted runs resume from their checkpoints, finished ones are reused.
+    #[arg(long, default_value = "sedlbm-full-suite-runs")]
+    runs: std::path::PathBuf,
+    /// Full suite: suspension runs at a time.
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
 }
 
 /// Runs the command; exit code 0 when every check passes, 1 when one fails, 2 on bad input.
@@ -67,6 +77,33 @@ pub fn run(args: VerifyArgs) -> ExitCode {
         }
     }
 
+    // the paper-size suspension runs stop on SIGINT/SIGTERM after a checkpoint and resume
+    let long_runs = all_cases().iter().any(|c| {
+        c.suite == Suite::Full
+            && c.name.starts_with("suspension/")
+            && c.in_suite(suite)
+            && args.only.as_deref().is_none_or(|p| c.matches(p))
+    });
+    let mut interrupted: Option<Arc<dyn Fn() -> Option<i32> + Send + Sync>> = None;
+    if long_runs {
+        let stop: Arc<dyn Fn() -> Option<i32> + Send + Sync> =
+            match super::signals::stop_on_signals() {
+                Ok(stop) => Arc::new(stop),
+                Err(code) => return code,
+            };
+        eprintln!(
+            "note: the full suite's suspension cases run the paper-size campaigns fig5 and fig6 in {} ({} at a time; about 33 h per run on 2 cores). Ctrl-C stops them after a checkpoint; rerun to resume.",
+            args.runs.display(),
+            args.jobs.max(1)
+        );
+        set_runs_folder(RunsFolder {
+            path: args.runs.clone(),
+            jobs: args.jobs.max(1),
+            stop: Arc::clone(&stop),
+        });
+        interrupted = Some(stop);
+    }
+
     let start = Instant::now();
     println!("{}", table_header());
     let mut rows = Vec::new();
@@ -79,6 +116,13 @@ pub fn run(args: VerifyArgs) -> ExitCode {
                 println!("{}", table_row(row));
             },
         ));
+    }
+    if let Some(signal) = interrupted.and_then(|stop| stop()) {
+        eprintln!(
+            "interrupted by signal {signal}: the suspension runs in {} resume when the suite is run again",
+            args.runs.display()
+        );
+        return ExitCode::from((128 + signal).clamp(0, 255) as u8);
     }
     let checks = rows.iter().filter(|r| r.check != Check::Report).count();
     let failed: Vec<&str> = rows

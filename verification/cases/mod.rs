@@ -9,6 +9,7 @@ pub mod measure;
 pub mod particles;
 pub mod report;
 pub mod statistics;
+pub mod suspension;
 
 use crate::fluid::FluidKernel;
 pub use report::{Check, Report, Row};
@@ -90,6 +91,7 @@ pub fn all_cases() -> Vec<Case> {
     cases.extend(particles::cases());
     cases.extend(kernels::cases());
     cases.extend(statistics::cases());
+    cases.extend(suspension::cases());
     cases
 }
 

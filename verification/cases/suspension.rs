@@ -1,0 +1,337 @@
+//! `suspension/*`: settling statistics of whole suspensions against the paper's statements and
+//! against the exponent the implemented equations predict (issue #5, items 3 and 4). They are
+//! the statistics of `sedlbm reproduce` campaigns, computed by the same code, on the fast path
+//! (the default of every case; `kernels/*` proves it equal to the reference).
+//!
+//! * `suspension/fcc/vf={on|off}/n` (quick suite): the Richardson–Zaki-like fit
+//!   `V/V_t = k (1 − φ)^n` over the ordered (FCC) suspensions of `fig13 --preset quick`
+//!   (φ = 0.005, 0.02, 0.05, with and without the volume-fraction terms), against the
+//!   n = 3.65 that the implemented equations predict (`verification/README.md`, S4), within
+//!   0.1: the precision the issue asks for, a tenth of the distance to the 4.65 of
+//!   mixture-density buoyancy alone. `.../n_stderr`: the fit's standard error, at most 0.1.
+//! * `suspension/rz/re={Re}/phi={φ}` (full suite): ⟨V_par⟩ over the single-particle velocity
+//!   V_1 (S3) in the paper-size runs of `fig5 --preset paper`, within 1% of `(1 − φ)^4.65`,
+//!   as the paper reports for Fig. 5. S4 predicts `(1 − φ)^3.65`, 1.0% above it at φ = 0.01.
+//! * `suspension/segre/phi={φ}/{par|perp}` (full suite): ΔV_par/⟨V_par⟩ and ΔV_perp/⟨V_par⟩ at
+//!   Re_p = 0.05 in the same runs within 20% of `3φ^{1/3}` and `φ^{1/3}` (Fig. 6a), and
+//!   `.../anisotropy/{lower|upper}`: their ratio between 2 and 4.
+//!
+//! The full-suite runs are the paper's (L/d_p = 200, 1000 steps per τ_s, 5000 τ_s averaged over
+//! the last 2500): about 33 h each on this 2-core machine. They run as a campaign in the
+//! folder set by `sedlbm verify --runs DIR` ([`set_runs_folder`]), so an interrupted
+//! verification resumes them from their checkpoints and never recomputes a finished run; the
+//! runs of `sedlbm reproduce fig5 --preset paper --out DIR` (made on a cluster, say) are the
+//! same runs and count.
+
+use crate::io::campaign::{reproduce, StudyOutcome};
+use crate::studies::{study, Preset};
+use crate::verification::{Case, Row, Suite};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, OnceLock};
+
+/// The kernel label of the rows (the campaigns run on the case files' default kernel).
+const KERNEL: &str = "fast";
+/// `Re_p` of the Richardson–Zaki checks.
+const RZ_RE: [f64; 2] = [0.05, 0.33];
+/// `φ` of the Fig. 5 and Fig. 6a checks.
+const PHIS: [f64; 3] = [0.001, 0.005, 0.01];
+/// The exponent S4 predicts.
+const PREDICTED_N: f64 = 3.65;
+/// Richardson–Zaki's exponent as the paper uses it.
+const RZ_N: f64 = 4.65;
+
+/// Where the long runs of the full suite live, and how they run.
+#[derive(Clone)]
+pub struct RunsFolder {
+    /// The campaign folder (`DIR/fig5/runs/...`).
+    pub path: PathBuf,
+    /// Runs at a time.
+    pub jobs: usize,
+    /// Polled between steps: `Some(signal)` stops the runs after a checkpoint.
+    pub stop: Arc<dyn Fn() -> Option<i32> + Send + Sync>,
+}
+
+static RUNS: OnceLock<RunsFolder> = OnceLock::new();
+
+/// Sets the runs folder of the full suite (once per process; `sedlbm verify --runs`).
+pub fn set_runs_folder(folder: RunsFolder) {
+    let _ = RUNS.set(folder);
+}
+
+fn runs_folder() -> RunsFolder {
+    RUNS.get().cloned().unwrap_or(RunsFolder {
+        path: PathBuf::from("sedlbm-full-suite-runs"),
+        jobs: 1,
+        stop: Arc::new(|| None),
+    })
+}
+
+/// Runs `name` at `preset` as a campaign in `out` and returns its `summary.json`, or why not.
+fn campaign(
+    name: &str,
+    preset: Preset,
+    out: &Path,
+    jobs: usize,
+    stop: &(dyn Fn() -> Option<i32> + Sync),
+) -> Result<Value, String> {
+    let s = study(name, preset)?;
+    let log = |line: &str| eprintln!("{line}");
+    match reproduce(&s, out, jobs, stop, &log)? {
+        StudyOutcome::Completed { .. } => {}
+        StudyOutcome::Interrupted { signal } => {
+            return Err(format!("interrupted by signal {signal}; the runs resume"))
+        }
+    }
+    let path = out.join(name).join("summary.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// The value of `quantity` at the point with `re_p` and nominal `phi` (NaN if absent).
+fn point_value(summary: &Value, quantity: &str, re: f64, phi: f64) -> f64 {
+    summary["points"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .find(|p| {
+            p["quantity"] == quantity
+                && p["re_p"].as_f64() == Some(re)
+                && p["phi"].as_f64() == Some(phi)
+        })
+        .and_then(|p| p["value"].as_f64())
+        .unwrap_or(f64::NAN)
+}
+
+/// The Richardson–Zaki fit `(n, n_stderr)` of group `group` (NaN if absent).
+fn fitted_n(summary: &Value, group: &str) -> (f64, f64) {
+    summary["fits"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .find(|f| f["fit"] == "richardson_zaki" && f["group"] == group)
+        .map_or((f64::NAN, f64::NAN), |f| {
+            (
+                f["n"].as_f64().unwrap_or(f64::NAN),
+                f["n_stderr"].as_f64().unwrap_or(f64::NAN),
+            )
+        })
+}
+
+fn report_failure(what: &str, e: &str) {
+    eprintln!("suspension/{what}: the campaign did not finish: {e}");
+}
+
+fn fcc_ids() -> Vec<String> {
+    ["on", "off"]
+        .iter()
+        .flat_map(|vf| {
+            [
+                format!("suspension/fcc/vf={vf}/n"),
+                format!("suspension/fcc/vf={vf}/n_stderr"),
+            ]
+        })
+        .collect()
+}
+
+/// The FCC exponent rows from a fig13 summary.
+pub fn fcc_rows(summary: &Value) -> Vec<Row> {
+    ["on", "off"]
+        .iter()
+        .flat_map(|vf| {
+            let (n, se) = fitted_n(summary, &format!("vf={vf}"));
+            [
+                Row::within(
+                    format!("suspension/fcc/vf={vf}/n"),
+                    "RZ exponent n, FCC (pred. S4)",
+                    n,
+                    PREDICTED_N,
+                    0.1,
+                ),
+                Row::at_most(
+                    format!("suspension/fcc/vf={vf}/n_stderr"),
+                    "standard error of n",
+                    se,
+                    0.1,
+                ),
+            ]
+        })
+        .map(|r| r.with_kernel(KERNEL))
+        .collect()
+}
+
+fn rz_ids() -> Vec<String> {
+    RZ_RE
+        .iter()
+        .flat_map(|re| PHIS.map(|phi| format!("suspension/rz/re={re}/phi={phi}")))
+        .collect()
+}
+
+/// The Richardson–Zaki rows from a fig5 summary.
+pub fn rz_rows(summary: &Value) -> Vec<Row> {
+    RZ_RE
+        .iter()
+        .flat_map(|&re| {
+            PHIS.map(|phi| {
+                let expected = (1.0 - phi).powf(RZ_N);
+                Row::within(
+                    format!("suspension/rz/re={re}/phi={phi}"),
+                    "<V_par>/V_1 vs (1-phi)^4.65",
+                    point_value(summary, "v_par_over_v1", re, phi),
+                    expected,
+                    0.01 * expected,
+                )
+                .with_kernel(KERNEL)
+            })
+        })
+        .collect()
+}
+
+fn segre_ids() -> Vec<String> {
+    PHIS.iter()
+        .flat_map(|phi| {
+            ["par", "perp", "anisotropy/lower", "anisotropy/upper"]
+                .map(|q| format!("suspension/segre/phi={phi}/{q}"))
+        })
+        .collect()
+}
+
+/// The Segre-scaling rows (Re_p = 0.05) from a fig6 summary.
+pub fn segre_rows(summary: &Value) -> Vec<Row> {
+    let re = 0.05;
+    PHIS.iter()
+        .flat_map(|&phi| {
+            let id = format!("suspension/segre/phi={phi}");
+            let par = point_value(summary, "dv_par_over_v_par", re, phi);
+            let perp = point_value(summary, "dv_perp_over_v_par", re, phi);
+            let cube = phi.cbrt();
+            [
+                Row::within(
+                    format!("{id}/par"),
+                    "dV_par/<V_par> vs 3 phi^(1/3)",
+                    par,
+                    3.0 * cube,
+                    0.2 * 3.0 * cube,
+                ),
+                Row::within(
+                    format!("{id}/perp"),
+                    "dV_perp/<V_par> vs phi^(1/3)",
+                    perp,
+                    cube,
+                    0.2 * cube,
+                ),
+                Row::at_least(
+                    format!("{id}/anisotropy/lower"),
+                    "dV_par/dV_perp",
+                    par / perp,
+                    2.0,
+                ),
+                Row::at_most(
+                    format!("{id}/anisotropy/upper"),
+                    "dV_par/dV_perp",
+                    par / perp,
+                    4.0,
+                ),
+            ]
+            .map(|r| r.with_kernel(KERNEL))
+        })
+        .collect()
+}
+
+/// Rows with the ids `ids`, each NaN (a NaN never passes): what a case reports when its
+/// campaign did not finish.
+fn unfinished(ids: &[String], quantity: &str) -> Vec<Row> {
+    ids.iter()
+        .map(|id| Row::at_least(id.clone(), quantity, f64::NAN, 0.0).with_kernel(KERNEL))
+        .collect()
+}
+
+/// The cases.
+pub fn cases() -> Vec<Case> {
+    vec![
+        Case::new("suspension/fcc", fcc_ids(), Suite::Quick, |_| {
+            let out =
+                std::env::temp_dir().join(format!("sedlbm-verify-fcc-{}", std::process::id()));
+            let _ = std::fs::remove_dir_all(&out);
+            let rows = match campaign("fig13", Preset::Quick, &out, 2, &|| None) {
+                Ok(summary) => fcc_rows(&summary),
+                Err(e) => {
+                    report_failure("fcc", &e);
+                    unfinished(&fcc_ids(), "campaign fig13 did not finish")
+                }
+            };
+            let _ = std::fs::remove_dir_all(&out);
+            rows
+        }),
+        Case::new("suspension/rz", rz_ids(), Suite::Full, |_| {
+            let f = runs_folder();
+            match campaign("fig5", Preset::Paper, &f.path, f.jobs, &*f.stop) {
+                Ok(summary) => rz_rows(&summary),
+                Err(e) => {
+                    report_failure("rz", &e);
+                    unfinished(&rz_ids(), "campaign fig5 did not finish")
+                }
+            }
+        }),
+        Case::new("suspension/segre", segre_ids(), Suite::Full, |_| {
+            let f = runs_folder();
+            match campaign("fig6", Preset::Paper, &f.path, f.jobs, &*f.stop) {
+                Ok(summary) => segre_rows(&summary),
+                Err(e) => {
+                    report_failure("segre", &e);
+                    unfinished(&segre_ids(), "campaign fig6 did not finish")
+                }
+            }
+        }),
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The rows read the right points of a summary: a fig5/fig6-shaped summary with the
+    /// predicted values passes, one with the wrong exponent fails where it should.
+    #[test]
+    fn rows_read_their_points() {
+        let mut points = Vec::new();
+        for re in RZ_RE {
+            for phi in PHIS {
+                let c = phi.cbrt();
+                for (q, v) in [
+                    ("v_par_over_v1", (1.0 - phi).powf(4.2)),
+                    ("dv_par_over_v_par", 2.5 * c),
+                    ("dv_perp_over_v_par", 0.9 * c),
+                ] {
+                    points.push(
+                        serde_json::json!({"quantity": q, "re_p": re, "phi": phi, "value": v}),
+                    );
+                }
+            }
+        }
+        let summary = serde_json::json!({"points": points});
+        let rz = rz_rows(&summary);
+        assert_eq!(rz.len(), 6);
+        assert!(rz.iter().all(|r| r.pass), "{rz:?}");
+        // the S4 prediction (1 − φ)^3.65 lies (1 − φ)^−1 − 1 above 4.65's: 1.01% at φ = 0.01
+        let s4 = serde_json::json!({"points": [
+            {"quantity": "v_par_over_v1", "re_p": 0.05, "phi": 0.005, "value": 0.995f64.powf(3.65)},
+            {"quantity": "v_par_over_v1", "re_p": 0.05, "phi": 0.01, "value": 0.99f64.powf(3.65)},
+        ]});
+        let pass: Vec<bool> = rz_rows(&s4).iter().take(3).map(|r| r.pass).collect();
+        assert_eq!(pass, [false, true, false]);
+        let segre = segre_rows(&summary);
+        assert_eq!(segre.len(), 12);
+        // 2.5/3 is 17% low (passes), the anisotropy 2.78 lies in [2, 4]
+        assert!(segre.iter().all(|r| r.pass), "{segre:?}");
+        let missing = rz_rows(&serde_json::json!({"points": []}));
+        assert!(missing.iter().all(|r| !r.pass && r.measured.is_nan()));
+        let fits = serde_json::json!({"fits": [
+            {"fit": "richardson_zaki", "group": "vf=on", "n": 3.70, "n_stderr": 0.02},
+            {"fit": "richardson_zaki", "group": "vf=off", "n": 4.65, "n_stderr": 0.2},
+        ]});
+        let fcc = fcc_rows(&fits);
+        let pass: Vec<bool> = fcc.iter().map(|r| r.pass).collect();
+        assert_eq!(pass, [true, true, false, false]);
+    }
+}
