@@ -1,7 +1,7 @@
 //! `sedlbm reproduce`: runs one of the paper's studies and writes its report.
 
 use crate::io::campaign::{reproduce, StudyOutcome};
-use crate::studies::{study, Preset, NOT_YET, STUDIES};
+use crate::studies::{study, Preset, STUDIES};
 use clap::Args;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -32,9 +32,6 @@ pub fn run(args: ReproduceArgs) -> ExitCode {
     if args.list {
         for (name, what) in STUDIES {
             println!("{name:<6} {what}");
-        }
-        for (name, why) in NOT_YET {
-            println!("{name:<6} (not available yet: {why})");
         }
         return ExitCode::SUCCESS;
     }

@@ -7,6 +7,7 @@ use super::atomic;
 use super::plots;
 use super::progress::{LogMode, Progress};
 use super::run::{run_case, RunOptions, RunOutcome};
+use crate::studies::eq20::{closed_form, separations, PowerLaw};
 use crate::studies::fits::{power_law, richardson_zaki, segre_saturation, Fit};
 use crate::studies::{quantity, ratio, FitKind, Point, Study};
 use serde_json::{json, Value};
@@ -37,6 +38,16 @@ fn significant(x: f64, digits: usize) -> String {
     }
     let decimals = (digits as i32 - 1 - x.abs().log10().floor() as i32).max(0) as usize;
     format!("{x:.decimals$}")
+}
+
+/// `x` as written when that is short (a nominal value like 0.005), else to 4 significant digits.
+fn compact(x: f64) -> String {
+    let plain = format!("{x}");
+    if plain.len() <= 8 {
+        plain
+    } else {
+        significant(x, 4)
+    }
 }
 
 fn run_dir(study_dir: &Path, p: &Point) -> PathBuf {
@@ -247,7 +258,7 @@ fn write_report(
     wall_s: f64,
 ) -> Result<Vec<PathBuf>, String> {
     let rows = collect(study, runs_root)?;
-    let (fit_md, fit_json) = fits(study, &rows);
+    let (fit_md, fit_json) = fits(study, &rows, dir);
     let io = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
     let window = |p: &Point| [p.case.run.average_from(), p.case.run.duration_stokes];
     let points: Vec<Value> = rows
@@ -317,7 +328,7 @@ fn write_report(
         };
         md.push_str(&format!(
             "| {} | {} | {} | {} | {} | {} | {} | {}, [{}, {}] | {} | {:.4} ± {se} | {reference} | {ratio} |\n",
-            r.point.label, r.point.x, c.physics.re_p, significant(r.phi, 4), c.physics.l_over_dp,
+            r.point.label, compact(r.point.x), c.physics.re_p, significant(r.phi, 4), c.physics.l_over_dp,
             c.physics.dp_over_h, c.numerics.steps_per_stokes, c.run.duration_stokes, w[0], w[1],
             r.quantity, r.value
         ));
@@ -399,7 +410,9 @@ fn pm(f: &Fit, k: usize) -> String {
 }
 
 /// The fits of the study: markdown and JSON.
-fn fits(study: &Study, rows: &[ResultRow]) -> (String, Value) {
+/// The fits of `study` over `rows`, as a markdown section and JSON entries (`dir`: the
+/// study's output folder; other studies' results lie beside it).
+fn fits(study: &Study, rows: &[ResultRow], dir: &Path) -> (String, Value) {
     let mut md = String::new();
     let mut js = Vec::new();
     // points without a standard error (too few window samples) cannot be weighted: left out
@@ -432,6 +445,10 @@ fn fits(study: &Study, rows: &[ResultRow]) -> (String, Value) {
                         Err(e) => md.push_str(&format!("| {g} | - | - | {e} |\n")),
                     }
                 }
+            }
+            FitKind::Eq20ClosedForm => {
+                let eq20_dir = dir.parent().unwrap_or(dir).join("eq20");
+                eq20_closed_form(rows, &eq20_dir, &mut md, &mut js);
             }
             FitKind::Eq20 => {
                 md.push_str("\n## Fit: Eq. (20) per set\n\n`dV/<V_par> = C_1 phi^(1/3) [1 - exp(-x/C_2)]`, x = L/(r_p phi^(-1/3)); C_1,par and C_2 from the parallel amplitude, C_1,perp (with its own C_2) from the perpendicular one; gamma_a = C_1,par/C_1,perp; a set whose parallel or perpendicular C_2 is not determined is reported so.\n\n| set | Re_p | phi | C_1,par | C_2 | C_1,perp | gamma_a |\n|---|---|---|---|---|---|---|\n");
@@ -516,6 +533,77 @@ fn fits(study: &Study, rows: &[ResultRow]) -> (String, Value) {
     (md, Value::Array(js))
 }
 
+/// Fig. 12: the functions fitted by the `eq20` study (its `summary.json` in `eq20_dir`)
+/// against each run's amplitudes.
+fn eq20_closed_form(rows: &[ResultRow], eq20_dir: &Path, md: &mut String, js: &mut Vec<Value>) {
+    md.push_str("\n## Eq. (20) with the fitted functions\n\nSaturated amplitude `C_1,par(Re_p, phi) phi^(1/3)` (Eq. 20 with L >> L_s) against dV_par/<V_par> and against gamma_a(Re_p, phi) dV_perp/<V_par>; L_s = 2.5 C_2 interparticle separations. Standard errors propagate the power laws' parameter errors without their covariances.\n\n");
+    let path = eq20_dir.join("summary.json");
+    let fits = std::fs::read_to_string(&path)
+        .ok()
+        .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+        .map(|v| v["fits"].clone());
+    let Some(fits) = fits else {
+        md.push_str(&format!("Not available: {} does not exist; run `sedlbm reproduce eq20` with the same preset and `--out` first.\n", path.display()));
+        return;
+    };
+    let laws: Vec<Option<PowerLaw>> = ["C_1,par", "gamma_a", "C_2"]
+        .iter()
+        .map(|f| PowerLaw::from_fits(&fits, f))
+        .collect();
+    let (Some(c1), Some(gamma), Some(c2)) = (laws[0], laws[1], laws[2]) else {
+        md.push_str(&format!("Not available: the eq20 fit in {} left C_1,par, gamma_a or C_2 undetermined (see its report.md: the amplitudes of its runs must saturate within their box sizes).\n", path.display()));
+        return;
+    };
+    md.push_str("| run | Re_p | phi_p | L / separation | L_s / separation | dV_par/<V_par> | C_1,par phi^(1/3) | ratio | gamma_a | gamma_a dV_perp/<V_par> | ratio |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+    let value = |label: &str, q: &str| {
+        rows.iter()
+            .find(|r| r.point.label == label && r.quantity == q)
+            .map(|r| (r.value, r.stderr))
+    };
+    let mut seen: Vec<&str> = Vec::new();
+    for r in rows {
+        let label = r.point.label.as_str();
+        if seen.contains(&label) {
+            continue;
+        }
+        seen.push(label);
+        let (Some(par), Some(perp)) = (
+            value(label, "dv_par_over_v_par"),
+            value(label, "dv_perp_over_v_par"),
+        ) else {
+            continue;
+        };
+        let c = &r.point.case.physics;
+        let cf = closed_form(&c1, &gamma, &c2, c.re_p, r.phi);
+        let x = separations(c.l_over_dp, r.phi);
+        let (g, p) = (cf.gamma_a, perp);
+        let product = g.0 * p.0;
+        let scaled = (
+            product,
+            product.abs() * ((g.1 / g.0).powi(2) + (p.1 / p.0).powi(2)).sqrt(),
+        );
+        let size = if x < cf.saturation_x {
+            " (box below L_s)"
+        } else {
+            ""
+        };
+        md.push_str(&format!(
+            "| {label} | {} | {} | {x:.1}{size} | {:.1} | {:.4} ± {:.4} | {:.4} ± {:.4} | {:.3} | {:.3} ± {:.3} | {:.4} ± {:.4} | {:.3} |\n",
+            c.re_p, significant(r.phi, 4), cf.saturation_x, par.0, par.1,
+            cf.saturated_par.0, cf.saturated_par.1, par.0 / cf.saturated_par.0,
+            cf.gamma_a.0, cf.gamma_a.1, scaled.0, scaled.1, scaled.0 / cf.saturated_par.0
+        ));
+        js.push(
+            json!({"fit": "eq20_closed_form", "run": label, "re_p": c.re_p, "phi": r.phi,
+            "separations": x, "saturation_separations": cf.saturation_x,
+            "dv_par_over_v_par": par.0, "dv_par_over_v_par_stderr": par.1,
+            "saturated_par": cf.saturated_par.0, "saturated_par_stderr": cf.saturated_par.1,
+            "gamma_a": cf.gamma_a.0, "gamma_a_stderr": cf.gamma_a.1,
+            "scaled_dv_perp_over_v_par": scaled.0, "scaled_dv_perp_over_v_par_stderr": scaled.1}),
+        );
+    }
+}
+
 fn finite(v: f64) -> Option<f64> {
     v.is_finite().then_some(v)
 }
@@ -530,9 +618,59 @@ mod tests {
         assert_eq!(significant(0.0987654, 4), "0.09877");
         assert_eq!(significant(12.345, 3), "12.3");
         assert_eq!(significant(0.0, 4), "0");
+        assert_eq!(compact(0.005), "0.005");
+        assert_eq!(compact(17.23547752025507), "17.24");
     }
     use crate::cases::file::CaseFile;
     use crate::studies::Preset;
+
+    /// Fig. 12's section: absent without an eq20 summary; with one, each run's amplitudes
+    /// against the saturated form and the γ_a-scaled perpendicular amplitude.
+    #[test]
+    fn eq20_functions_against_amplitudes() {
+        let point = Point {
+            label: "r".into(),
+            group: "g".into(),
+            x: 0.01,
+            case: tiny(0.05, 0.01),
+            single: false,
+        };
+        let row = |quantity, value| ResultRow {
+            point: &point,
+            quantity,
+            value,
+            stderr: 0.01,
+            converged: true,
+            reference: None,
+            phi: 0.01,
+        };
+        let rows = [
+            row("dv_par_over_v_par", 0.5),
+            row("dv_perp_over_v_par", 0.2),
+        ];
+        let dir = std::env::temp_dir().join(format!("sedlbm-eq20cf-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let (mut md, mut js) = (String::new(), Vec::new());
+        eq20_closed_form(&rows, &dir, &mut md, &mut js);
+        assert!(md.contains("Not available") && js.is_empty(), "{md}");
+        std::fs::create_dir_all(&dir).unwrap();
+        let law = |f: &str, a: f64| json!({"fit": "power_law", "function": f, "a": a, "a_stderr": 0.0, "b": 0.0, "b_stderr": 0.0, "c": 0.0, "c_stderr": 0.0});
+        let summary = json!({"fits": [law("C_1,par", 2.0), law("gamma_a", 2.5), law("C_2", 10.0)]});
+        std::fs::write(dir.join("summary.json"), summary.to_string()).unwrap();
+        let (mut md, mut js) = (String::new(), Vec::new());
+        eq20_closed_form(&rows, &dir, &mut md, &mut js);
+        assert_eq!(js.len(), 1, "{md}");
+        let e = &js[0];
+        let sat = 2.0 * 0.01f64.cbrt();
+        assert!((e["saturated_par"].as_f64().unwrap() - sat).abs() < 1e-15);
+        assert!((e["scaled_dv_perp_over_v_par"].as_f64().unwrap() - 0.5).abs() < 1e-15);
+        // σ(γ p) = γ σ_p when γ is exact
+        assert!((e["scaled_dv_perp_over_v_par_stderr"].as_f64().unwrap() - 0.025).abs() < 1e-15);
+        assert_eq!(e["saturation_separations"], 25.0);
+        // L/d_p = 32 at φ = 0.01 is 13.8 separations, below L_s = 25
+        assert!(md.contains("(box below L_s)"), "{md}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
     fn tiny(re: f64, phi: f64) -> CaseFile {
         let mut c = CaseFile::default();

@@ -3,6 +3,7 @@
 //! quantities read from each run, and the reference lines of the paper and the literature.
 //! Running them is `crate::io::campaign`; this module only defines and evaluates.
 
+pub mod eq20;
 pub mod fits;
 
 use crate::cases::file::CaseFile;
@@ -87,6 +88,10 @@ pub enum FitKind {
     /// Eq. (20) per group, then `C₁,∥`, `C₂` and `γ_a = C₁,∥/C₁,⊥` as `a Re^b φ^c` across the
     /// groups (Sec. III E).
     Eq20,
+    /// The functions the `eq20` study fitted (read from its `summary.json` beside this study's
+    /// folder) against each run's amplitudes: `C₁,∥ φ^{1/3}` for ΔV_∥/⟨V_∥⟩ and for
+    /// `γ_a ΔV_⊥/⟨V_∥⟩`, with the box size against `L_s` (Fig. 12).
+    Eq20ClosedForm,
 }
 
 /// The studies available, with what each shows.
@@ -101,15 +106,10 @@ pub const STUDIES: &[(&str, &str)] = &[
     ("fig10", "correlation of dV_par and its length xi versus Re_p"),
     ("fig11", "fluctuation amplitudes versus the domain size, four sets"),
     ("eq20", "fit of Eq. (20) to the fig11 sets: C_1, C_2 per set, then a Re^b phi^c for C_1,par, C_2 and gamma_a (uses fig11's runs)"),
+    ("fig12", "fluctuation amplitudes versus phi_p at Re_p = 0.05 and 0.33 against the eq20 functions, perpendicular ones scaled by gamma_a (uses fig5's runs and eq20's fit)"),
     ("fig13", "ordered (FCC) suspensions with and without the volume-fraction terms: <V_par>/V_t versus phi_p"),
     ("fig14", "xi and the amplitudes versus Re_p with and without the volume-fraction terms"),
 ];
-
-/// Studies of the issue that are not available yet, with the reason.
-pub const NOT_YET: &[(&str, &str)] = &[(
-    "fig12",
-    "needs the eq20 functions applied to large-domain phi sweeps",
-)];
 
 /// Richardson–Zaki `(1 − φ)^4.65` (Eq. 1 with k = 1, the paper's Fig. 5 line).
 fn richardson_zaki(c: &CaseFile) -> Option<(f64, &'static str)> {
@@ -238,7 +238,7 @@ pub fn study(name: &str, preset: Preset) -> Result<Study, String> {
                 vec![],
             )
         }
-        "fig5" | "fig6" => {
+        "fig5" | "fig6" | "fig12" => {
             let mut points = sweep(
                 preset,
                 &[("re=0.05", 0.05), ("re=0.33", 0.33)],
@@ -273,10 +273,10 @@ pub fn study(name: &str, preset: Preset) -> Result<Study, String> {
                 p.group = format!("Re_p = {}", p.case.physics.re_p);
             }
             (
-                if name == "fig5" {
-                    "hindered settling versus phi_p (Richardson-Zaki)"
-                } else {
-                    "fluctuation amplitudes versus phi_p (Segre scaling)"
+                match name {
+                    "fig5" => "hindered settling versus phi_p (Richardson-Zaki)",
+                    "fig6" => "fluctuation amplitudes versus phi_p (Segre scaling)",
+                    _ => "fluctuation amplitudes versus phi_p against the fitted Eq. (20)",
                 },
                 "phi_p",
                 quantities,
@@ -396,8 +396,7 @@ pub fn study(name: &str, preset: Preset) -> Result<Study, String> {
                     c.physics.phi = phi;
                     c.physics.re_p = re;
                     c.physics.l_over_dp = l;
-                    // abscissa L/(r_p φ^{−1/3}) = (L/d_p)·2φ^{1/3}
-                    let x = l * 2.0 * phi.cbrt();
+                    let x = eq20::separations(l, phi);
                     points.push(point(format!("{}_l={l}", &g[..1]), g.to_string(), x, c));
                 }
             }
@@ -437,9 +436,6 @@ pub fn study(name: &str, preset: Preset) -> Result<Study, String> {
             )
         }
         other => {
-            if let Some((_, why)) = NOT_YET.iter().find(|s| s.0 == other) {
-                return Err(format!("study '{other}' is not available yet: {why}"));
-            }
             return Err(format!(
                 "unknown study '{other}'; available: {}",
                 STUDIES.iter().map(|s| s.0).collect::<Vec<_>>().join(", ")
@@ -460,8 +456,10 @@ pub fn study(name: &str, preset: Preset) -> Result<Study, String> {
                 FitKind::RichardsonZaki("v_par_over_vt"),
             ],
         ),
-        // fig6's runs are fig5's suspension runs (the same cases): either study reuses them
+        // fig6's and fig12's runs are fig5's suspension runs (the same cases): any of the
+        // studies reuses them
         "fig6" => ("fig5", vec![]),
+        "fig12" => ("fig5", vec![FitKind::Eq20ClosedForm]),
         "fig13" => ("fig13", vec![FitKind::RichardsonZaki("v_par_over_vt")]),
         other => (other, vec![]),
     };
@@ -528,9 +526,6 @@ mod tests {
                 assert_eq!(preset == Preset::Quick, !s.changes.is_empty());
             }
         }
-        assert!(study("fig12", Preset::Quick)
-            .unwrap_err()
-            .contains("not available yet"));
         assert!(study("fig99", Preset::Quick).unwrap_err().contains("fig5"));
     }
 }

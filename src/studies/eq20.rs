@@ -1,0 +1,102 @@
+//! The fitted functions of Eq. (20) (Sec. III E) applied to other runs, as Fig. 12 does: the
+//! saturated amplitude `ΔV_∥/⟨V_∥⟩ = C₁,∥(Re_p, φ) φ^{1/3}` (the bracket of Eq. 20 tends to 1 for
+//! `L ≫ L_s`), the perpendicular amplitude scaled by the anisotropy `γ_a(Re_p, φ)`, and the
+//! saturation length `L_s ≈ 2.5 C₂ r_p φ^{−1/3}` that says whether a box is large enough.
+
+use serde_json::Value;
+
+/// A power law `a Re^b φ^c` fitted by the `eq20` study, with its standard errors.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PowerLaw {
+    /// `[a, b, c]`.
+    pub params: [f64; 3],
+    /// Their standard errors.
+    pub stderr: [f64; 3],
+}
+
+impl PowerLaw {
+    /// The power law named `function` (`C_1,par`, `C_2`, `gamma_a`) among the `fits` of an
+    /// `eq20` summary, if that fit was determined.
+    pub fn from_fits(fits: &Value, function: &str) -> Option<Self> {
+        let f = fits
+            .as_array()?
+            .iter()
+            .find(|f| f["fit"] == "power_law" && f["function"] == function)?;
+        let get = |k: &str| f[k].as_f64();
+        Some(Self {
+            params: [get("a")?, get("b")?, get("c")?],
+            stderr: [get("a_stderr")?, get("b_stderr")?, get("c_stderr")?],
+        })
+    }
+
+    /// `(value, standard error)` at `(re, phi)`; the error propagates the three parameter
+    /// errors in quadrature (their covariances are neglected).
+    pub fn eval(&self, re: f64, phi: f64) -> (f64, f64) {
+        let [a, b, c] = self.params;
+        let [sa, sb, sc] = self.stderr;
+        let v = a * re.powf(b) * phi.powf(c);
+        let rel = ((sa / a).powi(2) + (re.ln() * sb).powi(2) + (phi.ln() * sc).powi(2)).sqrt();
+        (v, v * rel)
+    }
+}
+
+/// What Eq. (20) says about one run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ClosedForm {
+    /// The saturated parallel amplitude `C₁,∥ φ^{1/3}` and its standard error.
+    pub saturated_par: (f64, f64),
+    /// `γ_a` and its standard error.
+    pub gamma_a: (f64, f64),
+    /// The saturation length over the interparticle separation, `2.5 C₂`.
+    pub saturation_x: f64,
+}
+
+/// Eq. (20)'s prediction at `(re, phi)` from the fitted functions.
+pub fn closed_form(
+    c1: &PowerLaw,
+    gamma: &PowerLaw,
+    c2: &PowerLaw,
+    re: f64,
+    phi: f64,
+) -> ClosedForm {
+    let (c1v, c1s) = c1.eval(re, phi);
+    let cube = phi.cbrt();
+    ClosedForm {
+        saturated_par: (c1v * cube, c1s * cube),
+        gamma_a: gamma.eval(re, phi),
+        saturation_x: 2.5 * c2.eval(re, phi).0,
+    }
+}
+
+/// `L/(r_p φ^{−1/3})`, the box size in interparticle separations, from `L/d_p`.
+pub fn separations(l_over_dp: f64, phi: f64) -> f64 {
+    2.0 * l_over_dp * phi.cbrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn power_laws_from_a_summary() {
+        let fits = serde_json::json!([
+            {"fit": "eq20_set", "group": "a"},
+            {"fit": "power_law", "function": "C_1,par", "a": 2.0, "a_stderr": 0.2, "b": -0.5, "b_stderr": 0.0, "c": 0.1, "c_stderr": 0.0},
+            {"fit": "power_law", "function": "gamma_a", "a": 3.0, "a_stderr": 0.0, "b": 0.0, "b_stderr": 0.0, "c": 0.0, "c_stderr": 0.0},
+            {"fit": "power_law", "function": "C_2", "a": 20.0, "a_stderr": 0.0, "b": 0.0, "b_stderr": 0.0, "c": 0.0, "c_stderr": 0.0},
+        ]);
+        let c1 = PowerLaw::from_fits(&fits, "C_1,par").unwrap();
+        let (v, s) = c1.eval(0.25, 0.01);
+        let want = 2.0 * 0.25f64.powf(-0.5) * 0.01f64.powf(0.1);
+        assert!((v - want).abs() < 1e-14 && (s - 0.1 * want).abs() < 1e-14);
+        let g = PowerLaw::from_fits(&fits, "gamma_a").unwrap();
+        let c2 = PowerLaw::from_fits(&fits, "C_2").unwrap();
+        let cf = closed_form(&c1, &g, &c2, 0.25, 0.01);
+        assert!((cf.saturated_par.0 - want * 0.01f64.cbrt()).abs() < 1e-14);
+        assert_eq!(cf.gamma_a, (3.0, 0.0));
+        assert_eq!(cf.saturation_x, 50.0);
+        assert!(PowerLaw::from_fits(&fits, "C_3").is_none());
+        // L/d_p = 200 at φ = 0.01 is 86.2 separations
+        assert!((separations(200.0, 0.01) - 86.177).abs() < 1e-3);
+    }
+}
