@@ -8,7 +8,9 @@ use super::plots;
 use super::progress::{LogMode, Progress};
 use super::run::{run_case, RunOptions, RunOutcome};
 use crate::studies::eq20::{closed_form, separations, PowerLaw};
-use crate::studies::fits::{power_law, richardson_zaki, segre_saturation, Fit};
+use crate::studies::fits::{
+    eq20_global, power_law, richardson_zaki, segre_saturation, Fit, SetPoint,
+};
 use crate::studies::{quantity, ratio, FitKind, Point, Study};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
@@ -455,6 +457,9 @@ fn fits(study: &Study, rows: &[ResultRow], dir: &Path) -> (String, Value) {
                 let mut c1 = Vec::new();
                 let mut c2 = Vec::new();
                 let mut ga = Vec::new();
+                let (mut c1p, mut c2p) = (Vec::new(), Vec::new());
+                // every set's points, for the fit of all sets at once
+                let (mut par_all, mut perp_all): (Vec<SetPoint>, Vec<SetPoint>) = (vec![], vec![]);
                 let perp = groups(rows, "dv_perp_over_v_par");
                 for (g, rs) in groups(rows, "dv_par_over_v_par") {
                     let (re, phi) = (rs[0].point.case.physics.re_p, rs[0].point.case.physics.phi);
@@ -471,6 +476,8 @@ fn fits(study: &Study, rows: &[ResultRow], dir: &Path) -> (String, Value) {
                                 .collect()
                         })
                         .unwrap_or_default();
+                    par_all.extend(pts.iter().map(|p| (re, phi, p.0, p.1, p.2)));
+                    perp_all.extend(pp.iter().map(|p| (re, phi, p.0, p.1, p.2)));
                     let xmax = pts.iter().fold(0.0f64, |m, p| m.max(p.0));
                     // C₂ far beyond the largest box, or unknown to 100%: the amplitudes do not
                     // saturate within the sizes run, and C₁, C₂ are not determined separately
@@ -495,6 +502,8 @@ fn fits(study: &Study, rows: &[ResultRow], dir: &Path) -> (String, Value) {
                             c1.push((re, phi, a.params[0], a.stderr[0]));
                             c2.push((re, phi, a.params[1], a.stderr[1]));
                             ga.push((re, phi, gam, gam_se));
+                            c1p.push((re, phi, b.params[0], b.stderr[0]));
+                            c2p.push((re, phi, b.params[1], b.stderr[1]));
                             js.push(json!({"fit": "eq20_set", "group": g, "re_p": re, "phi": phi, "c1_par": a.params[0], "c1_par_stderr": a.stderr[0], "c2": a.params[1], "c2_stderr": a.stderr[1], "c1_perp": b.params[0], "c1_perp_stderr": b.stderr[0], "gamma_a": gam, "gamma_a_stderr": gam_se}));
                         }
                         (a, b) => md.push_str(&format!(
@@ -505,32 +514,119 @@ fn fits(study: &Study, rows: &[ResultRow], dir: &Path) -> (String, Value) {
                     }
                 }
                 md.push_str("\n## Fit: a Re_p^b phi^c across the sets\n\n| function | a | b | c | reduced chi^2 |\n|---|---|---|---|---|\n");
-                for (name, pts) in [("C_1,par", &c1), ("C_2", &c2), ("gamma_a", &ga)] {
+                let mut laws: Vec<(&str, Option<Fit>)> = Vec::new();
+                for (name, pts) in [
+                    ("C_1,par", &c1),
+                    ("C_2", &c2),
+                    ("gamma_a", &ga),
+                    ("C_1,perp", &c1p),
+                    ("C_2,perp", &c2p),
+                ] {
                     if pts.len() < 4 {
                         md.push_str(&format!(
                             "| {name} | needs at least 4 determined sets, has {} | | | |\n",
                             pts.len()
                         ));
+                        laws.push((name, None));
                         continue;
                     }
                     match power_law(pts) {
                         Ok(f) => {
-                            md.push_str(&format!(
-                                "| {name} | {} | {} | {} | {:.2} |\n",
-                                pm(&f, 0),
-                                pm(&f, 1),
-                                pm(&f, 2),
-                                f.reduced_chi2
-                            ));
-                            js.push(json!({"fit": "power_law", "function": name, "a": f.params[0], "a_stderr": f.stderr[0], "b": f.params[1], "b_stderr": f.stderr[1], "c": f.params[2], "c_stderr": f.stderr[2]}));
+                            power_law_row(&mut md, &mut js, "power_law", name, &f);
+                            laws.push((name, Some(f)));
                         }
-                        Err(e) => md.push_str(&format!("| {name} | {e} | | | |\n")),
+                        Err(e) => {
+                            md.push_str(&format!("| {name} | {e} | | | |\n"));
+                            laws.push((name, None));
+                        }
                     }
                 }
+                eq20_all_sets(&par_all, &perp_all, &laws, &mut md, &mut js);
             }
         }
     }
     (md, Value::Array(js))
+}
+
+/// One power law `a Re^b φ^c` (params `[a, b, c]`) as a table row and a JSON entry.
+fn power_law_row(md: &mut String, js: &mut Vec<Value>, fit: &str, name: &str, f: &Fit) {
+    let pm = |j: usize| format!("{:.4} ± {:.4}", f.params[j], f.stderr[j]);
+    let chi2 = if f.reduced_chi2.is_finite() {
+        format!("{:.2}", f.reduced_chi2)
+    } else {
+        "-".to_string()
+    };
+    md.push_str(&format!(
+        "| {name} | {} | {} | {} | {chi2} |\n",
+        pm(0),
+        pm(1),
+        pm(2)
+    ));
+    js.push(json!({"fit": fit, "function": name, "a": f.params[0], "a_stderr": f.stderr[0], "b": f.params[1], "b_stderr": f.stderr[1], "c": f.params[2], "c_stderr": f.stderr[2]}));
+}
+
+/// The last step of Sec. III E: Eq. (20) with the power laws inside, fitted to all sets at
+/// once from the per-set power laws `laws`, for the parallel and the perpendicular amplitudes;
+/// `γ_a` is the ratio of the two `C₁` laws.
+fn eq20_all_sets(
+    par: &[SetPoint],
+    perp: &[SetPoint],
+    laws: &[(&str, Option<Fit>)],
+    md: &mut String,
+    js: &mut Vec<Value>,
+) {
+    md.push_str("\n## Fit: Eq. (20) with the power laws inside, all sets at once\n\nStarted from the power laws above, `C_1 = a Re_p^b phi^c` and `C_2` likewise inside Eq. (20) are fitted to every set's amplitudes together, which is where the iteration of Sec. III E ends (functions that fit all sets); gamma_a = C_1,par/C_1,perp is the ratio of the two C_1 laws (errors in quadrature). Fig. 12 (`sedlbm reproduce fig12`) uses these.\n\n| function | a | b | c | reduced chi^2 |\n|---|---|---|---|---|\n");
+    let law = |n: &str| laws.iter().find(|l| l.0 == n).and_then(|l| l.1.clone());
+    let mut global = |points: &[SetPoint], names: [&str; 2]| -> Option<Fit> {
+        let (Some(a), Some(b)) = (law(names[0]), law(names[1])) else {
+            md.push_str(&format!(
+                "| {} | needs the per-set power laws of {} and {} | | | |\n",
+                names[0], names[0], names[1]
+            ));
+            return None;
+        };
+        let start = [
+            a.params[0],
+            a.params[1],
+            a.params[2],
+            b.params[0],
+            b.params[1],
+            b.params[2],
+        ];
+        match eq20_global(points, start) {
+            Ok(f) => {
+                for (k, name) in names.iter().enumerate() {
+                    let part = Fit {
+                        params: f.params[3 * k..3 * k + 3].to_vec(),
+                        stderr: f.stderr[3 * k..3 * k + 3].to_vec(),
+                        reduced_chi2: f.reduced_chi2,
+                    };
+                    power_law_row(md, js, "eq20_global", name, &part);
+                }
+                Some(f)
+            }
+            Err(e) => {
+                md.push_str(&format!("| {} | {e} | | | |\n", names[0]));
+                None
+            }
+        }
+    };
+    let p = global(par, ["C_1,par", "C_2"]);
+    let q = global(perp, ["C_1,perp", "C_2,perp"]);
+    if let (Some(p), Some(q)) = (p, q) {
+        let a = p.params[0] / q.params[0];
+        let quad = |x: f64, y: f64| (x * x + y * y).sqrt();
+        let gamma = Fit {
+            params: vec![a, p.params[1] - q.params[1], p.params[2] - q.params[2]],
+            stderr: vec![
+                a * quad(p.stderr[0] / p.params[0], q.stderr[0] / q.params[0]),
+                quad(p.stderr[1], q.stderr[1]),
+                quad(p.stderr[2], q.stderr[2]),
+            ],
+            reduced_chi2: f64::NAN,
+        };
+        power_law_row(md, js, "eq20_global", "gamma_a", &gamma);
+    }
 }
 
 /// Fig. 12: the functions fitted by the `eq20` study (its `summary.json` in `eq20_dir`)
@@ -670,6 +766,58 @@ mod tests {
         // L/d_p = 32 at φ = 0.01 is 13.8 separations, below L_s = 25
         assert!(md.contains("(box below L_s)"), "{md}");
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// The eq20 study's fits on amplitudes made from known power laws (noise-free, with the
+    /// paper preset's 28 points): the per-set fits, the power laws through them and the fit of
+    /// all sets at once recover the laws, and γ_a is their ratio.
+    #[test]
+    fn eq20_fits_recover_known_power_laws() {
+        let s = crate::studies::study("eq20", Preset::Paper).unwrap();
+        let par = |re: f64, phi: f64| [2.5 * re.powf(-0.2) * phi.powf(0.05), 40.0 * re.powf(-0.3)];
+        let perp = |re: f64, phi: f64| [0.8 * re.powf(-0.1) * phi.powf(0.02), 30.0 * re.powf(-0.3)];
+        let amp = |c: [f64; 2], phi: f64, x: f64| c[0] * phi.cbrt() * (1.0 - (-x / c[1]).exp());
+        let mut rows = Vec::new();
+        for p in &s.points {
+            let (re, phi) = (p.case.physics.re_p, p.case.physics.phi);
+            for (q, c) in [
+                ("dv_par_over_v_par", par(re, phi)),
+                ("dv_perp_over_v_par", perp(re, phi)),
+            ] {
+                let value = amp(c, phi, p.x);
+                rows.push(ResultRow {
+                    point: p,
+                    quantity: q,
+                    value,
+                    stderr: 1e-4 * value,
+                    converged: true,
+                    reference: None,
+                    phi,
+                });
+            }
+        }
+        let (md, js) = fits(&s, &rows, Path::new("/nonexistent"));
+        let global = |name: &str| {
+            js.as_array()
+                .unwrap()
+                .iter()
+                .find(|f| f["fit"] == "eq20_global" && f["function"] == name)
+                .cloned()
+                .unwrap_or_else(|| panic!("{name}: {md}"))
+        };
+        let close = |f: &Value, want: [f64; 3]| {
+            for (k, w) in ["a", "b", "c"].iter().zip(want) {
+                let got = f[*k].as_f64().unwrap();
+                assert!(
+                    (got - w).abs() < 1e-6 * w.abs().max(1.0),
+                    "{k}: {got} vs {w}\n{md}"
+                );
+            }
+        };
+        close(&global("C_1,par"), [2.5, -0.2, 0.05]);
+        close(&global("C_2"), [40.0, -0.3, 0.0]);
+        close(&global("C_1,perp"), [0.8, -0.1, 0.02]);
+        close(&global("gamma_a"), [2.5 / 0.8, -0.1, 0.03]);
     }
 
     fn tiny(re: f64, phi: f64) -> CaseFile {

@@ -16,12 +16,15 @@ pub struct PowerLaw {
 
 impl PowerLaw {
     /// The power law named `function` (`C_1,par`, `C_2`, `gamma_a`) among the `fits` of an
-    /// `eq20` summary, if that fit was determined.
+    /// `eq20` summary, if that fit was determined: the fit of all sets at once
+    /// (`eq20_global`) where there is one, else the power law through the per-set values.
     pub fn from_fits(fits: &Value, function: &str) -> Option<Self> {
-        let f = fits
-            .as_array()?
-            .iter()
-            .find(|f| f["fit"] == "power_law" && f["function"] == function)?;
+        let list = fits.as_array()?;
+        let find = |kind: &str| {
+            list.iter()
+                .find(|f| f["fit"] == kind && f["function"] == function)
+        };
+        let f = find("eq20_global").or_else(|| find("power_law"))?;
         let get = |k: &str| f[k].as_f64();
         Some(Self {
             params: [get("a")?, get("b")?, get("c")?],
@@ -96,6 +99,11 @@ mod tests {
         assert_eq!(cf.gamma_a, (3.0, 0.0));
         assert_eq!(cf.saturation_x, 50.0);
         assert!(PowerLaw::from_fits(&fits, "C_3").is_none());
+        let global = serde_json::json!([
+            {"fit": "power_law", "function": "C_2", "a": 20.0, "a_stderr": 0.0, "b": 0.0, "b_stderr": 0.0, "c": 0.0, "c_stderr": 0.0},
+            {"fit": "eq20_global", "function": "C_2", "a": 25.0, "a_stderr": 0.0, "b": 0.0, "b_stderr": 0.0, "c": 0.0, "c_stderr": 0.0},
+        ]);
+        assert_eq!(PowerLaw::from_fits(&global, "C_2").unwrap().params[0], 25.0);
         // L/d_p = 200 at φ = 0.01 is 86.2 separations
         assert!((separations(200.0, 0.01) - 86.177).abs() < 1e-3);
     }
