@@ -1,28 +1,33 @@
 //! Plots of a run (plotters, PNG and SVG, with the embedded DejaVu Sans font so that no system
 //! font is needed): the time series of `⟨V_∥⟩/V_t` and `ΔV_∥,⊥/V_t` (the quantities of the
 //! paper's Fig. 4), histograms of the particle velocities at the end of the run (cf. Fig. 3) and
-//! the time-averaged correlation of δV_∥ (cf. Fig. 10),
+//! the time-averaged correlation of δV_∥ (cf. Fig. 10), the velocity field on the mid-plane at
+//! the end (cf. Fig. 2),
 //! all in the zero-volume-flux frame. They are made from the files of the run folder
 //! (`timeseries.csv`, `velocities.csv`), so `sedlbm plot DIR` redoes them at any time.
 
+use crate::statistics::slice::{mid_plane, PlaneField};
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::Once;
 
-/// Size of every plot in pixels.
+/// Size of a plot in pixels (the mid-plane field is wider: two square panels).
 const SIZE: (u32, u32) = (960, 720);
 const FONT: &str = "sans-serif";
 
 /// Draws with `$draw` into `$stem.png` and `$stem.svg` (the arguments after the drawing area
 /// are passed on); returns both paths or leaves the function with the error.
 macro_rules! both {
-    ($stem:expr, $draw:ident, $($arg:expr),*) => {{
+    ($stem:expr, $draw:ident, $($arg:expr),*) => {
+        both!(size = SIZE; $stem, $draw, $($arg),*)
+    };
+    (size = $size:expr; $stem:expr, $draw:ident, $($arg:expr),*) => {{
         let stem: PathBuf = $stem;
         let (png, svg) = (stem.with_extension("png"), stem.with_extension("svg"));
-        $draw(BitMapBackend::new(&png, SIZE).into_drawing_area(), $($arg),*)?;
-        $draw(SVGBackend::new(&svg, SIZE).into_drawing_area(), $($arg),*)?;
+        $draw(BitMapBackend::new(&png, $size).into_drawing_area(), $($arg),*)?;
+        $draw(SVGBackend::new(&svg, $size).into_drawing_area(), $($arg),*)?;
         vec![png, svg]
     }};
 }
@@ -312,8 +317,164 @@ fn correlation<DB: DrawingBackend>(
     area.present().map_err(|e| e.to_string())
 }
 
+/// One panel of the mid-plane field: an arrow per occupied cell of `field` (in the x–z plane,
+/// pointing along the velocity, so a settling particle's arrow points down), coloured by its
+/// magnitude over `scale` on a viridis scale from 0 to `top`, with a colour bar.
+fn plane_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    field: &PlaneField,
+    scale: f64,
+    top: f64,
+    caption: &str,
+    bar_desc: &str,
+) -> Result<(), String> {
+    let (left, bar) = area.split_horizontally(area.dim_in_pixel().0.saturating_sub(110));
+    let n = field.n as f64;
+    let mut chart = ChartBuilder::on(&left)
+        .caption(caption, (FONT, 18))
+        .margin(8)
+        .x_label_area_size(40)
+        .y_label_area_size(50)
+        .build_cartesian_2d(0.0..n, 0.0..n)
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc("x / h")
+        .y_desc("z / h")
+        .label_style((FONT, 14))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    // arrows of at most 1.6 cells for the largest magnitude shown
+    let length = |m: f64| 1.6 * (m / top).min(1.0);
+    let arrows: Vec<(f64, f64, [f64; 2], f64)> = field
+        .cells
+        .iter()
+        .enumerate()
+        .filter_map(|(i, c)| {
+            let v = (*c)?;
+            let m = (v[0] * v[0] + v[1] * v[1]).sqrt() / scale;
+            (m > 0.0).then(|| {
+                let (x, z) = ((i % field.n) as f64 + 0.5, (i / field.n) as f64 + 0.5);
+                // in-plane direction: x, and −z for V_par (positive when settling)
+                let d = [v[0] / scale / m, -v[1] / scale / m];
+                (x, z, d, m)
+            })
+        })
+        .collect();
+    let colour = |m: f64| ViridisRGB::get_color_normalized(m.min(top), 0.0, top);
+    chart
+        .draw_series(arrows.iter().flat_map(|&(x, z, d, m)| {
+            let l = length(m);
+            let (tail, head) = (
+                (x - 0.5 * l * d[0], z - 0.5 * l * d[1]),
+                (x + 0.5 * l * d[0], z + 0.5 * l * d[1]),
+            );
+            // two barbs at ±25° of a third of the length
+            let barb = |sign: f64| {
+                let (c, s) = (25f64.to_radians().cos(), sign * 25f64.to_radians().sin());
+                let b = [-(d[0] * c - d[1] * s), -(d[0] * s + d[1] * c)];
+                (head.0 + 0.35 * l * b[0], head.1 + 0.35 * l * b[1])
+            };
+            let style = colour(m).stroke_width(1);
+            [
+                PathElement::new(vec![tail, head], style),
+                PathElement::new(vec![barb(1.0), head, barb(-1.0)], style),
+            ]
+        }))
+        .map_err(|e| e.to_string())?;
+    let mut legend = ChartBuilder::on(&bar)
+        .margin(8)
+        .margin_top(40)
+        .y_label_area_size(55)
+        .build_cartesian_2d(0.0..1.0, 0.0..top)
+        .map_err(|e| e.to_string())?;
+    legend
+        .configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_desc(bar_desc)
+        .label_style((FONT, 14))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    legend
+        .draw_series((0..100).map(|k| {
+            let (a, b) = (k as f64 / 100.0 * top, (k + 1) as f64 / 100.0 * top);
+            Rectangle::new([(0.0, a), (1.0, b)], colour(0.5 * (a + b)).filled())
+        }))
+        .map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+/// The largest magnitude of a panel's colour scale: the 98th percentile of the cells'
+/// magnitudes over `scale` (so that a few fast cells do not wash out the rest).
+fn colour_top(field: &PlaneField, scale: f64) -> f64 {
+    let mut m: Vec<f64> = field
+        .cells
+        .iter()
+        .flatten()
+        .map(|v| (v[0] * v[0] + v[1] * v[1]).sqrt() / scale)
+        .collect();
+    if m.is_empty() {
+        return 1.0;
+    }
+    m.sort_by(f64::total_cmp);
+    m[((m.len() - 1) as f64 * 0.98) as usize].max(1e-12)
+}
+
+/// The paper's Fig. 2 for the end of the run: the particle velocity `V/V_t` and the
+/// fluctuation `δV/⟨V_par⟩` on the vertical mid-plane (`cols`: x, y, z, V_par/V_t, V_x/V_t of
+/// `velocities.csv`; `n`: nodes per side).
+fn mid_plane_field<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    cols: &[Vec<f64>],
+    n: usize,
+) -> Result<(), String> {
+    let area = page(
+        root,
+        "sedlbm: particle velocities on the mid-plane y = L/2 at the end of the run (cf. Fig. 2)",
+    )?;
+    let positions: Vec<[f64; 3]> = (0..cols[0].len())
+        .map(|k| [cols[0][k], cols[1][k], cols[2][k]])
+        .collect();
+    let count = cols[3].len().max(1) as f64;
+    let mean = |c: &[f64]| c.iter().sum::<f64>() / count;
+    let (mean_par, mean_x) = (mean(&cols[3]), mean(&cols[4]));
+    let v = mid_plane(&positions, &cols[4], &cols[3], n);
+    let dx: Vec<f64> = cols[4].iter().map(|v| v - mean_x).collect();
+    let dpar: Vec<f64> = cols[3].iter().map(|v| v - mean_par).collect();
+    let dv = mid_plane(&positions, &dx, &dpar, n);
+    let panels = area.split_evenly((1, 2));
+    plane_panel(
+        &panels[0],
+        &v,
+        1.0,
+        colour_top(&v, 1.0),
+        "V / V_t",
+        "|V| / V_t",
+    )?;
+    let scale = mean_par.abs().max(1e-12);
+    plane_panel(
+        &panels[1],
+        &dv,
+        scale,
+        colour_top(&dv, scale),
+        "dV / <V_par>",
+        "|dV| / <V_par>",
+    )?;
+    area.present().map_err(|e| e.to_string())
+}
+
+/// The box's nodes per side from the run's `summary.json`.
+fn nodes_per_side(dir: &Path) -> Option<usize> {
+    let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    v["lattice"]["nodes_per_side"].as_u64().map(|n| n as usize)
+}
+
 /// Makes `timeseries.{png,svg}` and, where `velocities.csv` and `correlation.csv` exist,
-/// `histogram.{png,svg}` and `correlation.{png,svg}` in `dir`; returns the files written.
+/// `histogram.{png,svg}`, `mid_plane.{png,svg}` (with the run's `summary.json`) and
+/// `correlation.{png,svg}` in `dir`; returns the files written.
 pub fn plot_run(dir: &Path) -> Result<Vec<PathBuf>, String> {
     register_font();
     let mut written = Vec::new();
@@ -337,6 +498,13 @@ pub fn plot_run(dir: &Path) -> Result<Vec<PathBuf>, String> {
     } else if vel.exists() {
         let v = read_columns(&vel, &["v_par_over_vt", "v_x_over_vt", "v_y_over_vt"])?;
         written.extend(both!(dir.join("histogram"), final_histograms, &v));
+    }
+    if let (true, Some(n)) = (vel.exists(), nodes_per_side(dir)) {
+        // folders of earlier versions have no positions in velocities.csv: no plot then
+        if let Ok(v) = read_columns(&vel, &["x", "y", "z", "v_par_over_vt", "v_x_over_vt"]) {
+            let size = (1500, 720);
+            written.extend(both!(size = size; dir.join("mid_plane"), mid_plane_field, &v, n));
+        }
     }
     let corr = dir.join("correlation.csv");
     if corr.exists() {

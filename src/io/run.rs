@@ -197,11 +197,14 @@ fn velocities_csv(system: &CoupledSystem, v_t: f64) -> String {
     let p = &system.particles;
     let mut order: Vec<usize> = (0..p.len()).collect();
     order.sort_unstable_by_key(|&k| p.id[k]);
-    let mut s = String::from("id,v_par_over_vt,v_x_over_vt,v_y_over_vt\n");
+    let mut s = String::from("id,x,y,z,v_par_over_vt,v_x_over_vt,v_y_over_vt\n");
     for k in order {
         s.push_str(&format!(
-            "{},{},{},{}\n",
+            "{},{},{},{},{},{},{}\n",
             p.id[k],
+            p.x[0][k],
+            p.x[1][k],
+            p.x[2][k],
             v.par[k] / v_t,
             v.horizontal[0][k] / v_t,
             v.horizontal[1][k] / v_t

@@ -8,6 +8,7 @@
 
 pub mod correlation;
 pub mod series;
+pub mod slice;
 pub mod window;
 
 use crate::cases::setup::GRAVITY_DIRECTION;
