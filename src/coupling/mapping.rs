@@ -38,21 +38,13 @@ pub fn stencil(grid: &Grid, x: [f64; 3]) -> Stencil {
         base[a] = i0 as isize;
         frac[a] = local - i0;
     }
-    let mut idx = [0; 8];
-    let mut w = [0.0; 8];
-    for k in 0..8 {
-        let d = [k & 1, (k >> 1) & 1, (k >> 2) & 1];
-        idx[k] = grid.index(
-            base[0] + d[0] as isize,
-            base[1] + d[1] as isize,
-            base[2] + d[2] as isize,
-        );
-        let mut weight = 1.0;
-        for a in 0..3 {
-            weight *= if d[a] == 1 { frac[a] } else { 1.0 - frac[a] };
-        }
-        w[k] = weight;
-    }
+    // the corner (dx, dy, dz) is `dx + dy·sy + dz·sz` beyond the base corner, and its weight
+    // the product over a of frac_a (d_a = 1) or 1 − frac_a (d_a = 0), multiplied in x, y, z order
+    let first = grid.index(base[0], base[1], base[2]);
+    let (sy, sz) = (grid.alloc()[0], grid.plane_len());
+    let f: [[f64; 2]; 3] = std::array::from_fn(|a| [1.0 - frac[a], frac[a]]);
+    let idx = std::array::from_fn(|k| first + (k & 1) + ((k >> 1) & 1) * sy + (k >> 2) * sz);
+    let w = std::array::from_fn(|k| f[0][k & 1] * f[1][(k >> 1) & 1] * f[2][k >> 2]);
     Stencil { idx, w }
 }
 
