@@ -293,9 +293,12 @@ pub fn derive(inputs: &CaseInputs) -> Result<LatticeCase, CaseError> {
     let grid_reynolds = v_t / nu;
     // Measured by `sedlbm bench` (heap bytes of the coupled system): ~506 B per node with the
     // fast kernel plus 144 B (a second population buffer) with the reference kernel, ~104 B
-    // per particle; estimated here for the larger, reference case, with 10% margin.
+    // per particle. Writing a checkpoint holds a copy of the state (`saved_state.rs`: 30
+    // doubles per node, 9 doubles and an id per particle) beside it. Estimated here for the
+    // larger, reference case at a checkpoint, with 10% margin.
     let alloc = ((n + 2) * (n + 2) * (n + 2)) as f64;
-    let memory_bytes = 1.1 * (alloc * (506.0 + 144.0) + particles as f64 * 104.0);
+    let (per_node, per_particle) = (506.0 + 144.0 + 240.0, 104.0 + 76.0);
+    let memory_bytes = 1.1 * (alloc * per_node + particles as f64 * per_particle);
     if memory_bytes > MEMORY_LIMIT {
         return Err(CaseError::OutOfRange {
             name: "l_over_dp",

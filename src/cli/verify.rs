@@ -3,7 +3,7 @@
 use crate::fluid::{kernel_by_name, FluidKernel, KERNEL_NAMES};
 use crate::verification::report::{markdown_table, table_header, table_row, Report};
 use crate::verification::suspension::{set_runs_folder, RunsFolder};
-use crate::verification::{all_cases, run_cases, Check, Suite};
+use crate::verification::{all_cases, run_cases_until, Check, Row, Suite};
 use clap::Args;
 use std::process::ExitCode;
 use std::sync::Arc;
@@ -107,21 +107,27 @@ pub fn run(args: VerifyArgs) -> ExitCode {
     let start = Instant::now();
     println!("{}", table_header());
     let mut rows = Vec::new();
+    let signal = || interrupted.as_ref().and_then(|stop| stop());
     for kernel in &kernels {
-        rows.extend(run_cases(
+        rows.extend(run_cases_until(
             suite,
             args.only.as_deref(),
             kernel.as_ref(),
             |row| {
                 println!("{}", table_row(row));
             },
+            &|| signal().is_some(),
         ));
     }
-    if let Some(signal) = interrupted.and_then(|stop| stop()) {
+    if let Some(signal) = signal() {
         eprintln!(
-            "interrupted by signal {signal}: the suspension runs in {} resume when the suite is run again",
+            "interrupted by signal {signal} after {} rows: the suspension runs in {} resume when the suite is run again",
+            rows.len(),
             args.runs.display()
         );
+        if let Err(code) = write_reports(&args, suite, &rows) {
+            return code;
+        }
         return ExitCode::from((128 + signal).clamp(0, 255) as u8);
     }
     let checks = rows.iter().filter(|r| r.check != Check::Report).count();
@@ -139,28 +145,8 @@ pub fn run(args: VerifyArgs) -> ExitCode {
         rows.len() - checks,
         start.elapsed().as_secs_f64()
     );
-    if let Some(path) = &args.json {
-        let report = Report {
-            suite: suite.name().to_string(),
-            cases: rows.clone(),
-        };
-        let text = serde_json::to_string_pretty(&report).expect("rows serialise");
-        if let Err(e) = std::fs::write(path, text) {
-            eprintln!(
-                "error: cannot write the JSON report to {}: {e}",
-                path.display()
-            );
-            return ExitCode::from(2);
-        }
-    }
-    if let Some(path) = &args.markdown {
-        if let Err(e) = std::fs::write(path, markdown_table(&rows)) {
-            eprintln!(
-                "error: cannot write the markdown table to {}: {e}",
-                path.display()
-            );
-            return ExitCode::from(2);
-        }
+    if let Err(code) = write_reports(&args, suite, &rows) {
+        return code;
     }
     if failed.is_empty() {
         ExitCode::SUCCESS
@@ -168,4 +154,32 @@ pub fn run(args: VerifyArgs) -> ExitCode {
         eprintln!("FAILED: {}", failed.join(", "));
         ExitCode::from(1)
     }
+}
+
+/// Writes the `--json` and `--markdown` files of the rows so far.
+fn write_reports(args: &VerifyArgs, suite: Suite, rows: &[Row]) -> Result<(), ExitCode> {
+    if let Some(path) = &args.json {
+        let report = Report {
+            suite: suite.name().to_string(),
+            cases: rows.to_vec(),
+        };
+        let text = serde_json::to_string_pretty(&report).expect("rows serialise");
+        if let Err(e) = std::fs::write(path, text) {
+            eprintln!(
+                "error: cannot write the JSON report to {}: {e}",
+                path.display()
+            );
+            return Err(ExitCode::from(2));
+        }
+    }
+    if let Some(path) = &args.markdown {
+        if let Err(e) = std::fs::write(path, markdown_table(rows)) {
+            eprintln!(
+                "error: cannot write the markdown table to {}: {e}",
+                path.display()
+            );
+            return Err(ExitCode::from(2));
+        }
+    }
+    Ok(())
 }

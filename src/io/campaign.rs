@@ -11,7 +11,7 @@ use crate::studies::eq20::{closed_form, separations, PowerLaw};
 use crate::studies::fits::{
     eq20_global, power_law, richardson_zaki, segre_saturation, Fit, SetPoint,
 };
-use crate::studies::{quantity, ratio, FitKind, Point, Study};
+use crate::studies::{quantity, ratio, FitKind, Point, Preset, Study};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -450,7 +450,7 @@ fn fits(study: &Study, rows: &[ResultRow], dir: &Path) -> (String, Value) {
             }
             FitKind::Eq20ClosedForm => {
                 let eq20_dir = dir.parent().unwrap_or(dir).join("eq20");
-                eq20_closed_form(rows, &eq20_dir, &mut md, &mut js);
+                eq20_closed_form(rows, study.preset, &eq20_dir, &mut md, &mut js);
             }
             FitKind::Eq20 => {
                 md.push_str("\n## Fit: Eq. (20) per set\n\n`dV/<V_par> = C_1 phi^(1/3) [1 - exp(-x/C_2)]`, x = L/(r_p phi^(-1/3)); C_1,par and C_2 from the parallel amplitude, C_1,perp (with its own C_2) from the perpendicular one; gamma_a = C_1,par/C_1,perp; a set whose parallel or perpendicular C_2 is not determined is reported so.\n\n| set | Re_p | phi | C_1,par | C_2 | C_1,perp | gamma_a |\n|---|---|---|---|---|---|---|\n");
@@ -548,7 +548,8 @@ fn fits(study: &Study, rows: &[ResultRow], dir: &Path) -> (String, Value) {
     (md, Value::Array(js))
 }
 
-/// One power law `a Re^b φ^c` (params `[a, b, c]`) as a table row and a JSON entry.
+/// One power law `a Re^b φ^c` (params `[a, b, c]`, covariance of `ln a, b, c`) as a table row
+/// and a JSON entry.
 fn power_law_row(md: &mut String, js: &mut Vec<Value>, fit: &str, name: &str, f: &Fit) {
     let pm = |j: usize| format!("{:.4} ± {:.4}", f.params[j], f.stderr[j]);
     let chi2 = if f.reduced_chi2.is_finite() {
@@ -562,30 +563,21 @@ fn power_law_row(md: &mut String, js: &mut Vec<Value>, fit: &str, name: &str, f:
         pm(1),
         pm(2)
     ));
-    js.push(json!({"fit": fit, "function": name, "a": f.params[0], "a_stderr": f.stderr[0], "b": f.params[1], "b_stderr": f.stderr[1], "c": f.params[2], "c_stderr": f.stderr[2]}));
+    js.push(json!({"fit": fit, "function": name, "a": f.params[0], "a_stderr": f.stderr[0], "b": f.params[1], "b_stderr": f.stderr[1], "c": f.params[2], "c_stderr": f.stderr[2], "covariance_ln_a_b_c": f.covariance}));
 }
 
-/// The last step of Sec. III E: Eq. (20) with the power laws inside, fitted to all sets at
-/// once from the per-set power laws `laws`, for the parallel and the perpendicular amplitudes;
-/// `γ_a` is the ratio of the two `C₁` laws.
-fn eq20_all_sets(
-    par: &[SetPoint],
-    perp: &[SetPoint],
-    laws: &[(&str, Option<Fit>)],
-    md: &mut String,
-    js: &mut Vec<Value>,
-) {
-    md.push_str("\n## Fit: Eq. (20) with the power laws inside, all sets at once\n\nStarted from the power laws above, `C_1 = a Re_p^b phi^c` and `C_2` likewise inside Eq. (20) are fitted to every set's amplitudes together, which is where the iteration of Sec. III E ends (functions that fit all sets); gamma_a = C_1,par/C_1,perp is the ratio of the two C_1 laws (errors in quadrature). Fig. 12 (`sedlbm reproduce fig12`) uses these.\n\n| function | a | b | c | reduced chi^2 |\n|---|---|---|---|---|\n");
+/// Rows and columns `k..k + 3` of a covariance matrix.
+fn block(cov: &[Vec<f64>], k: usize) -> Vec<Vec<f64>> {
+    (k..k + 3).map(|i| cov[i][k..k + 3].to_vec()).collect()
+}
+
+/// A start for the fit of all sets: the per-set power laws `laws[names]` where both exist,
+/// else constant laws through the sets' geometric means (`C₂` from the largest box where no
+/// set determined it).
+fn global_start(points: &[SetPoint], laws: &[(&str, Option<Fit>)], names: [&str; 2]) -> [f64; 6] {
     let law = |n: &str| laws.iter().find(|l| l.0 == n).and_then(|l| l.1.clone());
-    let mut global = |points: &[SetPoint], names: [&str; 2]| -> Option<Fit> {
-        let (Some(a), Some(b)) = (law(names[0]), law(names[1])) else {
-            md.push_str(&format!(
-                "| {} | needs the per-set power laws of {} and {} | | | |\n",
-                names[0], names[0], names[1]
-            ));
-            return None;
-        };
-        let start = [
+    if let (Some(a), Some(b)) = (law(names[0]), law(names[1])) {
+        return [
             a.params[0],
             a.params[1],
             a.params[2],
@@ -593,37 +585,100 @@ fn eq20_all_sets(
             b.params[1],
             b.params[2],
         ];
-        match eq20_global(points, start) {
-            Ok(f) => {
-                for (k, name) in names.iter().enumerate() {
-                    let part = Fit {
-                        params: f.params[3 * k..3 * k + 3].to_vec(),
-                        stderr: f.stderr[3 * k..3 * k + 3].to_vec(),
-                        reduced_chi2: f.reduced_chi2,
-                    };
-                    power_law_row(md, js, "eq20_global", name, &part);
-                }
-                Some(f)
-            }
+    }
+    let xmax = points.iter().fold(1.0f64, |m, p| m.max(p.2));
+    let geo = |v: &mut dyn Iterator<Item = f64>| {
+        let (sum, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x.ln(), n + 1));
+        (n > 0).then(|| (sum / n as f64).exp())
+    };
+    // C₁ from the amplitudes in the largest boxes, C₂ a third of the largest box
+    let c1 = geo(&mut points
+        .iter()
+        .filter(|p| p.2 >= 0.75 * xmax && p.3 > 0.0)
+        .map(|p| p.3 / p.1.cbrt()))
+    .unwrap_or(1.0);
+    [c1, 0.0, 0.0, xmax / 3.0, 0.0, 0.0]
+}
+
+/// The last step of Sec. III E: Eq. (20) with the power laws inside, fitted to all sets at
+/// once (started from the per-set power laws `laws`, or from constant laws where fewer than
+/// four sets were determined), for the parallel and the perpendicular amplitudes; `γ_a` is the
+/// ratio of the two `C₁` laws. A fit whose `C₂` lies far beyond a set's largest box, or is
+/// unknown to a factor e, is reported as undetermined (the amplitudes do not saturate).
+fn eq20_all_sets(
+    par: &[SetPoint],
+    perp: &[SetPoint],
+    laws: &[(&str, Option<Fit>)],
+    md: &mut String,
+    js: &mut Vec<Value>,
+) {
+    md.push_str("\n## Fit: Eq. (20) with the power laws inside, all sets at once\n\nStarted from the power laws above (or from constant laws where fewer than four sets were determined), `C_1 = a Re_p^b phi^c` and `C_2` likewise inside Eq. (20) are fitted to every set's amplitudes together, which is where the iteration of Sec. III E ends (functions that fit all sets); gamma_a = C_1,par/C_1,perp is the ratio of the two C_1 laws. Standard errors of predictions use the full covariance of (ln a, b, c). Fig. 12 (`sedlbm reproduce fig12`) uses these.\n\n| function | a | b | c | reduced chi^2 |\n|---|---|---|---|---|\n");
+    let mut global = |points: &[SetPoint], names: [&str; 2]| -> Option<Fit> {
+        if points.len() <= 6 {
+            md.push_str(&format!(
+                "| {} | {} points cannot fit 6 parameters | | | |\n",
+                names[0],
+                points.len()
+            ));
+            return None;
+        }
+        let f = match eq20_global(points, global_start(points, laws, names)) {
+            Ok(f) => f,
             Err(e) => {
                 md.push_str(&format!("| {} | {e} | | | |\n", names[0]));
-                None
+                return None;
             }
+        };
+        // C₂ and σ(ln C₂) at each set against its largest box
+        let c2 = PowerLaw {
+            params: [f.params[3], f.params[4], f.params[5]],
+            stderr: [f.stderr[3], f.stderr[4], f.stderr[5]],
+            covariance: Some(block(&f.covariance, 3)),
+        };
+        let undetermined = points.iter().find(|p| {
+            let xmax = points
+                .iter()
+                .filter(|q| q.0 == p.0 && q.1 == p.1)
+                .fold(0.0f64, |m, q| m.max(q.2));
+            let (v, se) = c2.eval(p.0, p.1);
+            !(v <= 10.0 * xmax && se <= v)
+        });
+        if let Some(p) = undetermined {
+            md.push_str(&format!(
+                "| {} | undetermined: at Re_p = {}, phi = {} the fitted C_2 = {:.1} ± {:.1} is not within ten times the largest box (the amplitudes do not saturate) | | | |\n",
+                names[0], p.0, p.1, c2.eval(p.0, p.1).0, c2.eval(p.0, p.1).1
+            ));
+            return None;
         }
+        for (k, name) in names.iter().enumerate() {
+            let part = Fit {
+                params: f.params[3 * k..3 * k + 3].to_vec(),
+                stderr: f.stderr[3 * k..3 * k + 3].to_vec(),
+                reduced_chi2: f.reduced_chi2,
+                covariance: block(&f.covariance, 3 * k),
+            };
+            power_law_row(md, js, "eq20_global", name, &part);
+        }
+        Some(f)
     };
     let p = global(par, ["C_1,par", "C_2"]);
     let q = global(perp, ["C_1,perp", "C_2,perp"]);
     if let (Some(p), Some(q)) = (p, q) {
+        // ln γ_a = ln C₁,∥ − ln C₁,⊥: the two fits are of different data, their covariances add
         let a = p.params[0] / q.params[0];
-        let quad = |x: f64, y: f64| (x * x + y * y).sqrt();
+        let (cp, cq) = (block(&p.covariance, 0), block(&q.covariance, 0));
+        let covariance: Vec<Vec<f64>> = (0..3)
+            .map(|i| (0..3).map(|j| cp[i][j] + cq[i][j]).collect())
+            .collect();
         let gamma = Fit {
             params: vec![a, p.params[1] - q.params[1], p.params[2] - q.params[2]],
             stderr: vec![
-                a * quad(p.stderr[0] / p.params[0], q.stderr[0] / q.params[0]),
-                quad(p.stderr[1], q.stderr[1]),
-                quad(p.stderr[2], q.stderr[2]),
+                a * covariance[0][0].sqrt(),
+                covariance[1][1].sqrt(),
+                covariance[2][2].sqrt(),
             ],
             reduced_chi2: f64::NAN,
+            covariance,
         };
         power_law_row(md, js, "eq20_global", "gamma_a", &gamma);
     }
@@ -631,22 +686,37 @@ fn eq20_all_sets(
 
 /// Fig. 12: the functions fitted by the `eq20` study (its `summary.json` in `eq20_dir`)
 /// against each run's amplitudes.
-fn eq20_closed_form(rows: &[ResultRow], eq20_dir: &Path, md: &mut String, js: &mut Vec<Value>) {
-    md.push_str("\n## Eq. (20) with the fitted functions\n\nSaturated amplitude `C_1,par(Re_p, phi) phi^(1/3)` (Eq. 20 with L >> L_s) against dV_par/<V_par> and against gamma_a(Re_p, phi) dV_perp/<V_par>; L_s = 2.5 C_2 interparticle separations. Standard errors propagate the power laws' parameter errors without their covariances.\n\n");
+fn eq20_closed_form(
+    rows: &[ResultRow],
+    preset: Preset,
+    eq20_dir: &Path,
+    md: &mut String,
+    js: &mut Vec<Value>,
+) {
+    md.push_str("\n## Eq. (20) with the fitted functions\n\nSaturated amplitude `C_1,par(Re_p, phi) phi^(1/3)` (Eq. 20 with L >> L_s) against dV_par/<V_par> and against gamma_a(Re_p, phi) dV_perp/<V_par>; L_s = 2.5 C_2 interparticle separations. Standard errors propagate the power laws' parameter covariances; phi is each run's nominal value, as in eq20's fits.\n\n");
     let path = eq20_dir.join("summary.json");
-    let fits = std::fs::read_to_string(&path)
+    let summary = std::fs::read_to_string(&path)
         .ok()
-        .and_then(|t| serde_json::from_str::<Value>(&t).ok())
-        .map(|v| v["fits"].clone());
-    let Some(fits) = fits else {
+        .and_then(|t| serde_json::from_str::<Value>(&t).ok());
+    let Some(summary) = summary else {
         md.push_str(&format!("Not available: {} does not exist; run `sedlbm reproduce eq20` with the same preset and `--out` first.\n", path.display()));
         return;
     };
+    if summary["preset"] != preset.name() {
+        md.push_str(&format!(
+            "Not available: the eq20 study in {} ran with preset {}, this one with {}.\n",
+            path.display(),
+            summary["preset"],
+            preset.name()
+        ));
+        return;
+    }
+    let fits = &summary["fits"];
     let laws: Vec<Option<PowerLaw>> = ["C_1,par", "gamma_a", "C_2"]
         .iter()
-        .map(|f| PowerLaw::from_fits(&fits, f))
+        .map(|f| PowerLaw::from_fits(fits, f))
         .collect();
-    let (Some(c1), Some(gamma), Some(c2)) = (laws[0], laws[1], laws[2]) else {
+    let [Some(c1), Some(gamma), Some(c2)] = [&laws[0], &laws[1], &laws[2]] else {
         md.push_str(&format!("Not available: the eq20 fit in {} left C_1,par, gamma_a or C_2 undetermined (see its report.md: the amplitudes of its runs must saturate within their box sizes).\n", path.display()));
         return;
     };
@@ -670,8 +740,8 @@ fn eq20_closed_form(rows: &[ResultRow], eq20_dir: &Path, md: &mut String, js: &m
             continue;
         };
         let c = &r.point.case.physics;
-        let cf = closed_form(&c1, &gamma, &c2, c.re_p, r.phi);
-        let x = separations(c.l_over_dp, r.phi);
+        let cf = closed_form(c1, gamma, c2, c.re_p, c.phi);
+        let x = separations(c.l_over_dp, c.phi);
         let (g, p) = (cf.gamma_a, perp);
         let product = g.0 * p.0;
         let scaled = (
@@ -747,14 +817,19 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("sedlbm-eq20cf-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         let (mut md, mut js) = (String::new(), Vec::new());
-        eq20_closed_form(&rows, &dir, &mut md, &mut js);
+        eq20_closed_form(&rows, Preset::Quick, &dir, &mut md, &mut js);
         assert!(md.contains("Not available") && js.is_empty(), "{md}");
         std::fs::create_dir_all(&dir).unwrap();
         let law = |f: &str, a: f64| json!({"fit": "power_law", "function": f, "a": a, "a_stderr": 0.0, "b": 0.0, "b_stderr": 0.0, "c": 0.0, "c_stderr": 0.0});
-        let summary = json!({"fits": [law("C_1,par", 2.0), law("gamma_a", 2.5), law("C_2", 10.0)]});
+        let summary = json!({"preset": "paper", "fits": [law("C_1,par", 2.0)]});
         std::fs::write(dir.join("summary.json"), summary.to_string()).unwrap();
         let (mut md, mut js) = (String::new(), Vec::new());
-        eq20_closed_form(&rows, &dir, &mut md, &mut js);
+        eq20_closed_form(&rows, Preset::Quick, &dir, &mut md, &mut js);
+        assert!(md.contains("ran with preset") && js.is_empty(), "{md}");
+        let summary = json!({"preset": "quick", "fits": [law("C_1,par", 2.0), law("gamma_a", 2.5), law("C_2", 10.0)]});
+        std::fs::write(dir.join("summary.json"), summary.to_string()).unwrap();
+        let (mut md, mut js) = (String::new(), Vec::new());
+        eq20_closed_form(&rows, Preset::Quick, &dir, &mut md, &mut js);
         assert_eq!(js.len(), 1, "{md}");
         let e = &js[0];
         let sat = 2.0 * 0.01f64.cbrt();
@@ -818,6 +893,38 @@ mod tests {
         close(&global("C_2"), [40.0, -0.3, 0.0]);
         close(&global("C_1,perp"), [0.8, -0.1, 0.02]);
         close(&global("gamma_a"), [2.5 / 0.8, -0.1, 0.03]);
+        // without per-set power laws (fewer than four determined sets) the fit of all sets
+        // starts from constant laws and still finds them
+        let sets = |q: &str| -> Vec<SetPoint> {
+            rows.iter()
+                .filter(|r| r.quantity == q)
+                .map(|r| {
+                    (
+                        r.point.case.physics.re_p,
+                        r.point.case.physics.phi,
+                        r.point.x,
+                        r.value,
+                        r.stderr,
+                    )
+                })
+                .collect()
+        };
+        let (mut md, mut js) = (String::new(), Vec::new());
+        eq20_all_sets(
+            &sets("dv_par_over_v_par"),
+            &sets("dv_perp_over_v_par"),
+            &[],
+            &mut md,
+            &mut js,
+        );
+        let found = |name: &str| {
+            js.iter()
+                .find(|f| f["function"] == name)
+                .cloned()
+                .unwrap_or_else(|| panic!("{name}: {md}"))
+        };
+        close(&found("C_1,par"), [2.5, -0.2, 0.05]);
+        close(&found("C_2,perp"), [30.0, -0.3, 0.0]);
     }
 
     fn tiny(re: f64, phi: f64) -> CaseFile {

@@ -6,12 +6,14 @@
 use serde_json::Value;
 
 /// A power law `a Re^b φ^c` fitted by the `eq20` study, with its standard errors.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct PowerLaw {
     /// `[a, b, c]`.
     pub params: [f64; 3],
     /// Their standard errors.
     pub stderr: [f64; 3],
+    /// The covariance of `ln a, b, c`, where the fit reported it.
+    pub covariance: Option<Vec<Vec<f64>>>,
 }
 
 impl PowerLaw {
@@ -26,20 +28,37 @@ impl PowerLaw {
         };
         let f = find("eq20_global").or_else(|| find("power_law"))?;
         let get = |k: &str| f[k].as_f64();
+        let covariance = f["covariance_ln_a_b_c"].as_array().and_then(|rows| {
+            let m: Option<Vec<Vec<f64>>> = rows
+                .iter()
+                .map(|r| r.as_array()?.iter().map(|v| v.as_f64()).collect())
+                .collect();
+            m.filter(|m| m.len() == 3 && m.iter().all(|r| r.len() == 3))
+        });
         Some(Self {
             params: [get("a")?, get("b")?, get("c")?],
             stderr: [get("a_stderr")?, get("b_stderr")?, get("c_stderr")?],
+            covariance,
         })
     }
 
-    /// `(value, standard error)` at `(re, phi)`; the error propagates the three parameter
-    /// errors in quadrature (their covariances are neglected).
+    /// `(value, standard error)` at `(re, phi)`: `σ(ln C)² = gᵀ Σ g` with `g = (1, ln Re,
+    /// ln φ)` and `Σ` the covariance of `ln a, b, c` (without one, the three errors in
+    /// quadrature).
     pub fn eval(&self, re: f64, phi: f64) -> (f64, f64) {
         let [a, b, c] = self.params;
-        let [sa, sb, sc] = self.stderr;
         let v = a * re.powf(b) * phi.powf(c);
-        let rel = ((sa / a).powi(2) + (re.ln() * sb).powi(2) + (phi.ln() * sc).powi(2)).sqrt();
-        (v, v * rel)
+        let g = [1.0, re.ln(), phi.ln()];
+        let var = match &self.covariance {
+            Some(s) => (0..3)
+                .map(|i| (0..3).map(|j| g[i] * s[i][j] * g[j]).sum::<f64>())
+                .sum::<f64>(),
+            None => {
+                let [sa, sb, sc] = self.stderr;
+                (sa / a).powi(2) + (g[1] * sb).powi(2) + (g[2] * sc).powi(2)
+            }
+        };
+        (v, v * var.max(0.0).sqrt())
     }
 }
 
@@ -104,6 +123,21 @@ mod tests {
             {"fit": "eq20_global", "function": "C_2", "a": 25.0, "a_stderr": 0.0, "b": 0.0, "b_stderr": 0.0, "c": 0.0, "c_stderr": 0.0},
         ]);
         assert_eq!(PowerLaw::from_fits(&global, "C_2").unwrap().params[0], 25.0);
+        // with a covariance: σ(ln C)² = gᵀΣg; perfectly anticorrelated ln a and b cancel at Re = e
+        let law = PowerLaw {
+            params: [1.0, 1.0, 0.0],
+            stderr: [0.1, 0.1, 0.0],
+            covariance: Some(vec![
+                vec![0.01, -0.01, 0.0],
+                vec![-0.01, 0.01, 0.0],
+                vec![0.0; 3],
+            ]),
+        };
+        let (v, s) = law.eval(std::f64::consts::E, 0.5);
+        assert!(
+            (v - std::f64::consts::E).abs() < 1e-15 && s.abs() < 1e-15,
+            "{v} {s}"
+        );
         // L/d_p = 200 at φ = 0.01 is 86.2 separations
         assert!((separations(200.0, 0.01) - 86.177).abs() < 1e-3);
     }

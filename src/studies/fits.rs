@@ -22,6 +22,10 @@ pub struct Fit {
     pub stderr: Vec<f64>,
     /// `χ²/(m − n)` (with unit weights: the residual variance).
     pub reduced_chi2: f64,
+    /// The covariance of the parameters as the fit solves for them (scaled like `stderr`),
+    /// row by row: for a power law `a Re^b φ^c` and [`eq20_global`] those are `ln a, b, c`,
+    /// for [`richardson_zaki`] `ln k, n`.
+    pub covariance: Vec<Vec<f64>>,
 }
 
 /// Weighted linear least squares `min Σ ((A x − y)_i/σ_i)²` (`sigma`: `None` for unit
@@ -57,10 +61,14 @@ pub fn linear(a: &[Vec<f64>], y: &[f64], sigma: Option<&[f64]>) -> Result<Fit, S
     if params.iter().any(|p| !p.is_finite()) {
         return Err("the fit is singular (the data do not determine the parameters)".into());
     }
+    let covariance = (0..n)
+        .map(|i| (0..n).map(|j| cov[(i, j)] * scale).collect())
+        .collect();
     Ok(Fit {
         params,
         stderr,
         reduced_chi2: reduced,
+        covariance,
     })
 }
 
@@ -75,6 +83,7 @@ pub fn richardson_zaki(points: &[(f64, f64, f64)]) -> Result<Fit, String> {
         params: vec![k, f.params[1]],
         stderr: vec![k * f.stderr[0], f.stderr[1]],
         reduced_chi2: f.reduced_chi2,
+        covariance: f.covariance,
     })
 }
 
@@ -119,7 +128,11 @@ pub fn nonlinear(
         let step = linear(&a, &r, None)?.params;
         let trial: Vec<f64> = c.iter().zip(&step).map(|(c, s)| c + s).collect();
         if valid(&trial) && chi2(&trial) < chi2(&c) {
-            let converged = step.iter().zip(&c).all(|(s, c)| s.abs() < 1e-12 * c.abs());
+            // relative to the parameter, or absolute for one near zero (an exponent)
+            let converged = step
+                .iter()
+                .zip(&c)
+                .all(|(s, c)| s.abs() < 1e-12 * c.abs().max(1.0));
             c = trial;
             lambda = (lambda / 10.0).max(1e-12);
             if converged {
@@ -144,6 +157,7 @@ pub fn nonlinear(
         reduced_chi2: chi2(&c) / (m as f64 - n as f64),
         params: c,
         stderr: lin.stderr,
+        covariance: lin.covariance,
     })
 }
 
@@ -228,6 +242,7 @@ pub fn eq20_global(points: &[SetPoint], start: [f64; 6]) -> Result<Fit, String> 
             f.stderr[5],
         ],
         reduced_chi2: f.reduced_chi2,
+        covariance: f.covariance,
     })
 }
 
@@ -245,6 +260,7 @@ pub fn power_law(points: &[(f64, f64, f64, f64)]) -> Result<Fit, String> {
         params: vec![amp, f.params[1], f.params[2]],
         stderr: vec![amp * f.stderr[0], f.stderr[1], f.stderr[2]],
         reduced_chi2: f.reduced_chi2,
+        covariance: f.covariance,
     })
 }
 

@@ -121,12 +121,26 @@ pub fn run_cases(
     suite: Suite,
     pattern: Option<&str>,
     kernel: &dyn FluidKernel,
+    on_row: impl FnMut(&Row),
+) -> Vec<Row> {
+    run_cases_until(suite, pattern, kernel, on_row, &|| false)
+}
+
+/// [`run_cases`], starting no further case once `stop()` is true (a signal, say).
+pub fn run_cases_until(
+    suite: Suite,
+    pattern: Option<&str>,
+    kernel: &dyn FluidKernel,
     mut on_row: impl FnMut(&Row),
+    stop: &dyn Fn() -> bool,
 ) -> Vec<Row> {
     let mut rows = Vec::new();
     for case in all_cases() {
         if !case.in_suite(suite) || !pattern.is_none_or(|p| case.matches(p)) {
             continue;
+        }
+        if stop() {
+            break;
         }
         for row in (case.run)(kernel) {
             // Rows that compare kernels carry their own label.

@@ -75,6 +75,9 @@ fn campaign(
     jobs: usize,
     stop: &(dyn Fn() -> Option<i32> + Sync),
 ) -> Result<Value, String> {
+    if let Some(signal) = stop() {
+        return Err(format!("interrupted by signal {signal} before it started"));
+    }
     let s = study(name, preset)?;
     let log = |line: &str| eprintln!("{line}");
     match reproduce(&s, out, jobs, stop, &log)? {
@@ -250,18 +253,23 @@ fn unfinished(ids: &[String], quantity: &str) -> Vec<Row> {
 pub fn cases() -> Vec<Case> {
     vec![
         Case::new("suspension/fcc", fcc_ids(), Suite::Quick, |_| {
-            let out =
-                std::env::temp_dir().join(format!("sedlbm-verify-fcc-{}", std::process::id()));
-            let _ = std::fs::remove_dir_all(&out);
-            let rows = match campaign("fig13", Preset::Quick, &out, 2, &|| None) {
-                Ok(summary) => fcc_rows(&summary),
+            // the campaign runs once per process (on the fast path whatever `--kernel` says)
+            static SUMMARY: OnceLock<Result<Value, String>> = OnceLock::new();
+            let summary = SUMMARY.get_or_init(|| {
+                let out =
+                    std::env::temp_dir().join(format!("sedlbm-verify-fcc-{}", std::process::id()));
+                let _ = std::fs::remove_dir_all(&out);
+                let summary = campaign("fig13", Preset::Quick, &out, 2, &*runs_folder().stop);
+                let _ = std::fs::remove_dir_all(&out);
+                summary
+            });
+            match summary {
+                Ok(summary) => fcc_rows(summary),
                 Err(e) => {
-                    report_failure("fcc", &e);
+                    report_failure("fcc", e);
                     unfinished(&fcc_ids(), "campaign fig13 did not finish")
                 }
-            };
-            let _ = std::fs::remove_dir_all(&out);
-            rows
+            }
         }),
         Case::new("suspension/rz", rz_ids(), Suite::Full, |_| {
             let f = runs_folder();
