@@ -684,8 +684,8 @@ fn eq20_all_sets(
     }
 }
 
-/// Fig. 12: the functions fitted by the `eq20` study (its `summary.json` in `eq20_dir`)
-/// against each run's amplitudes.
+/// Fig. 12 (reading S6): the functions fitted by the `eq20` study (its `summary.json` in
+/// `eq20_dir`) against each run's amplitudes, each box against `L_s`.
 fn eq20_closed_form(
     rows: &[ResultRow],
     preset: Preset,

@@ -192,8 +192,8 @@ pub fn segre_saturation(phi: f64, points: &[(f64, f64, f64)]) -> Result<Fit, Str
 /// `x = L/(r_p φ^{−1/3})` and `y` an amplitude over ⟨V_∥⟩.
 pub type SetPoint = (f64, f64, f64, f64, f64);
 
-/// Eq. (20) with power laws inside, fitted to every set at once (the iteration of Sec. III E
-/// carried to its end: functions that fit all sets): `y = C₁ φ^{1/3} [1 − e^{−x/C₂}]` with
+/// Eq. (20) with power laws inside, fitted to every set at once (reading S5: the iteration of
+/// Sec. III E carried to its end, functions that fit all sets): `y = C₁ φ^{1/3} [1 − e^{−x/C₂}]` with
 /// `C₁ = a₁ Re^{b₁} φ^{c₁}` and `C₂ = a₂ Re^{b₂} φ^{c₂}`. `start` holds `[a₁, b₁, c₁, a₂, b₂,
 /// c₂]` (e.g. the power laws through the per-set fits); so do the result's params. The
 /// amplitudes `a` are fitted as logarithms (positive); their errors are converted back.
