@@ -16,10 +16,11 @@
 //! bit-identical for any thread count. They differ from the reference loop at round-off level
 //! (the order of the sums that distribute the particles' forces differs).
 
+use super::grid_ops::{pack_node_fields, PackInputs, PACKED};
 use super::mapping::{stencil, Stencil};
 use super::self_interaction::SelfInteraction;
 use crate::fluid::fast::SimdLevel;
-use crate::fluid::{Grid, ScalarField, VectorField};
+use crate::fluid::Grid;
 use crate::particles::lanes::{Lanes, WIDTH};
 use crate::particles::motion::FluidSample;
 use crate::particles::store::wrap;
@@ -36,8 +37,6 @@ const PARALLEL_MIN_MOVES: usize = 32_768;
 const PARALLEL_MIN_SPREADS: usize = 4096;
 /// Cell planes per distribution slab.
 const SLAB: usize = 2;
-/// Values packed per node: u*, ω, D_t u (3 each) and φ_p.
-pub const PACKED: usize = 10;
 
 /// Work buffers of the fast path.
 #[derive(Clone, Debug, Default)]
@@ -65,14 +64,6 @@ pub struct ParticleInputs<'a> {
     pub grid: &'a Grid,
     /// Periodic halo pairs.
     pub pairs: &'a [(usize, usize)],
-    /// u* (halo filled).
-    pub u_star: &'a VectorField,
-    /// ω (halo filled).
-    pub vorticity: &'a VectorField,
-    /// D_t u (halo filled).
-    pub accel: &'a VectorField,
-    /// φ_p at the current positions (halo filled).
-    pub phi: &'a ScalarField,
     /// Particle physics.
     pub model: &'a ParticleModel,
     /// Integrator.
@@ -272,31 +263,10 @@ impl FastParticles {
         }
     }
 
-    /// Packs `[u*, ω, D_t u, φ_p]` per allocated node (the halos are copies already).
-    fn pack(&mut self, inp: &ParticleInputs) {
-        let len = inp.grid.len();
-        self.packed.resize(len, [0.0; PACKED]);
-        let (u, w, a, phi) = (inp.u_star, inp.vorticity, inp.accel, inp.phi);
-        self.packed
-            .par_chunks_mut(4096)
-            .enumerate()
-            .for_each(|(c, chunk)| {
-                for (k, out) in chunk.iter_mut().enumerate() {
-                    let i = c * 4096 + k;
-                    *out = [
-                        u.comp[0][i],
-                        u.comp[1][i],
-                        u.comp[2][i],
-                        w.comp[0][i],
-                        w.comp[1][i],
-                        w.comp[2][i],
-                        a.comp[0][i],
-                        a.comp[1][i],
-                        a.comp[2][i],
-                        phi.data[i],
-                    ];
-                }
-            });
+    /// Packs `[u*, ω, D_t u, φ_p]` per allocated node, computing ω and D_t u on the way
+    /// ([`pack_node_fields`]); [`Self::advance`] samples from it.
+    pub fn pack(&mut self, grid: &Grid, inputs: &PackInputs) {
+        pack_node_fields(grid, inputs, &mut self.packed);
     }
 
     /// Samples, advances and stores every particle's new velocity, its displacement (kept here
@@ -308,7 +278,6 @@ impl FastParticles {
         particles: &mut Particles,
         dt: f64,
     ) -> ParticleSums {
-        self.pack(inp);
         let n = particles.len();
         self.dx.resize(n, [0.0; 3]);
         let packed = &self.packed;

@@ -5,6 +5,7 @@
 use crate::fluid::fields::{split_rows, RowSlices};
 use crate::fluid::parallel::PARALLEL_MIN_NODES;
 use crate::fluid::{Grid, ScalarField, VectorField};
+use crate::particles::closures::FluidAcceleration;
 use rayon::prelude::*;
 
 /// Runs `f(row, index of its x = 0)` for every interior row, with `arrays` (grid layout)
@@ -163,17 +164,98 @@ pub fn vorticity_and_acceleration(
         let st = RowStencil::new(grid, u, first);
         for x in 0..nx {
             let i = first + x;
-            let g = st.gradient(x);
-            let w = curl(&g);
-            let v = [st.x[0][x + 1], st.x[1][x + 1], st.x[2][x + 1]];
-            let adv = if advective { advect(v, &g) } else { [0.0; 3] };
+            let prev = u_prev.map(|p| [0, 1, 2].map(|a| p.comp[a][i]));
+            let (w, acc) = node_gradients(&st, x, prev, advective, dt);
             for a in 0..3 {
-                let local = u_prev.map_or(0.0, |p| (v[a] - p.comp[a][i]) / dt);
                 row.slices[a][h + x] = w[a];
-                row.slices[3 + a][h + x] = local + adv[a];
+                row.slices[3 + a][h + x] = acc[a];
             }
         }
     });
+}
+
+/// `(ω, ∂_t u + (u·∇)u)` at `x` of a row: the advective part only if `advective`, `∂_t u =
+/// (u − u_prev)/Δt` with `prev` the previous u there (zero without one, the first step).
+#[inline(always)]
+fn node_gradients(
+    st: &RowStencil,
+    x: usize,
+    prev: Option<[f64; 3]>,
+    advective: bool,
+    dt: f64,
+) -> ([f64; 3], [f64; 3]) {
+    let g = st.gradient(x);
+    let w = curl(&g);
+    let v = [st.x[0][x + 1], st.x[1][x + 1], st.x[2][x + 1]];
+    let adv = if advective { advect(v, &g) } else { [0.0; 3] };
+    let acc = std::array::from_fn(|a| prev.map_or(0.0, |p| (v[a] - p[a]) / dt) + adv[a]);
+    (w, acc)
+}
+
+/// Values packed per node for the fast particle path: `u*, ω, D_t u` (3 each) and `φ_p`.
+pub const PACKED: usize = 10;
+
+/// What [`pack_node_fields`] reads.
+pub struct PackInputs<'a> {
+    /// u* (halo filled).
+    pub u: &'a VectorField,
+    /// u* of the previous step, if any.
+    pub u_prev: Option<&'a VectorField>,
+    /// How `D_t u` is formed.
+    pub acceleration: FluidAcceleration,
+    /// Time step.
+    pub dt: f64,
+    /// φ_p (halo filled).
+    pub phi: &'a ScalarField,
+    /// Periodic halo pairs `(halo node, interior node it images)`.
+    pub pairs: &'a [(usize, usize)],
+}
+
+/// `[u*, ω, D_t u, φ_p]` for every allocated node in one pass over the interior (the same
+/// arithmetic as [`vorticity_and_acceleration`], written where the particles read it), then
+/// the halo as copies of the interior nodes it images.
+pub fn pack_node_fields(grid: &Grid, inp: &PackInputs, packed: &mut Vec<[f64; PACKED]>) {
+    packed.resize(grid.len(), [0.0; PACKED]);
+    let [nx, ny, nz] = grid.n();
+    let (h, plane) = (grid.halo(), grid.plane_len());
+    let advective = inp.acceleration == FluidAcceleration::Material;
+    let zero = inp.acceleration == FluidAcceleration::Zero;
+    let work = |(zi, out): (usize, &mut [[f64; PACKED]])| {
+        if zi < h || zi >= nz + h {
+            return;
+        }
+        for y in 0..ny {
+            let first = grid.interior_index(0, y, zi - h);
+            let st = RowStencil::new(grid, inp.u, first);
+            for x in 0..nx {
+                let i = first + x;
+                let prev = inp.u_prev.map(|p| [0, 1, 2].map(|a| p.comp[a][i]));
+                let (w, acc) = node_gradients(&st, x, prev, advective, inp.dt);
+                let acc = if zero { [0.0; 3] } else { acc };
+                let u = [0, 1, 2].map(|a| inp.u.comp[a][i]);
+                out[i - zi * plane] = [
+                    u[0],
+                    u[1],
+                    u[2],
+                    w[0],
+                    w[1],
+                    w[2],
+                    acc[0],
+                    acc[1],
+                    acc[2],
+                    inp.phi.data[i],
+                ];
+            }
+        }
+    };
+    if grid.len() >= PARALLEL_MIN_NODES {
+        packed.par_chunks_mut(plane).enumerate().for_each(work);
+    } else {
+        packed.chunks_mut(plane).enumerate().for_each(work);
+    }
+    for &(dst, src) in inp.pairs {
+        packed[dst] = packed[src];
+    }
 }
 
 /// `∇q` at allocated index `idx` of an interior node.

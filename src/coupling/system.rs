@@ -18,7 +18,9 @@
 //!    the total momentum is conserved exactly) and one fluid step with `f`, `F_c` and `f^φ`.
 
 use super::fast_particles::{FastParticles, ParticleInputs};
-use super::grid_ops::{for_rows_mut, sum_rows_mut, vorticity, vorticity_and_acceleration};
+use super::grid_ops::{
+    for_rows_mut, sum_rows_mut, vorticity, vorticity_and_acceleration, PackInputs,
+};
 use super::mapping::{fill_halo, fold_halo, stencil};
 use super::self_interaction::SelfInteraction;
 use super::volume_fraction::{deposit_volume_fraction, mass_source, MassSourceInputs};
@@ -361,29 +363,41 @@ impl CoupledSystem {
             fill_halo(&mut w.u_star.comp[a], &w.pairs);
         }
 
-        // 2. Vorticity and fluid acceleration on the grid.
-        match self.model.options.fluid_acceleration {
-            FluidAcceleration::Zero => {
-                vorticity(grid, &w.u_star, &mut w.vorticity);
-                for c in &mut w.accel.comp {
-                    c.fill(0.0);
-                }
-            }
-            mode => vorticity_and_acceleration(
-                grid,
-                &w.u_star,
-                w.u_prev.as_ref(),
-                mode == FluidAcceleration::Material,
+        // 2. Vorticity and fluid acceleration on the grid (the fast path packs them per node
+        // with u* and φ_p as it computes them).
+        if fast {
+            let inputs = PackInputs {
+                u: &w.u_star,
+                u_prev: w.u_prev.as_ref(),
+                acceleration: self.model.options.fluid_acceleration,
                 dt,
-                &mut w.vorticity,
-                &mut w.accel,
-            ),
+                phi: &w.phi_p,
+                pairs: &w.pairs,
+            };
+            self.fast.pack(grid, &inputs);
+        } else {
+            match self.model.options.fluid_acceleration {
+                FluidAcceleration::Zero => {
+                    vorticity(grid, &w.u_star, &mut w.vorticity);
+                    for c in &mut w.accel.comp {
+                        c.fill(0.0);
+                    }
+                }
+                mode => vorticity_and_acceleration(
+                    grid,
+                    &w.u_star,
+                    w.u_prev.as_ref(),
+                    mode == FluidAcceleration::Material,
+                    dt,
+                    &mut w.vorticity,
+                    &mut w.accel,
+                ),
+            }
+            for a in 0..3 {
+                fill_halo(&mut w.vorticity.comp[a], &w.pairs);
+                fill_halo(&mut w.accel.comp[a], &w.pairs);
+            }
         }
-        for a in 0..3 {
-            fill_halo(&mut w.vorticity.comp[a], &w.pairs);
-            fill_halo(&mut w.accel.comp[a], &w.pairs);
-        }
-
         pt.grid += lap(&mut clock);
 
         // 3. Particles: sample, advance, distribute the interphase impulse.
@@ -405,10 +419,6 @@ impl CoupledSystem {
             let inputs = ParticleInputs {
                 grid,
                 pairs: &w.pairs,
-                u_star: &w.u_star,
-                vorticity: &w.vorticity,
-                accel: &w.accel,
-                phi: &w.phi_p,
                 model: &self.model,
                 integrator: self.options.integrator,
                 correction,
