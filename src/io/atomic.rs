@@ -48,6 +48,12 @@ pub fn write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     write_with(path, |w| w.write_all(bytes))
 }
 
+/// Writes `value` as pretty-printed JSON to `path` atomically.
+pub fn write_json(path: &Path, value: &impl serde::Serialize) -> std::io::Result<()> {
+    let text = serde_json::to_string_pretty(value).expect("the value serialises to JSON");
+    write(path, text.as_bytes())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -287,13 +287,7 @@ fn write_report(
     });
     let mut files = Vec::new();
     let path = dir.join("summary.json");
-    atomic::write(
-        &path,
-        serde_json::to_string_pretty(&summary)
-            .expect("json")
-            .as_bytes(),
-    )
-    .map_err(|e| io(&path, e))?;
+    atomic::write_json(&path, &summary).map_err(|e| io(&path, e))?;
     files.push(path);
 
     let mut csv = String::from("run,group,x,re_p,phi,l_over_dp,dp_over_h,quantity,value,stderr,reference,reference_source\n");

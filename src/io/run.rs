@@ -550,13 +550,7 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
         lattice: case,
     };
     let summary_path = out.join("summary.json");
-    atomic::write(
-        &summary_path,
-        serde_json::to_string_pretty(&summary)
-            .expect("serialise")
-            .as_bytes(),
-    )
-    .map_err(output_error(&summary_path))?;
+    atomic::write_json(&summary_path, &summary).map_err(output_error(&summary_path))?;
     if let Some(c) = &summary.window.correlation {
         let path = out.join("correlation.csv");
         atomic::write(&path, correlation_csv(c).as_bytes()).map_err(output_error(&path))?;

@@ -121,8 +121,26 @@ fn fitted_n(summary: &Value, group: &str) -> (f64, f64) {
         })
 }
 
-fn report_failure(what: &str, e: &str) {
-    eprintln!("suspension/{what}: the campaign did not finish: {e}");
+/// The rows `rows(summary)` of a finished campaign, or NaN rows with `ids` (a NaN never
+/// passes) and the reason on stderr when it did not finish.
+fn rows_of(
+    summary: Result<&Value, &String>,
+    what: &str,
+    ids: &[String],
+    rows: fn(&Value) -> Vec<Row>,
+) -> Vec<Row> {
+    match summary {
+        Ok(summary) => rows(summary),
+        Err(e) => {
+            eprintln!("suspension/{what}: the campaign did not finish: {e}");
+            ids.iter()
+                .map(|id| {
+                    Row::at_least(id.clone(), "campaign did not finish", f64::NAN, 0.0)
+                        .with_kernel(KERNEL)
+                })
+                .collect()
+        }
+    }
 }
 
 fn fcc_ids() -> Vec<String> {
@@ -241,14 +259,6 @@ pub fn segre_rows(summary: &Value) -> Vec<Row> {
         .collect()
 }
 
-/// Rows with the ids `ids`, each NaN (a NaN never passes): what a case reports when its
-/// campaign did not finish.
-fn unfinished(ids: &[String], quantity: &str) -> Vec<Row> {
-    ids.iter()
-        .map(|id| Row::at_least(id.clone(), quantity, f64::NAN, 0.0).with_kernel(KERNEL))
-        .collect()
-}
-
 /// The cases.
 pub fn cases() -> Vec<Case> {
     vec![
@@ -263,33 +273,17 @@ pub fn cases() -> Vec<Case> {
                 let _ = std::fs::remove_dir_all(&out);
                 summary
             });
-            match summary {
-                Ok(summary) => fcc_rows(summary),
-                Err(e) => {
-                    report_failure("fcc", e);
-                    unfinished(&fcc_ids(), "campaign fig13 did not finish")
-                }
-            }
+            rows_of(summary.as_ref(), "fcc", &fcc_ids(), fcc_rows)
         }),
         Case::new("suspension/rz", rz_ids(), Suite::Full, |_| {
             let f = runs_folder();
-            match campaign("fig5", Preset::Paper, &f.path, f.jobs, &*f.stop) {
-                Ok(summary) => rz_rows(&summary),
-                Err(e) => {
-                    report_failure("rz", &e);
-                    unfinished(&rz_ids(), "campaign fig5 did not finish")
-                }
-            }
+            let summary = campaign("fig5", Preset::Paper, &f.path, f.jobs, &*f.stop);
+            rows_of(summary.as_ref(), "rz", &rz_ids(), rz_rows)
         }),
         Case::new("suspension/segre", segre_ids(), Suite::Full, |_| {
             let f = runs_folder();
-            match campaign("fig6", Preset::Paper, &f.path, f.jobs, &*f.stop) {
-                Ok(summary) => segre_rows(&summary),
-                Err(e) => {
-                    report_failure("segre", &e);
-                    unfinished(&segre_ids(), "campaign fig6 did not finish")
-                }
-            }
+            let summary = campaign("fig6", Preset::Paper, &f.path, f.jobs, &*f.stop);
+            rows_of(summary.as_ref(), "segre", &segre_ids(), segre_rows)
         }),
     ]
 }
