@@ -79,8 +79,7 @@ pub fn run_command(args: BenchArgs) -> ExitCode {
     let md = markdown(&report);
     println!("{md}");
     if let Some(p) = &args.json {
-        let text = serde_json::to_string_pretty(&report).expect("the report serialises");
-        if let Err(e) = std::fs::write(p, text) {
+        if let Err(e) = crate::io::atomic::write_json(p, &report) {
             eprintln!("error: cannot write {}: {e}", p.display());
             return ExitCode::from(2);
         }

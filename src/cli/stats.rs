@@ -2,7 +2,7 @@
 //! (for another window than the run's own).
 
 use crate::io::plots::read_columns;
-use crate::statistics::series::block_average;
+use crate::statistics::series::{block_average, MIN_BLOCKS};
 use clap::Args;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -42,9 +42,9 @@ pub fn run(args: StatsArgs) -> ExitCode {
         .from
         .unwrap_or_else(|| t.last().copied().unwrap_or(0.0) / 2.0);
     let start = t.iter().position(|&x| x >= from - 1e-9).unwrap_or(t.len());
-    if t.len() - start < 2 {
+    if t.len() - start < MIN_BLOCKS {
         eprintln!(
-            "error: fewer than two samples at or after t = {from} tau_s (the series ends at {})",
+            "error: fewer than {MIN_BLOCKS} samples (the block analysis's minimum) at or after t = {from} tau_s (the series ends at {})",
             t.last().copied().unwrap_or(0.0)
         );
         return ExitCode::from(2);

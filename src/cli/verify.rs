@@ -163,8 +163,7 @@ fn write_reports(args: &VerifyArgs, suite: Suite, rows: &[Row]) -> Result<(), Ex
             suite: suite.name().to_string(),
             cases: rows.to_vec(),
         };
-        let text = serde_json::to_string_pretty(&report).expect("rows serialise");
-        if let Err(e) = std::fs::write(path, text) {
+        if let Err(e) = crate::io::atomic::write_json(path, &report) {
             eprintln!(
                 "error: cannot write the JSON report to {}: {e}",
                 path.display()

@@ -62,8 +62,6 @@ pub struct ParticleSums {
 pub struct ParticleInputs<'a> {
     /// The grid.
     pub grid: &'a Grid,
-    /// Periodic halo pairs.
-    pub pairs: &'a [(usize, usize)],
     /// Particle physics.
     pub model: &'a ParticleModel,
     /// Integrator.

@@ -219,7 +219,10 @@ pub fn pack_node_fields(grid: &Grid, inp: &PackInputs, packed: &mut Vec<[f64; PA
     let [nx, ny, nz] = grid.n();
     let (h, plane) = (grid.halo(), grid.plane_len());
     let advective = inp.acceleration == FluidAcceleration::Material;
-    let zero = inp.acceleration == FluidAcceleration::Zero;
+    // without a time derivative and the advective part, D_t u is zero
+    let u_prev = inp
+        .u_prev
+        .filter(|_| inp.acceleration != FluidAcceleration::Zero);
     let work = |(zi, out): (usize, &mut [[f64; PACKED]])| {
         if zi < h || zi >= nz + h {
             return;
@@ -229,9 +232,8 @@ pub fn pack_node_fields(grid: &Grid, inp: &PackInputs, packed: &mut Vec<[f64; PA
             let st = RowStencil::new(grid, inp.u, first);
             for x in 0..nx {
                 let i = first + x;
-                let prev = inp.u_prev.map(|p| [0, 1, 2].map(|a| p.comp[a][i]));
+                let prev = u_prev.map(|p| [0, 1, 2].map(|a| p.comp[a][i]));
                 let (w, acc) = node_gradients(&st, x, prev, advective, inp.dt);
-                let acc = if zero { [0.0; 3] } else { acc };
                 let u = [0, 1, 2].map(|a| inp.u.comp[a][i]);
                 out[i - zi * plane] = [
                     u[0],
@@ -270,6 +272,86 @@ mod tests {
     use super::*;
     use crate::coupling::mapping::fill_halo;
     use std::f64::consts::PI;
+
+    /// The packed values equal the separate fields of the reference path, halo included, bit
+    /// for bit, for every way of forming `D_t u`.
+    #[test]
+    fn packed_values_equal_the_reference_fields() {
+        let grid = Grid::periodic_box([6, 5, 7]);
+        let pairs = grid.periodic_halo_pairs();
+        let wave = |x: [usize; 3], s: f64| {
+            let [a, b, c] = x.map(|v| v as f64);
+            [
+                (0.3 * b + s).sin() * 1e-3,
+                (0.5 * c - s).cos() * 2e-3,
+                (0.7 * a + b).sin() * 1e-3,
+            ]
+        };
+        let mut u = VectorField::from_fn(&grid, |x| wave(x, 0.0));
+        let mut prev = VectorField::from_fn(&grid, |x| wave(x, 0.1));
+        for a in 0..3 {
+            fill_halo(&mut u.comp[a], &pairs);
+            fill_halo(&mut prev.comp[a], &pairs);
+        }
+        let mut phi = ScalarField::from_fn(&grid, |x| 0.01 * (1.0 + x[0] as f64));
+        fill_halo(&mut phi.data, &pairs);
+        for mode in [
+            FluidAcceleration::Material,
+            FluidAcceleration::Local,
+            FluidAcceleration::Zero,
+        ] {
+            let mut w = VectorField::filled(&grid, [0.0; 3]);
+            let mut acc = VectorField::filled(&grid, [0.0; 3]);
+            let reference_prev = (mode != FluidAcceleration::Zero).then_some(&prev);
+            let advective = mode == FluidAcceleration::Material;
+            vorticity_and_acceleration(&grid, &u, reference_prev, advective, 1.0, &mut w, &mut acc);
+            for a in 0..3 {
+                fill_halo(&mut w.comp[a], &pairs);
+                fill_halo(&mut acc.comp[a], &pairs);
+            }
+            let inputs = PackInputs {
+                u: &u,
+                u_prev: Some(&prev),
+                acceleration: mode,
+                dt: 1.0,
+                phi: &phi,
+                pairs: &pairs,
+            };
+            let mut packed = Vec::new();
+            pack_node_fields(&grid, &inputs, &mut packed);
+            let mut checked = 0;
+            let halo: Vec<usize> = pairs.iter().map(|p| p.0).collect();
+            let interior = grid
+                .interior()
+                .map(|x| grid.interior_index(x[0], x[1], x[2]));
+            for i in interior.chain(halo) {
+                let want = [
+                    u.comp[0][i],
+                    u.comp[1][i],
+                    u.comp[2][i],
+                    w.comp[0][i],
+                    w.comp[1][i],
+                    w.comp[2][i],
+                    acc.comp[0][i],
+                    acc.comp[1][i],
+                    acc.comp[2][i],
+                    phi.data[i],
+                ];
+                assert_eq!(
+                    packed[i].map(f64::to_bits),
+                    want.map(f64::to_bits),
+                    "{mode:?} node {i}"
+                );
+                checked += 1;
+            }
+            assert!(checked > grid.interior_len());
+            if mode == FluidAcceleration::Zero {
+                assert!(packed.iter().all(|p| p[6..9] == [0.0; 3]));
+            } else {
+                assert!(packed.iter().any(|p| p[6] != 0.0));
+            }
+        }
+    }
 
     #[test]
     fn vorticity_and_advection_of_a_shear_wave() {

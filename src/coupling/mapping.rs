@@ -41,6 +41,8 @@ pub fn stencil(grid: &Grid, x: [f64; 3]) -> Stencil {
     // the corner (dx, dy, dz) is `dx + dy·sy + dz·sz` beyond the base corner, and its weight
     // the product over a of frac_a (d_a = 1) or 1 − frac_a (d_a = 0), multiplied in x, y, z order
     let first = grid.index(base[0], base[1], base[2]);
+    // the far corners must lie in the allocation (a position at or beyond L is not wrapped)
+    debug_assert!((0..3).all(|a| base[a] + 1 < (grid.n()[a] + grid.halo()) as isize));
     let (sy, sz) = (grid.alloc()[0], grid.plane_len());
     let f: [[f64; 2]; 3] = std::array::from_fn(|a| [1.0 - frac[a], frac[a]]);
     let idx = std::array::from_fn(|k| first + (k & 1) + ((k >> 1) & 1) * sy + (k >> 2) * sz);

@@ -18,9 +18,7 @@
 //!    the total momentum is conserved exactly) and one fluid step with `f`, `F_c` and `f^φ`.
 
 use super::fast_particles::{FastParticles, ParticleInputs};
-use super::grid_ops::{
-    for_rows_mut, sum_rows_mut, vorticity, vorticity_and_acceleration, PackInputs,
-};
+use super::grid_ops::{for_rows_mut, sum_rows_mut, vorticity_and_acceleration, PackInputs};
 use super::mapping::{fill_halo, fold_halo, stencil};
 use super::self_interaction::SelfInteraction;
 use super::volume_fraction::{deposit_volume_fraction, mass_source, MassSourceInputs};
@@ -376,23 +374,19 @@ impl CoupledSystem {
             };
             self.fast.pack(grid, &inputs);
         } else {
-            match self.model.options.fluid_acceleration {
-                FluidAcceleration::Zero => {
-                    vorticity(grid, &w.u_star, &mut w.vorticity);
-                    for c in &mut w.accel.comp {
-                        c.fill(0.0);
-                    }
-                }
-                mode => vorticity_and_acceleration(
-                    grid,
-                    &w.u_star,
-                    w.u_prev.as_ref(),
-                    mode == FluidAcceleration::Material,
-                    dt,
-                    &mut w.vorticity,
-                    &mut w.accel,
-                ),
-            }
+            // without a time derivative and the advective part, D_t u is zero
+            let mode = self.model.options.fluid_acceleration;
+            vorticity_and_acceleration(
+                grid,
+                &w.u_star,
+                w.u_prev
+                    .as_ref()
+                    .filter(|_| mode != FluidAcceleration::Zero),
+                mode == FluidAcceleration::Material,
+                dt,
+                &mut w.vorticity,
+                &mut w.accel,
+            );
             for a in 0..3 {
                 fill_halo(&mut w.vorticity.comp[a], &w.pairs);
                 fill_halo(&mut w.accel.comp[a], &w.pairs);
@@ -418,7 +412,6 @@ impl CoupledSystem {
         if fast {
             let inputs = ParticleInputs {
                 grid,
-                pairs: &w.pairs,
                 model: &self.model,
                 integrator: self.options.integrator,
                 correction,

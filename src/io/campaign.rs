@@ -42,6 +42,15 @@ fn significant(x: f64, digits: usize) -> String {
     format!("{x:.decimals$}")
 }
 
+/// A CSV field, quoted (RFC 4180) where it holds a comma, a quote or a line break.
+fn quoted(field: &str) -> String {
+    if field.contains([',', '"', '\n']) {
+        format!("\"{}\"", field.replace('"', "\"\""))
+    } else {
+        field.to_string()
+    }
+}
+
 /// `x` as written when that is short (a nominal value like 0.005), else to 4 significant digits.
 fn compact(x: f64) -> String {
     let plain = format!("{x}");
@@ -139,7 +148,7 @@ pub fn reproduce(
         study_dir.display()
     ));
     for c in &study.changes {
-        log(&format!("quick preset: {c}"));
+        log(&format!("{} preset: {c}", study.preset.name()));
     }
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
@@ -300,7 +309,10 @@ fn write_report(
     );
     md.push_str("Each run's folder `runs/LABEL/` holds its time series, plots (`timeseries.png`, `histogram.png`, `correlation.png`), VTK output if any, and `summary.json`.\n\n");
     if !study.changes.is_empty() {
-        md.push_str("The quick preset changed from the paper's set-up:\n\n");
+        md.push_str(&format!(
+            "The {} preset changed from the paper's set-up:\n\n",
+            study.preset.name()
+        ));
         for c in &study.changes {
             md.push_str(&format!("* {c}\n"));
         }
@@ -330,8 +342,8 @@ fn write_report(
         ));
         csv.push_str(&format!(
             "{},{},{},{},{},{},{},{},{},{},{},{}\n",
-            r.point.label,
-            r.point.group,
+            quoted(&r.point.label),
+            quoted(&r.point.group),
             r.point.x,
             c.physics.re_p,
             c.physics.phi,
@@ -341,7 +353,7 @@ fn write_report(
             r.value,
             r.stderr,
             r.reference.map_or(String::new(), |x| x.0.to_string()),
-            r.reference.map_or("", |x| x.1)
+            quoted(r.reference.map_or("", |x| x.1))
         ));
     }
     md.push_str(&fit_md);
@@ -780,6 +792,12 @@ mod tests {
         assert_eq!(significant(0.0, 4), "0");
         assert_eq!(compact(0.005), "0.005");
         assert_eq!(compact(17.23547752025507), "17.24");
+        assert_eq!(
+            quoted("phi_p = 0.01, d_p/h = 0.1"),
+            "\"phi_p = 0.01, d_p/h = 0.1\""
+        );
+        assert_eq!(quoted("plain"), "plain");
+        assert_eq!(quoted("a \"b\", c"), "\"a \"\"b\"\", c\"");
     }
     use crate::cases::file::CaseFile;
     use crate::studies::Preset;

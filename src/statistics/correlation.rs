@@ -7,7 +7,10 @@
 //! `C(r) = ⟨δV(x) δV(x + r e)⟩ / ⟨δV²⟩`, averaged over all pairs of occupied cells at that
 //! periodic offset, `r = 0 … L/2` in grid spacings; `C(0) = 1`. The horizontal correlation pools
 //! x and y. ξ is the first zero crossing of `C`, linearly interpolated, reported in units of the
-//! interparticle separation `r_p φ^{−1/3}` (the spec's unit).
+//! interparticle separation `r_p φ^{−1/3}` (the spec's unit; validation note 0.6 on its sign).
+//! The correlation of the velocity fluctuations and its zero crossing as a correlation
+//! length follow Segrè, Herbolzheimer & Chaikin (Phys. Rev. Lett. 79, 2574, 1997), which the
+//! spec's Figs. 10 and 14 compare with.
 
 /// Cell averages of `values` at `positions` (lattice units, in `[0, L)`) on an `n³` box:
 /// `(mean per cell, whether the cell holds a particle)`, cell index `(z·n + y)·n + x`.

@@ -6,11 +6,14 @@
 //!   repeatedly by averaging neighbours; the standard error of the mean of the block means,
 //!   `SE_k = s_k/√(n_k − 1)`, grows with the block size until the blocks are longer than the
 //!   correlation time and then stays on a plateau; `SE_k` is known to a relative error of
-//!   `1/√(2(n_k − 1))`. The estimate taken is the first level from which every larger level
-//!   (with at least [`MIN_BLOCKS`] blocks) lies within two of its own errors above it;
-//! * the integral correlation time `τ_int = 1/2 + Σ_{k≥1} ρ_k` (in samples), summed up to the
-//!   first lag whose autocorrelation `ρ_k` is not positive, so that `SE² ≈ 2 τ_int σ²/N` and
-//!   the series holds `N/(2τ_int)` independent samples.
+//!   `1/√(2(n_k − 1))`. The estimate taken is the first level `k` followed by at least two
+//!   larger levels (each with at least [`MIN_BLOCKS`] blocks), all of which lie no more than
+//!   two combined errors `2√(err_k² + err_j²)` above it;
+//! * the integral correlation time `τ_int = 1/2 + Σ_{k=1}^{M} ρ_k` (in samples) with Sokal's
+//!   automatic window: the smallest `M ≥ c τ_int(M)`, `c = 6` (A. D. Sokal, "Monte Carlo
+//!   methods in statistical mechanics", Cargèse lectures 1996; Madras & Sokal, J. Stat. Phys.
+//!   50, 109, 1988), so that `SE² ≈ 2 τ_int σ²/N` and the series holds `N/(2τ_int)`
+//!   independent samples. The variance of the estimate is `≈ 2(2M + 1) τ_int²/N`.
 
 /// Fewest blocks a level of the block analysis may have.
 pub const MIN_BLOCKS: usize = 8;
@@ -33,6 +36,9 @@ pub struct SeriesEstimate {
     pub converged: bool,
     /// Integral correlation time in samples.
     pub correlation_time: f64,
+    /// The summation window `M` of `correlation_time` (lags).
+    #[serde(default)]
+    pub correlation_window: usize,
     /// `N/(2τ_int)`, the number of independent samples.
     pub independent_samples: f64,
 }
@@ -44,11 +50,15 @@ fn mean_var(x: &[f64]) -> (f64, f64) {
     (mean, var)
 }
 
-/// The integral correlation time of `x` in samples (see the module documentation).
-pub fn integral_correlation_time(x: &[f64]) -> f64 {
+/// Sokal's window constant `c` of [`integral_correlation_time`].
+pub const SOKAL_WINDOW: f64 = 6.0;
+
+/// The integral correlation time of `x` in samples and its window `M` (see the module
+/// documentation); `(1/2, 0)` for a constant or too short series.
+pub fn integral_correlation_time(x: &[f64]) -> (f64, usize) {
     let (mean, var) = mean_var(x);
     if x.len() < 2 || var == 0.0 {
-        return 0.5;
+        return (0.5, 0);
     }
     let n = x.len();
     let mut tau = 0.5;
@@ -57,12 +67,12 @@ pub fn integral_correlation_time(x: &[f64]) -> f64 {
             .map(|i| (x[i] - mean) * (x[i + lag] - mean))
             .sum::<f64>()
             / ((n - lag) as f64 * var);
-        if rho <= 0.0 {
-            break;
-        }
         tau += rho;
+        if lag as f64 >= SOKAL_WINDOW * tau {
+            return (tau, lag);
+        }
     }
-    tau
+    (tau, n / 2 - 1)
 }
 
 /// The mean of `x` with its standard error (the block estimate needs at least [`MIN_BLOCKS`]
@@ -89,17 +99,19 @@ pub fn block_average(x: &[f64]) -> SeriesEstimate {
             .collect();
         length *= 2;
     }
-    let plateau = (0..levels.len()).find(|&k| {
+    // a plateau needs two larger levels to be seen on
+    let plateau = (0..levels.len().saturating_sub(2)).find(|&k| {
         let (_, se, err) = levels[k];
-        levels[k + 1..].iter().all(|&(_, s, _)| s <= se + 2.0 * err)
+        levels[k + 1..]
+            .iter()
+            .all(|&(_, s, e)| s <= se + 2.0 * (err * err + e * e).sqrt())
     });
     let (block, stderr, converged) = match (plateau, levels.last()) {
-        // the last level satisfies the condition trivially: a plateau needs a level after it
-        (Some(k), _) if k + 1 < levels.len() => (levels[k].0, levels[k].1, true),
-        (_, Some(&(b, se, _))) => (b, se, false),
-        (_, None) => (n, f64::NAN, false),
+        (Some(k), _) => (levels[k].0, levels[k].1, true),
+        (None, Some(&(b, se, _))) => (b, se, false),
+        (None, None) => (n, f64::NAN, false),
     };
-    let tau = integral_correlation_time(x);
+    let (tau, window) = integral_correlation_time(x);
     SeriesEstimate {
         samples: n,
         mean,
@@ -108,6 +120,7 @@ pub fn block_average(x: &[f64]) -> SeriesEstimate {
         block,
         converged,
         correlation_time: tau,
+        correlation_window: window,
         independent_samples: n as f64 / (2.0 * tau),
     }
 }

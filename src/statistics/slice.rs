@@ -3,6 +3,8 @@
 //! cells of that layer as the mean per cell (reading S1, as for the correlation), giving the
 //! in-plane components `(V_x, V_∥)` per occupied cell `(x, z)`.
 
+use super::correlation::cell_means;
+
 /// Cell means of in-plane vectors on the mid-plane, index `z·n + x` (`None`: no particle).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlaneField {
@@ -16,22 +18,14 @@ pub struct PlaneField {
 /// cells of the middle layer `y ∈ [⌊n/2⌋, ⌊n/2⌋ + 1)`.
 pub fn mid_plane(positions: &[[f64; 3]], v_x: &[f64], v_par: &[f64], n: usize) -> PlaneField {
     let layer = n / 2;
-    let mut sum = vec![[0.0; 2]; n * n];
-    let mut count = vec![0u32; n * n];
-    for (k, x) in positions.iter().enumerate() {
-        let c = x.map(|c| (c.max(0.0) as usize).min(n - 1));
-        if c[1] != layer {
-            continue;
-        }
-        let i = c[2] * n + c[0];
-        sum[i][0] += v_x[k];
-        sum[i][1] += v_par[k];
-        count[i] += 1;
-    }
-    let cells = sum
-        .iter()
-        .zip(&count)
-        .map(|(s, &c)| (c > 0).then(|| s.map(|v| v / c as f64)))
+    let (mx, occupied) = cell_means(positions, v_x, n);
+    let (mp, _) = cell_means(positions, v_par, n);
+    let cells = (0..n * n)
+        .map(|i| {
+            let (z, x) = (i / n, i % n);
+            let c = (z * n + layer) * n + x;
+            occupied[c].then(|| [mx[c], mp[c]])
+        })
         .collect();
     PlaneField { n, cells }
 }

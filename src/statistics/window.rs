@@ -192,9 +192,8 @@ impl HistogramAccumulator {
         let FrameVelocities { par, horizontal } = frame_velocities(system);
         let n = par.len();
         let mean_par = par.iter().sum::<f64>() / n.max(1) as f64;
-        let mean_perp = horizontal
-            .each_ref()
-            .map(|h| h.iter().sum::<f64>() / n.max(1) as f64);
+        // δV_⊥ about the pooled horizontal mean, as ΔV_⊥ of `snapshot`
+        let mean_perp = horizontal.iter().flatten().sum::<f64>() / (2 * n).max(1) as f64;
         let (lo, hi) = HISTOGRAM_RANGE;
         let width = (hi - lo) / HISTOGRAM_BINS as f64;
         let mut put = |q: usize, x: f64| {
@@ -212,7 +211,7 @@ impl HistogramAccumulator {
             put(2, (par[k] - mean_par) / mean_par);
             for a in 0..2 {
                 put(1, horizontal[a][k] / v_t);
-                put(3, (horizontal[a][k] - mean_perp[a]) / mean_par);
+                put(3, (horizontal[a][k] - mean_perp) / mean_par);
             }
         }
     }

@@ -3,7 +3,11 @@
 //! `L ≫ L_s`), the perpendicular amplitude scaled by the anisotropy `γ_a(Re_p, φ)`, and the
 //! saturation length `L_s ≈ 2.5 C₂ r_p φ^{−1/3}` that says whether a box is large enough.
 
+use crate::statistics::correlation::separation;
 use serde_json::Value;
+
+/// `L_s ≈ 2.5 C₂ r_p φ^{−1/3}`: where Eq. (20)'s bracket reaches 1 − e^{−2.5} ≈ 0.92 (Sec. III E).
+pub const SATURATION_FACTOR: f64 = 2.5;
 
 /// A power law `a Re^b φ^c` fitted by the `eq20` study, with its standard errors.
 #[derive(Clone, Debug, PartialEq)]
@@ -86,13 +90,14 @@ pub fn closed_form(
     ClosedForm {
         saturated_par: (c1v * cube, c1s * cube),
         gamma_a: gamma.eval(re, phi),
-        saturation_x: 2.5 * c2.eval(re, phi).0,
+        saturation_x: SATURATION_FACTOR * c2.eval(re, phi).0,
     }
 }
 
-/// `L/(r_p φ^{−1/3})`, the box size in interparticle separations, from `L/d_p`.
+/// `L/(r_p φ^{−1/3})`, the box size in interparticle separations, from `L/d_p` (in units of
+/// `d_p`, so `r_p = 1/2`).
 pub fn separations(l_over_dp: f64, phi: f64) -> f64 {
-    2.0 * l_over_dp * phi.cbrt()
+    l_over_dp / separation(0.5, phi)
 }
 
 #[cfg(test)]

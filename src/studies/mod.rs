@@ -147,14 +147,47 @@ fn base(preset: Preset) -> CaseFile {
     f
 }
 
-fn quick_changes(preset: Preset, extra: &[&str]) -> Vec<String> {
+/// What the quick preset changed from the paper's set-up, read off the points themselves (so
+/// a study that sweeps L or runs shorter says so), plus the study's own `extra` notes.
+fn quick_changes(preset: Preset, points: &[Point], extra: &[&str]) -> Vec<String> {
+    // the distinct values of `f` over the points, in order, as text
+    let distinct = |f: &dyn Fn(&CaseFile) -> String| {
+        let mut v: Vec<String> = Vec::new();
+        for p in points {
+            let x = f(&p.case);
+            if !v.contains(&x) {
+                v.push(x);
+            }
+        }
+        v.join(", ")
+    };
     if preset == Preset::Paper {
-        return Vec::new();
+        // the paper's set-up, except where a study's runs are shorter by design
+        let durations = distinct(&|c| c.run.duration_stokes.to_string());
+        return if durations == "5000" {
+            Vec::new()
+        } else {
+            vec![format!(
+                "durations {durations} Stokes times, averaged from {}: ordered arrays and single particles reach their steady state well within the random suspensions' 5000",
+                distinct(&|c| c.run.average_from().to_string())
+            )]
+        };
     }
     let mut c = vec![
-        "L/d_p = 80 instead of 200 (20^3 nodes at d_p/h = 0.25; amplitudes grow with L up to L_s, Sec. III D)".to_string(),
-        "20 steps per Stokes time instead of 1000 (see the time-step study in the README)".to_string(),
-        "300 Stokes times, averaged from 100 and sampled every 1, instead of 5000, from 2500, every 5".to_string(),
+        format!(
+            "L/d_p = {} instead of the paper's 200 for this study (amplitudes grow with L up to L_s, Sec. III D)",
+            distinct(&|c| c.physics.l_over_dp.to_string())
+        ),
+        format!(
+            "{} steps per Stokes time instead of 1000 (see the time-step study in the README)",
+            distinct(&|c| c.numerics.steps_per_stokes.to_string())
+        ),
+        format!(
+            "durations {} Stokes times, averaged from {}, sampled every {}, instead of 5000, from 2500, every 5",
+            distinct(&|c| c.run.duration_stokes.to_string()),
+            distinct(&|c| c.run.average_from().to_string()),
+            distinct(&|c| c.run.sample_every_stokes.to_string())
+        ),
     ];
     c.extend(extra.iter().map(|s| s.to_string()));
     c
@@ -463,6 +496,7 @@ pub fn study(name: &str, preset: Preset) -> Result<Study, String> {
         "fig13" => ("fig13", vec![FitKind::RichardsonZaki("v_par_over_vt")]),
         other => (other, vec![]),
     };
+    let changes = quick_changes(preset, &points, &extra);
     Ok(Study {
         name,
         runs_of,
@@ -472,7 +506,7 @@ pub fn study(name: &str, preset: Preset) -> Result<Study, String> {
         x_name,
         quantities,
         points,
-        changes: quick_changes(preset, &extra),
+        changes,
     })
 }
 
@@ -523,7 +557,7 @@ mod tests {
                     crate::cases::derive(&p.case.inputs())
                         .unwrap_or_else(|e| panic!("{name}/{}: {e}", p.label));
                 }
-                assert_eq!(preset == Preset::Quick, !s.changes.is_empty());
+                assert!(preset == Preset::Paper || !s.changes.is_empty());
             }
         }
         assert!(study("fig99", Preset::Quick).unwrap_err().contains("fig5"));

@@ -2,10 +2,14 @@
 //!
 //! * `block_average/{white|ar1}`: 2¹⁶ samples of an AR(1) series with unit variance and
 //!   coefficient a (a = 0: white noise). Exact: integral correlation time `(1 + a)/(2(1 − a))`
-//!   samples and standard error of the mean `√((1 + a)/((1 − a) N))`. Tolerances are three
-//!   standard deviations of each estimator: `SE/√(2(n_b − 1))` for the block estimate with `n_b`
-//!   blocks, `τ √(2(2K + 1)/N)` (Sokal's variance of the windowed sum, K the cutoff lag ≈ 30)
-//!   for the correlation time.
+//!   samples, and the standard error that block averaging estimates at block length b,
+//!   `SE_b² = [(1 + a)/(1 − a) − 2a(1 − a^b)/(b(1 − a)²)]/N` (the variance of a block mean of
+//!   an AR(1) series: below the asymptotic `(1 + a)/((1 − a)N)` by the correlations the blocks
+//!   cut). Tolerances are three standard deviations of each estimator: `SE_b/√(2(n_b − 1))`
+//!   for the block estimate with `n_b` blocks, `τ √(2(2M + 1)/N)` (Sokal's variance of the
+//!   windowed sum, M the estimator's own window) for the correlation time. The block
+//!   analysis must also find its plateau (`converged`), within 64 correlation times, so that a
+//!   failing detector cannot widen its own tolerance by falling back to the last level.
 //! * `correlation/cosine`: particles on every cell centre of a 16³ box with
 //!   `δV_∥ = cos(2π z/L)`: the vertical correlation is exactly `cos(2π r/L)` (first zero at
 //!   `L/4` = 4 spacings), the horizontal one exactly 1.
@@ -20,23 +24,39 @@ fn series_rows(name: &str, a: f64, seed: u64) -> Vec<Row> {
     let x = ar1_series(a, N, seed);
     let est = block_average(&x);
     let tau = (1.0 + a) / (2.0 * (1.0 - a));
-    let se = ((1.0 + a) / ((1.0 - a) * N as f64)).sqrt();
+    let b = est.block as f64;
+    let se_b = (((1.0 + a) / (1.0 - a) - 2.0 * a * (1.0 - a.powf(b)) / (b * (1.0 - a).powi(2)))
+        / N as f64)
+        .sqrt();
     let blocks = (N / est.block) as f64;
+    let window = est.correlation_window as f64;
     let id = format!("statistics/block_average/{name}");
     vec![
         Row::within(
             format!("{id}/stderr"),
-            "SE of the mean, block averaging",
+            "SE of the mean at the plateau block",
             est.stderr,
-            se,
-            3.0 * se / (2.0 * (blocks - 1.0)).sqrt(),
+            se_b,
+            3.0 * se_b / (2.0 * (blocks - 1.0)).sqrt(),
+        ),
+        Row::at_least(
+            format!("{id}/converged"),
+            "plateau found (1 = yes)",
+            f64::from(u8::from(est.converged)),
+            1.0,
+        ),
+        Row::at_most(
+            format!("{id}/block"),
+            "plateau block length / tau_int",
+            b / tau,
+            64.0,
         ),
         Row::within(
             format!("{id}/correlation_time"),
             "integral correlation time (samples)",
             est.correlation_time,
             tau,
-            3.0 * tau * (2.0 * 61.0 / N as f64).sqrt(),
+            3.0 * tau * (2.0 * (2.0 * window + 1.0) / N as f64).sqrt(),
         ),
     ]
 }
@@ -91,6 +111,8 @@ pub fn cases() -> Vec<Case> {
     let ids = |name: &str| {
         vec![
             format!("statistics/block_average/{name}/stderr"),
+            format!("statistics/block_average/{name}/converged"),
+            format!("statistics/block_average/{name}/block"),
             format!("statistics/block_average/{name}/correlation_time"),
         ]
     };

@@ -106,13 +106,15 @@ fn point_value(summary: &Value, quantity: &str, re: f64, phi: f64) -> f64 {
         .unwrap_or(f64::NAN)
 }
 
-/// The Richardson–Zaki fit `(n, n_stderr)` of group `group` (NaN if absent).
+/// The Richardson–Zaki fit `(n, n_stderr)` of `V_par/V_t` in group `group` (NaN if absent).
 fn fitted_n(summary: &Value, group: &str) -> (f64, f64) {
     summary["fits"]
         .as_array()
         .into_iter()
         .flatten()
-        .find(|f| f["fit"] == "richardson_zaki" && f["group"] == group)
+        .find(|f| {
+            f["fit"] == "richardson_zaki" && f["group"] == group && f["quantity"] == "v_par_over_vt"
+        })
         .map_or((f64::NAN, f64::NAN), |f| {
             (
                 f["n"].as_f64().unwrap_or(f64::NAN),
@@ -329,8 +331,9 @@ mod tests {
         let missing = rz_rows(&serde_json::json!({"points": []}));
         assert!(missing.iter().all(|r| !r.pass && r.measured.is_nan()));
         let fits = serde_json::json!({"fits": [
-            {"fit": "richardson_zaki", "group": "vf=on", "n": 3.70, "n_stderr": 0.02},
-            {"fit": "richardson_zaki", "group": "vf=off", "n": 4.65, "n_stderr": 0.2},
+            {"fit": "richardson_zaki", "quantity": "v_par_over_vt", "group": "vf=on", "n": 3.70, "n_stderr": 0.02},
+            {"fit": "richardson_zaki", "quantity": "v_par_over_v1", "group": "vf=off", "n": 3.65, "n_stderr": 0.01},
+            {"fit": "richardson_zaki", "quantity": "v_par_over_vt", "group": "vf=off", "n": 4.65, "n_stderr": 0.2},
         ]});
         let fcc = fcc_rows(&fits);
         let pass: Vec<bool> = fcc.iter().map(|r| r.pass).collect();
