@@ -1018,6 +1018,12 @@ mod tests {
         ] {
             assert!(dir.join(f).exists(), "{f}");
         }
+        // two points cannot determine k and n: the fit section says so instead of a number
+        let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+        assert!(
+            report.contains("2 data points cannot fit 2 parameters"),
+            "{report}"
+        );
         let stamp = |l: &str| {
             std::fs::metadata(dir.join("runs").join(l).join("summary.json"))
                 .unwrap()
