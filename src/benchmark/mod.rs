@@ -9,7 +9,9 @@
 //!   (32³, L/d_p = 128, 0.26 of the volume), with the time per phase; the reference path on the
 //!   base case for the ratio.
 //! * Flatness: the cost per node and per particle of the fast coupled step at fixed φ from
-//!   L/d_p = 52 to 400 (13³ to 100³ nodes, 2 300 to 1.2 million particles).
+//!   L/d_p = 52 to 400 (13³ to 100³ nodes, 2 700 to 1.2 million particles), at one thread (the
+//!   cost of the algorithm and the memory hierarchy alone) and at the bench's thread count (which
+//!   adds the start-up of each parallel loop, a fixed cost per step that small boxes feel).
 //! * Memory per node and per particle (heap bytes actually held).
 //! * Optionally the peer: lbmpy's in-place D3Q19 kernel on 64³, alternated with the fast kernel
 //!   so that the ratio of medians comes from one run.
@@ -35,7 +37,7 @@ use timing::{time_steps, Sampling, StepTime};
 pub struct BenchOptions {
     /// Worker threads in use (reported; the pool is set up by the caller).
     pub threads: usize,
-    /// Fewer and shorter samples, smaller flatness range: the whole run in under two minutes.
+    /// Fewer and shorter samples: the whole run in under two minutes.
     pub quick: bool,
     /// Run the peer comparison with this setup.
     pub peer: Option<PeerSetup>,
@@ -91,9 +93,11 @@ pub struct Memory {
     pub reference_kernel_extra_bytes_per_node: f64,
 }
 
-/// The flatness table.
+/// The flatness table at one thread count.
 #[derive(Clone, Debug, Serialize)]
 pub struct Flatness {
+    /// Worker threads of this table.
+    pub threads: usize,
     /// One row per `L/d_p`.
     pub rows: Vec<CoupledFigures>,
     /// Largest over smallest time per node (equal to that per particle at fixed φ up to
@@ -120,8 +124,9 @@ pub struct BenchReport {
     pub coupled: BTreeMap<String, CoupledFigures>,
     /// Memory per node and per particle.
     pub memory: Memory,
-    /// Cost per node and particle against the box size.
-    pub flatness: Flatness,
+    /// Cost per node and particle against the box size: at one thread (where no start-up of
+    /// parallel loops enters) and, if more, at the bench's thread count.
+    pub flatness: Vec<Flatness>,
     /// The peer comparison, if run.
     pub peer: Option<PeerComparison>,
 }
@@ -217,6 +222,41 @@ fn ratio_spread(values: impl Iterator<Item = f64>) -> f64 {
         (lo.min(v), hi.max(v))
     });
     hi / lo
+}
+
+/// The coupled step of the base case at `L/d_p` = 52 (13³ nodes) to 400 (100³ nodes), on a
+/// thread pool of `threads` workers.
+fn flatness_table(
+    threads: usize,
+    quick: bool,
+    fast: &dyn FluidKernel,
+    progress: &mut impl FnMut(&str),
+) -> Flatness {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("a thread pool");
+    let mut rows = Vec::new();
+    for l_over_dp in [52.0, 100.0, 200.0, 400.0] {
+        let s = Sampling {
+            warmup_steps: 2,
+            step_multiple: if quick { 2 } else { 8 },
+            min_sample_s: if quick { 0.2 } else { 1.0 },
+            samples: 3,
+        };
+        let f = pool.install(|| coupled_figures(base_case_system(l_over_dp), l_over_dp, fast, s));
+        progress(&format!(
+            "flatness, {threads} thread(s), L/d_p = {l_over_dp:>3}: {:8.2} ms/step, {:6.1} ns/node, {:6.1} ns/particle",
+            f.ms_per_step, f.ns_per_node, f.ns_per_particle
+        ));
+        rows.push(f);
+    }
+    Flatness {
+        threads,
+        max_over_min_per_node: ratio_spread(rows.iter().map(|r| r.ns_per_node)),
+        max_over_min_per_particle: ratio_spread(rows.iter().map(|r| r.ns_per_particle)),
+        rows,
+    }
 }
 
 /// Runs the benchmarks, reporting progress lines to `progress`.
@@ -321,28 +361,14 @@ pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> BenchRepor
         memory.bytes_per_node, memory.bytes_per_particle
     ));
 
-    let mut rows = Vec::new();
-    let sizes: &[f64] = &[52.0, 100.0, 200.0, 400.0];
-    for &l_over_dp in sizes {
-        let system = base_case_system(l_over_dp);
-        let s = Sampling {
-            warmup_steps: 2,
-            step_multiple: if quick { 2 } else { 8 },
-            min_sample_s: if quick { 0.2 } else { 1.0 },
-            samples: 3,
-        };
-        let f = coupled_figures(system, l_over_dp, fast.as_ref(), s);
-        progress(&format!(
-            "flatness L/d_p = {l_over_dp:>3}: {:8.2} ms/step, {:6.1} ns/node, {:6.1} ns/particle",
-            f.ms_per_step, f.ns_per_node, f.ns_per_particle
-        ));
-        rows.push(f);
+    let mut flatness = Vec::new();
+    let mut counts = vec![1];
+    if options.threads > 1 {
+        counts.push(options.threads);
     }
-    let flatness = Flatness {
-        max_over_min_per_node: ratio_spread(rows.iter().map(|r| r.ns_per_node)),
-        max_over_min_per_particle: ratio_spread(rows.iter().map(|r| r.ns_per_particle)),
-        rows,
-    };
+    for threads in counts {
+        flatness.push(flatness_table(threads, quick, fast.as_ref(), &mut progress));
+    }
 
     let peer = options.peer.as_ref().map(|setup| {
         let c = peer::compare(setup, fast.as_ref(), options.threads, quick, &mut progress);
@@ -409,17 +435,22 @@ pub fn markdown(r: &BenchReport) -> String {
         r.memory.bytes_per_particle,
         r.memory.reference_kernel_extra_bytes_per_node
     ));
-    s.push_str("| L/d_p | nodes | particles | ms/step | ns per node | ns per particle |\n|---|---|---|---|---|---|\n");
-    for f in &r.flatness.rows {
+    for table in &r.flatness {
         s.push_str(&format!(
-            "| {} | {} | {} | {:.2} | {:.1} | {:.1} |\n",
-            f.l_over_dp, f.nodes, f.particles, f.ms_per_step, f.ns_per_node, f.ns_per_particle
+            "| L/d_p, {} thread(s) | nodes | particles | ms/step | ns per node | ns per particle |\n|---|---|---|---|---|---|\n",
+            table.threads
+        ));
+        for f in &table.rows {
+            s.push_str(&format!(
+                "| {} | {} | {} | {:.2} | {:.1} | {:.1} |\n",
+                f.l_over_dp, f.nodes, f.particles, f.ms_per_step, f.ns_per_node, f.ns_per_particle
+            ));
+        }
+        s.push_str(&format!(
+            "\nLargest / smallest cost per node, {} thread(s): {:.2}; per particle: {:.2}.\n\n",
+            table.threads, table.max_over_min_per_node, table.max_over_min_per_particle
         ));
     }
-    s.push_str(&format!(
-        "\nLargest / smallest cost per node: {:.2}; per particle: {:.2}.\n",
-        r.flatness.max_over_min_per_node, r.flatness.max_over_min_per_particle
-    ));
     if let Some(p) = &r.peer {
         s.push('\n');
         s.push_str(&peer::markdown(p));

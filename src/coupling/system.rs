@@ -137,14 +137,22 @@ pub(super) struct Work {
     pub(super) j_minus: VectorField,
     pub(super) u_star: VectorField,
     pub(super) u_prev: Option<VectorField>,
-    pub(super) vorticity: VectorField,
-    pub(super) accel: VectorField,
+    /// ω and D_t u as fields, allocated on the first reference-path step (the fast path packs
+    /// them per node instead).
+    pub(super) reference_fields: Option<ReferenceFields>,
     pub(super) phi_p: ScalarField,
     pub(super) phi_next: ScalarField,
     pub(super) liquid_mean: ScalarField,
     pub(super) force: VectorField,
     pub(super) mass_source: ScalarField,
     pub(super) uniform: [f64; 3],
+}
+
+/// The fields only the reference path's interpolation reads.
+#[derive(Clone, Debug)]
+pub(super) struct ReferenceFields {
+    pub(super) vorticity: VectorField,
+    pub(super) accel: VectorField,
 }
 
 /// Wall-clock seconds spent in each phase of the coupled steps since the last reset (for
@@ -223,8 +231,7 @@ impl CoupledSystem {
             j_minus: zero_v.clone(),
             u_star: zero_v.clone(),
             u_prev: None,
-            vorticity: zero_v.clone(),
-            accel: zero_v.clone(),
+            reference_fields: None,
             phi_next: phi_p.clone(),
             phi_p,
             liquid_mean: zero_s.clone(),
@@ -262,8 +269,8 @@ impl CoupledSystem {
             Some(&w.j_minus),
             Some(&w.u_star),
             w.u_prev.as_ref(),
-            Some(&w.vorticity),
-            Some(&w.accel),
+            w.reference_fields.as_ref().map(|r| &r.vorticity),
+            w.reference_fields.as_ref().map(|r| &r.accel),
             Some(&w.force),
         ];
         let (fast_grid, fast_particles) = self.fast.heap_bytes();
@@ -376,6 +383,11 @@ impl CoupledSystem {
         } else {
             // without a time derivative and the advective part, D_t u is zero
             let mode = self.model.options.fluid_acceleration;
+            let ReferenceFields { vorticity, accel } =
+                w.reference_fields.get_or_insert_with(|| ReferenceFields {
+                    vorticity: VectorField::filled(grid, [0.0; 3]),
+                    accel: VectorField::filled(grid, [0.0; 3]),
+                });
             vorticity_and_acceleration(
                 grid,
                 &w.u_star,
@@ -384,12 +396,12 @@ impl CoupledSystem {
                     .filter(|_| mode != FluidAcceleration::Zero),
                 mode == FluidAcceleration::Material,
                 dt,
-                &mut w.vorticity,
-                &mut w.accel,
+                vorticity,
+                accel,
             );
             for a in 0..3 {
-                fill_halo(&mut w.vorticity.comp[a], &w.pairs);
-                fill_halo(&mut w.accel.comp[a], &w.pairs);
+                fill_halo(&mut vorticity.comp[a], &w.pairs);
+                fill_halo(&mut accel.comp[a], &w.pairs);
             }
         }
         pt.grid += lap(&mut clock);
@@ -440,13 +452,17 @@ impl CoupledSystem {
             self.fast.move_particles(&mut self.particles, box_length);
             pt.particles += lap(&mut clock);
         } else {
+            let ReferenceFields { vorticity, accel } = w
+                .reference_fields
+                .as_ref()
+                .expect("allocated by the grid phase of this step");
             for p in 0..self.particles.len() {
                 let x = self.particles.position(p);
                 let st = stencil(grid, x);
                 let mut sample = FluidSample {
                     u: st.interpolate_vector(&w.u_star),
-                    omega: st.interpolate_vector(&w.vorticity),
-                    accel: st.interpolate_vector(&w.accel),
+                    omega: st.interpolate_vector(vorticity),
+                    accel: st.interpolate_vector(accel),
                     phi: st.interpolate_scalar(&w.phi_p),
                 };
                 if let Some(si) = correction {
