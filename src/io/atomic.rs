@@ -74,7 +74,31 @@ mod tests {
             .contains("in use by process 1"));
         // a pid that does not run: taken over
         std::fs::write(dir.join(".lock"), "4000000000").unwrap();
+        let taken = FolderLock::acquire(&dir).unwrap();
+        assert_eq!(
+            std::fs::read_to_string(dir.join(".lock")).unwrap(),
+            std::process::id().to_string()
+        );
+        drop(taken);
+        // an empty lock is waited for: its creator may be writing it
+        std::fs::write(dir.join(".lock"), "").unwrap();
+        let writer = {
+            let lock = dir.join(".lock");
+            std::thread::spawn(move || {
+                std::thread::sleep(std::time::Duration::from_millis(100));
+                std::fs::write(lock, "1").unwrap();
+            })
+        };
+        assert!(FolderLock::acquire(&dir)
+            .unwrap_err()
+            .contains("in use by process 1"));
+        writer.join().unwrap();
+        // one that stays empty is abandoned: taken over
+        std::fs::write(dir.join(".lock"), "").unwrap();
         assert!(FolderLock::acquire(&dir).is_ok());
+        // no temporary file is left beside the lock
+        let left: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
+        assert!(left.is_empty(), "{left:?}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
@@ -94,6 +118,13 @@ mod tests {
 /// An exclusive claim on a folder for one process: the file `.lock` holds the owner's process
 /// id and is removed when the guard is dropped. A lock whose owner no longer runs (killed with
 /// SIGKILL, say) is taken over; one whose owner runs is refused.
+///
+/// The lock appears with its content already written: the id goes to a file of this process's
+/// own, which is then hard-linked to `.lock` (the link fails if `.lock` exists), so another
+/// process never reads a lock that is there but still empty. Where the file system has no hard
+/// links, `.lock` is created exclusively and then written; an empty lock is then re-read for a
+/// moment before it counts as abandoned. What remains: two processes that find the same stale
+/// lock at the same instant may both take it over.
 #[derive(Debug)]
 pub struct FolderLock {
     path: PathBuf,
@@ -104,35 +135,71 @@ fn process_alive(pid: u32) -> bool {
     !Path::new("/proc/self").exists() || Path::new(&format!("/proc/{pid}")).exists()
 }
 
+/// How long an empty lock file may still be its creator's, being written.
+const EMPTY_LOCK_GRACE: std::time::Duration = std::time::Duration::from_millis(500);
+
+/// The process id in an existing lock file: `None` if it is gone or holds no id after
+/// [`EMPTY_LOCK_GRACE`]; `Some(Err)` if it cannot be read.
+fn lock_owner(path: &Path) -> Option<Result<u32, String>> {
+    let start = std::time::Instant::now();
+    loop {
+        match std::fs::read_to_string(path) {
+            Ok(s) => match s.trim().parse::<u32>() {
+                Ok(pid) => return Some(Ok(pid)),
+                Err(_) if start.elapsed() < EMPTY_LOCK_GRACE => {
+                    std::thread::sleep(std::time::Duration::from_millis(20))
+                }
+                Err(_) => return None,
+            },
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return None,
+            Err(e) => return Some(Err(format!("{}: {e}", path.display()))),
+        }
+    }
+}
+
+/// Creates `path` holding `content` if it does not exist; `Ok(false)` if it does.
+fn create_lock_file(path: &Path, content: &str) -> Result<bool, String> {
+    let err = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
+    let own = path.with_file_name(format!(".lock.{}", std::process::id()));
+    std::fs::write(&own, content).map_err(|e| err(&own, e))?;
+    let linked = std::fs::hard_link(&own, path);
+    let _ = std::fs::remove_file(&own);
+    match linked {
+        Ok(()) => Ok(true),
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => Ok(false),
+        // no hard links here: exclusive creation, then the id
+        Err(_) => match OpenOptions::new().write(true).create_new(true).open(path) {
+            Ok(mut f) => {
+                write!(f, "{content}").map_err(|e| err(path, e))?;
+                Ok(true)
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => Ok(false),
+            Err(e) => Err(err(path, e)),
+        },
+    }
+}
+
 impl FolderLock {
     /// Claims `dir` (which must exist).
     pub fn acquire(dir: &Path) -> Result<Self, String> {
         let path = dir.join(".lock");
+        let me = std::process::id();
         for _ in 0..2 {
-            match OpenOptions::new().write(true).create_new(true).open(&path) {
-                Ok(mut f) => {
-                    write!(f, "{}", std::process::id())
-                        .map_err(|e| format!("{}: {e}", path.display()))?;
-                    return Ok(Self { path });
+            if create_lock_file(&path, &me.to_string())? {
+                return Ok(Self { path });
+            }
+            match lock_owner(&path) {
+                Some(Ok(pid)) if pid != me && process_alive(pid) => {
+                    return Err(format!(
+                        "{} is in use by process {pid}; wait for it or stop it first",
+                        dir.display()
+                    ))
                 }
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                    let owner = std::fs::read_to_string(&path)
-                        .ok()
-                        .and_then(|s| s.trim().parse::<u32>().ok());
-                    match owner {
-                        Some(pid) if pid != std::process::id() && process_alive(pid) => {
-                            return Err(format!(
-                                "{} is in use by process {pid}; wait for it or stop it first",
-                                dir.display()
-                            ))
-                        }
-                        // a stale lock (its owner is gone) or an unreadable one: take it over
-                        _ => {
-                            let _ = std::fs::remove_file(&path);
-                        }
-                    }
+                Some(Err(e)) => return Err(e),
+                // a stale lock (its owner is gone) or one without an id: take it over
+                _ => {
+                    let _ = std::fs::remove_file(&path);
                 }
-                Err(e) => return Err(format!("{}: {e}", path.display())),
             }
         }
         Err(format!("cannot claim {}", dir.display()))
