@@ -373,7 +373,8 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
                 c.state.time, file.run.duration_stokes
             )));
         }
-        correlation = CorrelationAccumulator::from_arrays(&c.accumulators);
+        correlation = CorrelationAccumulator::from_arrays(&c.accumulators)
+            .map_err(|e| RunError::Resume(format!("{}: {e}", ckpt_path.display())))?;
         histograms = HistogramAccumulator::from_arrays(&c.accumulators)
             .map_err(|e| RunError::Resume(format!("{}: {e}", ckpt_path.display())))?;
         let stored = c
