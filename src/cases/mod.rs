@@ -481,6 +481,46 @@ mod tests {
         }
     }
 
+    /// The viscosity band of the scheme limits: ν = V_t d_p / Re_p = r_p d_p / (steps Re_p)
+    /// = 0.03125 / (steps_per_stokes · Re_p) at d_p/h = 0.25. Verified up to 0.1 on flows and
+    /// at 0.3 on Stokes suspensions: warned above 0.1, refused above 1 and below 1e-6.
+    #[test]
+    fn viscosity_is_warned_about_above_the_verified_band_and_refused_beyond_it() {
+        let at = |re_p: f64, steps_per_stokes: f64| {
+            derive(&CaseInputs {
+                re_p,
+                steps_per_stokes,
+                l_over_dp: 20.0,
+                ..CaseInputs::paper_base()
+            })
+        };
+        // ν = 0.3125, V_t = 0.0125: within the stability limit, above the verified band
+        let c = at(0.01, 10.0).unwrap();
+        assert!((c.nu - 0.3125).abs() < 1e-12);
+        assert!(
+            c.warnings.iter().any(|w| w.contains("above 0.1")),
+            "{:?}",
+            c.warnings
+        );
+        // ν = 0.0625: inside the band, no viscosity warning
+        let c = at(0.05, 10.0).unwrap();
+        assert!(
+            !c.warnings.iter().any(|w| w.contains("viscosity")),
+            "{:?}",
+            c.warnings
+        );
+        // ν = 1.04 and ν = 6.25e-7: refused, naming re_p
+        for (re_p, steps) in [(0.01, 3.0), (5.0, 10_000.0)] {
+            match at(re_p, steps) {
+                Err(CaseError::OutOfRange { name, why, .. }) => {
+                    assert_eq!(name, "re_p");
+                    assert!(why.contains("lattice viscosity"), "{why}");
+                }
+                other => panic!("Re_p {re_p}, {steps} steps: {other:?}"),
+            }
+        }
+    }
+
     #[test]
     fn fcc_rounds_to_whole_cells_and_single_particles_are_allowed() {
         let c = derive(&CaseInputs {

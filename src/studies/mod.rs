@@ -347,6 +347,8 @@ pub fn study(name: &str, preset: Preset) -> Result<Study, String> {
             "fluctuation amplitudes versus St = rho_r Re_p/9 at Re_p = 0.33",
             "St",
             amplitudes(),
+            // the densities the text names, at their computed St = ρ_r Re_p/9 (0.073–0.147;
+            // the printed "St 0.07–0.11" ends at ρ_r = 3): reading S7, validation note 0.7
             [2.0, 2.5, 3.0, 4.0]
                 .iter()
                 .map(|&rho| {
@@ -561,5 +563,55 @@ mod tests {
             }
         }
         assert!(study("fig99", Preset::Quick).unwrap_err().contains("fig5"));
+    }
+
+    /// A study that analyses another's runs must ask for exactly those runs: each of its points
+    /// is one of that study's, with the same folder name and the same case.
+    #[test]
+    fn studies_that_reuse_runs_have_the_points_of_the_study_they_read() {
+        for preset in [Preset::Quick, Preset::Paper] {
+            for (name, _) in STUDIES {
+                let s = study(name, preset).unwrap();
+                if s.runs_of == s.name {
+                    continue;
+                }
+                let owner = study(s.runs_of, preset).unwrap();
+                assert_eq!(
+                    owner.runs_of, owner.name,
+                    "{name}: reads a study that reads another"
+                );
+                for p in &s.points {
+                    let same = owner.points.iter().find(|q| q.label == p.label);
+                    let q = same.unwrap_or_else(|| {
+                        panic!("{name}/{}: not a run of {}", p.label, s.runs_of)
+                    });
+                    assert_eq!(
+                        q.case, p.case,
+                        "{name}/{}: another case than {}'s",
+                        p.label, s.runs_of
+                    );
+                    assert_eq!(q.single, p.single, "{name}/{}", p.label);
+                }
+            }
+        }
+    }
+
+    /// Reading S7: Fig. 8 runs ρ_r = 2, 2.5, 3, 4 at Re_p = 0.33, each at St = ρ_r Re_p/9.
+    #[test]
+    fn fig8_runs_the_named_densities_at_their_computed_stokes_numbers() {
+        for preset in [Preset::Quick, Preset::Paper] {
+            let s = study("fig8", preset).unwrap();
+            let rho: Vec<f64> = s
+                .points
+                .iter()
+                .map(|p| p.case.physics.density_ratio)
+                .collect();
+            assert_eq!(rho, [2.0, 2.5, 3.0, 4.0]);
+            for p in &s.points {
+                assert_eq!(p.case.physics.re_p, 0.33);
+                assert!((p.x - p.case.physics.density_ratio * 0.33 / 9.0).abs() < 1e-15);
+            }
+            assert!((s.points[3].x - 0.14667).abs() < 1e-5);
+        }
     }
 }
