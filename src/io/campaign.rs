@@ -459,7 +459,7 @@ fn fits(study: &Study, rows: &[ResultRow], dir: &Path) -> (String, Value) {
                 eq20_closed_form(rows, study.preset, &eq20_dir, &mut md, &mut js);
             }
             FitKind::Eq20 => {
-                md.push_str("\n## Fit: Eq. (20) per set\n\n`dV/<V_par> = C_1 phi^(1/3) [1 - exp(-x/C_2)]`, x = L/(r_p phi^(-1/3)); C_1,par and C_2 from the parallel amplitude, C_1,perp (with its own C_2) from the perpendicular one; gamma_a = C_1,par/C_1,perp; a set whose parallel or perpendicular C_2 is not determined is reported so.\n\n| set | Re_p | phi | C_1,par | C_2 | C_1,perp | gamma_a |\n|---|---|---|---|---|---|---|\n");
+                md.push_str("\n## Fit: Eq. (20) per set\n\n`dV/<V_par> = C_1 phi^(1/3) [1 - exp(-x/C_2)]`, x = L/(r_p phi^(-1/3)); C_1,par and C_2 from the parallel amplitude, C_1,perp (with its own C_2) from the perpendicular one; gamma_a = C_1,par/C_1,perp; a set whose parallel or perpendicular fit did not converge, or whose C_2 is not determined, is reported so, with the reason.\n\n| set | Re_p | phi | C_1,par | C_2 | C_1,perp | gamma_a |\n|---|---|---|---|---|---|---|\n");
                 let mut c1 = Vec::new();
                 let mut c2 = Vec::new();
                 let mut ga = Vec::new();
@@ -485,17 +485,13 @@ fn fits(study: &Study, rows: &[ResultRow], dir: &Path) -> (String, Value) {
                     par_all.extend(pts.iter().map(|p| (re, phi, p.0, p.1, p.2)));
                     perp_all.extend(pp.iter().map(|p| (re, phi, p.0, p.1, p.2)));
                     let xmax = pts.iter().fold(0.0f64, |m, p| m.max(p.0));
-                    // C₂ far beyond the largest box, or unknown to 100%: the amplitudes do not
-                    // saturate within the sizes run, and C₁, C₂ are not determined separately
-                    let undetermined = |f: &Fit| {
-                        f.params[1] > 10.0 * xmax
-                            || f.stderr[1].is_nan()
-                            || f.stderr[1] > f.params[1]
-                    };
                     match (segre_saturation(phi, &pts), segre_saturation(phi, &pp)) {
-                        (Ok(a), Ok(b)) if undetermined(&a) || undetermined(&b) => md.push_str(&format!(
-                            "| {g} | {re} | {phi} | undetermined: the amplitudes do not saturate up to x = {xmax:.1} | - | - | - |\n"
-                        )),
+                        (Ok(a), Ok(b)) if set_undetermined(&a, &b, xmax).is_some() => {
+                            md.push_str(&format!(
+                                "| {g} | {re} | {phi} | undetermined: {} | - | - | - |\n",
+                                set_undetermined(&a, &b, xmax).unwrap_or_default()
+                            ))
+                        }
                         (Ok(a), Ok(b)) => {
                             let (gam, gam_se) =
                                 ratio((a.params[0], a.stderr[0]), (b.params[0], b.stderr[0]));
@@ -554,6 +550,67 @@ fn fits(study: &Study, rows: &[ResultRow], dir: &Path) -> (String, Value) {
     (md, Value::Array(js))
 }
 
+/// Why the per-set Eq. (20) fits of a set's parallel and perpendicular amplitudes (params
+/// `[C₁, C₂]`, boxes up to `xmax`) do not determine `C₁` and `C₂`, if they do not: a fit that
+/// did not converge, or a `C₂` far beyond the largest box or unknown to 100% (the amplitudes
+/// do not saturate within the sizes run, and `C₁`, `C₂` are not determined separately).
+fn set_undetermined(par: &Fit, perp: &Fit, xmax: f64) -> Option<String> {
+    let mut why: Vec<String> = [(par, "parallel"), (perp, "perpendicular")]
+        .iter()
+        .filter(|(f, _)| !f.converged)
+        .map(|(f, side)| {
+            format!(
+                "the {side} fit did not converge (stopped after {} iterations)",
+                f.iterations
+            )
+        })
+        .collect();
+    let unsaturated =
+        |f: &Fit| f.params[1] > 10.0 * xmax || f.stderr[1].is_nan() || f.stderr[1] > f.params[1];
+    if unsaturated(par) || unsaturated(perp) {
+        why.push(format!(
+            "the amplitudes do not saturate up to x = {xmax:.1}"
+        ));
+    }
+    (!why.is_empty()).then(|| why.join("; "))
+}
+
+/// Why a fit of Eq. (20) to all sets (`f` from [`eq20_global`] through `points`) does not
+/// determine its power laws, if it does not: it did not converge, or its `C₂` at some set lies
+/// beyond ten times that set's largest box or is unknown to a factor e (the amplitudes do not
+/// saturate).
+fn global_undetermined(f: &Fit, points: &[SetPoint]) -> Option<String> {
+    let mut why = Vec::new();
+    if !f.converged {
+        why.push(format!(
+            "the fit did not converge (stopped after {} iterations)",
+            f.iterations
+        ));
+    }
+    // C₂ and σ(ln C₂) at each set against its largest box
+    let c2 = PowerLaw {
+        params: [f.params[3], f.params[4], f.params[5]],
+        stderr: [f.stderr[3], f.stderr[4], f.stderr[5]],
+        covariance: Some(block(&f.covariance, 3)),
+    };
+    let unsaturated = points.iter().find(|p| {
+        let xmax = points
+            .iter()
+            .filter(|q| q.0 == p.0 && q.1 == p.1)
+            .fold(0.0f64, |m, q| m.max(q.2));
+        let (v, se) = c2.eval(p.0, p.1);
+        !(v <= 10.0 * xmax && se <= v)
+    });
+    if let Some(p) = unsaturated {
+        let (v, se) = c2.eval(p.0, p.1);
+        why.push(format!(
+            "at Re_p = {}, phi = {} the fitted C_2 = {v:.1} ± {se:.1} is not within ten times the largest box (the amplitudes do not saturate)",
+            p.0, p.1
+        ));
+    }
+    (!why.is_empty()).then(|| why.join("; "))
+}
+
 /// One power law `a Re^b φ^c` (params `[a, b, c]`, covariance of `ln a, b, c`) as a table row
 /// and a JSON entry.
 fn power_law_row(md: &mut String, js: &mut Vec<Value>, fit: &str, name: &str, f: &Fit) {
@@ -609,8 +666,9 @@ fn global_start(points: &[SetPoint], laws: &[(&str, Option<Fit>)], names: [&str;
 /// The last step of Sec. III E: Eq. (20) with the power laws inside, fitted to all sets at
 /// once (started from the per-set power laws `laws`, or from constant laws where fewer than
 /// four sets were determined), for the parallel and the perpendicular amplitudes; `γ_a` is the
-/// ratio of the two `C₁` laws. A fit whose `C₂` lies far beyond a set's largest box, or is
-/// unknown to a factor e, is reported as undetermined (the amplitudes do not saturate).
+/// ratio of the two `C₁` laws. A fit that did not converge, or whose `C₂` lies far beyond a
+/// set's largest box or is unknown to a factor e, is reported as undetermined, with the reason
+/// ([`global_undetermined`]).
 fn eq20_all_sets(
     par: &[SetPoint],
     perp: &[SetPoint],
@@ -635,25 +693,8 @@ fn eq20_all_sets(
                 return None;
             }
         };
-        // C₂ and σ(ln C₂) at each set against its largest box
-        let c2 = PowerLaw {
-            params: [f.params[3], f.params[4], f.params[5]],
-            stderr: [f.stderr[3], f.stderr[4], f.stderr[5]],
-            covariance: Some(block(&f.covariance, 3)),
-        };
-        let undetermined = points.iter().find(|p| {
-            let xmax = points
-                .iter()
-                .filter(|q| q.0 == p.0 && q.1 == p.1)
-                .fold(0.0f64, |m, q| m.max(q.2));
-            let (v, se) = c2.eval(p.0, p.1);
-            !(v <= 10.0 * xmax && se <= v)
-        });
-        if let Some(p) = undetermined {
-            md.push_str(&format!(
-                "| {} | undetermined: at Re_p = {}, phi = {} the fitted C_2 = {:.1} ± {:.1} is not within ten times the largest box (the amplitudes do not saturate) | | | |\n",
-                names[0], p.0, p.1, c2.eval(p.0, p.1).0, c2.eval(p.0, p.1).1
-            ));
+        if let Some(why) = global_undetermined(&f, points) {
+            md.push_str(&format!("| {} | undetermined: {why} | | | |\n", names[0]));
             return None;
         }
         for (k, name) in names.iter().enumerate() {
@@ -662,6 +703,8 @@ fn eq20_all_sets(
                 stderr: f.stderr[3 * k..3 * k + 3].to_vec(),
                 reduced_chi2: f.reduced_chi2,
                 covariance: block(&f.covariance, 3 * k),
+                converged: f.converged,
+                iterations: f.iterations,
             };
             power_law_row(md, js, "eq20_global", name, &part);
         }
@@ -685,6 +728,9 @@ fn eq20_all_sets(
             ],
             reduced_chi2: f64::NAN,
             covariance,
+            // derived from the two fits, both converged (else undetermined above)
+            converged: p.converged && q.converged,
+            iterations: 0,
         };
         power_law_row(md, js, "eq20_global", "gamma_a", &gamma);
     }
@@ -937,6 +983,56 @@ mod tests {
         };
         close(&found("C_1,par"), [2.5, -0.2, 0.05]);
         close(&found("C_2,perp"), [30.0, -0.3, 0.0]);
+    }
+
+    /// A fit that did not converge is undetermined, with the reason, per set and for all sets
+    /// at once; the same fit converged is not.
+    #[test]
+    fn non_converged_fits_are_undetermined() {
+        let phi: f64 = 0.005;
+        let sat: Vec<(f64, f64, f64)> = [17.0, 30.0, 50.0, 80.0, 120.0]
+            .iter()
+            .map(|&x| (x, 2.5 * phi.cbrt() * (1.0 - (-x / 40.0f64).exp()), 1e-3))
+            .collect();
+        let a = segre_saturation(phi, &sat).unwrap();
+        assert!(a.converged, "{a:?}");
+        assert_eq!(set_undetermined(&a, &a, 120.0), None);
+        let stuck = Fit {
+            converged: false,
+            iterations: 500,
+            ..a.clone()
+        };
+        let why = set_undetermined(&a, &stuck, 120.0).unwrap();
+        assert_eq!(
+            why,
+            "the perpendicular fit did not converge (stopped after 500 iterations)"
+        );
+        let why = set_undetermined(&stuck, &a, 3.0).unwrap();
+        assert!(
+            why.starts_with("the parallel fit did not converge")
+                && why.ends_with("the amplitudes do not saturate up to x = 3.0"),
+            "{why}"
+        );
+        let mut points: Vec<SetPoint> = Vec::new();
+        for (re, phi) in [(0.05, 0.01), (0.33, 0.01), (0.33, 0.005), (0.33, 0.001)] {
+            let (c1, c2) = (2.5 * f64::powf(re, -0.2), 30.0 * f64::powf(re, -0.4));
+            for x in [17.0, 34.0, 52.0, 69.0, 86.0, 103.0, 120.0] {
+                let y = c1 * f64::cbrt(phi) * (1.0 - f64::exp(-x / c2));
+                points.push((re, phi, x, y, 1e-3));
+            }
+        }
+        let f = eq20_global(&points, [2.0, 0.0, 0.0, 20.0, 0.0, 0.0]).unwrap();
+        assert!(f.converged, "{f:?}");
+        assert_eq!(global_undetermined(&f, &points), None);
+        let stuck = Fit {
+            converged: false,
+            iterations: 37,
+            ..f
+        };
+        assert_eq!(
+            global_undetermined(&stuck, &points).as_deref(),
+            Some("the fit did not converge (stopped after 37 iterations)")
+        );
     }
 
     fn tiny(re: f64, phi: f64) -> CaseFile {

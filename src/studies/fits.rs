@@ -26,7 +26,23 @@ pub struct Fit {
     /// row by row: for a power law `a Re^b φ^c` and [`eq20_global`] those are `ln a, b, c`,
     /// for [`richardson_zaki`] `ln k, n`.
     pub covariance: Vec<Vec<f64>>,
+    /// Whether the parameters are the optimum: always for a direct solve ([`linear`] and the
+    /// fits through it); for [`nonlinear`] (so [`segre_saturation`] and [`eq20_global`]),
+    /// whether the Gauss–Newton step from where the iteration stopped moves every parameter by
+    /// at most [`STEP_TOLERANCE`] of its standard error. A fit that is not converged does not
+    /// determine its parameters: they are wherever the iteration gave up.
+    pub converged: bool,
+    /// Levenberg–Marquardt iterations taken (trial steps, accepted or not); 0 for a direct
+    /// solve.
+    pub iterations: usize,
 }
+
+/// The most iterations [`segre_saturation`] and [`eq20_global`] give [`nonlinear`].
+pub const MAX_ITERATIONS: usize = 500;
+
+/// [`nonlinear`] has converged where its Gauss–Newton step is at most this fraction of the
+/// parameters' standard errors (in the metric of their covariance).
+pub const STEP_TOLERANCE: f64 = 1e-3;
 
 /// Weighted linear least squares `min Σ ((A x − y)_i/σ_i)²` (`sigma`: `None` for unit
 /// weights). Needs more rows than parameters.
@@ -69,6 +85,8 @@ pub fn linear(a: &[Vec<f64>], y: &[f64], sigma: Option<&[f64]>) -> Result<Fit, S
         stderr,
         reduced_chi2: reduced,
         covariance,
+        converged: true,
+        iterations: 0,
     })
 }
 
@@ -84,18 +102,32 @@ pub fn richardson_zaki(points: &[(f64, f64, f64)]) -> Result<Fit, String> {
         stderr: vec![k * f.stderr[0], f.stderr[1]],
         reduced_chi2: f.reduced_chi2,
         covariance: f.covariance,
+        converged: f.converged,
+        iterations: f.iterations,
     })
 }
 
 /// Weighted nonlinear least squares `min Σ ((f(θ, i) − y_i)/σ_i)²` by Gauss–Newton with a
-/// Levenberg–Marquardt damping (scaled by the Jacobian's column norms), from `start`.
-/// `model(θ, i)` returns `f(θ, i)` and its gradient in θ; `valid(θ)` rejects a trial step
-/// outside the parameters' domain. The uncertainties are those of the linearised problem at
-/// the optimum (see [`linear`]).
+/// Levenberg–Marquardt damping (scaled by the Jacobian's column norms), from `start`, for at
+/// most `max_iterations` trial steps. `model(θ, i)` returns `f(θ, i)` and its gradient in θ;
+/// `valid(θ)` rejects a trial step outside the parameters' domain. The uncertainties are those
+/// of the linearised problem where the iteration stopped (see [`linear`]).
+///
+/// The iteration stops when an accepted step is below `10⁻¹²` of its parameters, when the
+/// damping exceeds `10¹²` (no step, however short, lowers χ²), or after `max_iterations`.
+/// None of these proves an optimum (a tiny damped step can be accepted far from one, the
+/// damping also runs away at the edge of `valid`'s domain, and a χ² whose infimum lies at
+/// infinity lowers forever), so the result's [`Fit::converged`] is decided at the end: the
+/// Gauss–Newton step from the final parameters, `s`, lowers the linearised χ² by
+/// `Δ = sᵀ(JᵀWJ)s`, and the fit has converged where `Δ ≤ STEP_TOLERANCE² · max(1, χ²/(m − n))`,
+/// i.e. where `s` is within [`STEP_TOLERANCE`] of the standard errors reported. A fit that
+/// has not converged is still returned (its caller decides); one whose Jacobian is singular
+/// where it stopped is an error.
 pub fn nonlinear(
     y: &[f64],
     sigma: &[f64],
     start: Vec<f64>,
+    max_iterations: usize,
     model: impl Fn(&[f64], usize) -> (f64, Vec<f64>),
     valid: impl Fn(&[f64]) -> bool,
 ) -> Result<Fit, String> {
@@ -107,7 +139,9 @@ pub fn nonlinear(
     };
     let mut c = start;
     let mut lambda: f64 = 1e-3;
-    for _ in 0..500 {
+    let mut iterations = 0;
+    while iterations < max_iterations {
+        iterations += 1;
         // Jacobian rows and residuals, weighted, with the damping rows √λ·diag
         let mut a: Vec<Vec<f64>> = Vec::with_capacity(m + n);
         let mut r: Vec<f64> = Vec::with_capacity(m + n);
@@ -129,13 +163,13 @@ pub fn nonlinear(
         let trial: Vec<f64> = c.iter().zip(&step).map(|(c, s)| c + s).collect();
         if valid(&trial) && chi2(&trial) < chi2(&c) {
             // relative to the parameter, or absolute for one near zero (an exponent)
-            let converged = step
+            let small = step
                 .iter()
                 .zip(&c)
                 .all(|(s, c)| s.abs() < 1e-12 * c.abs().max(1.0));
             c = trial;
             lambda = (lambda / 10.0).max(1e-12);
-            if converged {
+            if small {
                 break;
             }
         } else {
@@ -145,7 +179,8 @@ pub fn nonlinear(
             }
         }
     }
-    // uncertainties from the weighted Jacobian at the optimum
+    // uncertainties from the weighted Jacobian where the iteration stopped; the weighted
+    // least-squares solution of J s = y − f there is the Gauss–Newton step s
     let (a, residual): (Vec<Vec<f64>>, Vec<f64>) = (0..m)
         .map(|i| {
             let (f, g) = model(&c, i);
@@ -153,16 +188,27 @@ pub fn nonlinear(
         })
         .unzip();
     let lin = linear(&a, &residual, Some(sigma))?;
+    let reduced_chi2 = chi2(&c) / (m as f64 - n as f64);
+    // Δ = sᵀ(JᵀWJ)s = Σ ((J s)_i/σ_i)², without the cancellation of χ²(θ) − χ²(θ + s)
+    let reduction: f64 = (0..m)
+        .map(|i| {
+            let js: f64 = a[i].iter().zip(&lin.params).map(|(g, s)| g * s).sum();
+            (js / sigma[i]).powi(2)
+        })
+        .sum();
+    let converged = reduction <= STEP_TOLERANCE.powi(2) * reduced_chi2.max(1.0);
     Ok(Fit {
-        reduced_chi2: chi2(&c) / (m as f64 - n as f64),
+        reduced_chi2,
         params: c,
         stderr: lin.stderr,
         covariance: lin.covariance,
+        converged,
+        iterations,
     })
 }
 
 /// Eq. (20) for one set: `y = C₁ φ^{1/3} [1 − e^{−x/C₂}]` through `(x, y, SE)`: params
-/// `[C₁, C₂]`.
+/// `[C₁, C₂]`, by [`nonlinear`] (check [`Fit::converged`]).
 pub fn segre_saturation(phi: f64, points: &[(f64, f64, f64)]) -> Result<Fit, String> {
     let f13 = phi.cbrt();
     // start: C₁ from the largest box, C₂ a third of it
@@ -176,6 +222,7 @@ pub fn segre_saturation(phi: f64, points: &[(f64, f64, f64)]) -> Result<Fit, Str
         &y,
         &s,
         vec![last.1 / f13, last.0 / 3.0],
+        MAX_ITERATIONS,
         |c, i| {
             let x = points[i].0;
             let e = (-x / c[1]).exp();
@@ -196,7 +243,8 @@ pub type SetPoint = (f64, f64, f64, f64, f64);
 /// Sec. III E carried to its end, functions that fit all sets): `y = C₁ φ^{1/3} [1 − e^{−x/C₂}]` with
 /// `C₁ = a₁ Re^{b₁} φ^{c₁}` and `C₂ = a₂ Re^{b₂} φ^{c₂}`. `start` holds `[a₁, b₁, c₁, a₂, b₂,
 /// c₂]` (e.g. the power laws through the per-set fits); so do the result's params. The
-/// amplitudes `a` are fitted as logarithms (positive); their errors are converted back.
+/// amplitudes `a` are fitted as logarithms (positive); their errors are converted back. By
+/// [`nonlinear`] (check [`Fit::converged`]).
 pub fn eq20_global(points: &[SetPoint], start: [f64; 6]) -> Result<Fit, String> {
     if start[0] <= 0.0 || start[3] <= 0.0 {
         return Err("the power laws need positive amplitudes to start from".into());
@@ -215,6 +263,7 @@ pub fn eq20_global(points: &[SetPoint], start: [f64; 6]) -> Result<Fit, String> 
         &y,
         &s,
         theta0,
+        MAX_ITERATIONS,
         |t, i| {
             let (re, phi, x) = (points[i].0, points[i].1, points[i].2);
             let (lr, lp) = (re.ln(), phi.ln());
@@ -243,6 +292,8 @@ pub fn eq20_global(points: &[SetPoint], start: [f64; 6]) -> Result<Fit, String> 
         ],
         reduced_chi2: f.reduced_chi2,
         covariance: f.covariance,
+        converged: f.converged,
+        iterations: f.iterations,
     })
 }
 
@@ -261,6 +312,8 @@ pub fn power_law(points: &[(f64, f64, f64, f64)]) -> Result<Fit, String> {
         stderr: vec![amp * f.stderr[0], f.stderr[1], f.stderr[2]],
         reduced_chi2: f.reduced_chi2,
         covariance: f.covariance,
+        converged: f.converged,
+        iterations: f.iterations,
     })
 }
 
@@ -308,6 +361,102 @@ mod tests {
         for (got, want) in f.params.iter().zip(truth) {
             assert!((got - want).abs() < 1e-8 * want.abs().max(1.0), "{f:?}");
         }
+        assert!(
+            f.converged && f.iterations > 0 && f.iterations < MAX_ITERATIONS,
+            "{f:?}"
+        );
+    }
+
+    /// `y = A e^{−x/τ}` through noisy points from `A = 3`, `τ = 7`, with `σ = 0.01`:
+    /// params `[A, τ]` from `[1, 1]`, in at most `limit` iterations.
+    fn decay(limit: usize) -> Fit {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        let x: Vec<f64> = (0..20).map(|i| 0.5 * i as f64).collect();
+        let y: Vec<f64> = x
+            .iter()
+            .map(|x| 3.0 * (-x / 7.0f64).exp() + 0.01 * (rng.random::<f64>() - 0.5) * 12f64.sqrt())
+            .collect();
+        nonlinear(
+            &y,
+            &vec![0.01; x.len()],
+            vec![1.0, 1.0],
+            limit,
+            |c, i| {
+                let e = (-x[i] / c[1]).exp();
+                (c[0] * e, vec![e, c[0] * e * x[i] / (c[1] * c[1])])
+            },
+            |c| c[1] > 0.0,
+        )
+        .unwrap()
+    }
+
+    /// A well-posed problem converges, says so, and lands within its errors of the truth.
+    #[test]
+    fn a_well_posed_fit_converges() {
+        let f = decay(MAX_ITERATIONS);
+        assert!(f.converged, "{f:?}");
+        assert!(f.iterations > 1 && f.iterations < MAX_ITERATIONS, "{f:?}");
+        assert!((f.params[0] - 3.0).abs() < 3.0 * f.stderr[0], "{f:?}");
+        assert!((f.params[1] - 7.0).abs() < 3.0 * f.stderr[1], "{f:?}");
+        // the direct solves are converged by construction
+        let l = linear(&[vec![1.0], vec![1.0]], &[1.0, 2.0], None).unwrap();
+        assert!(l.converged && l.iterations == 0, "{l:?}");
+    }
+
+    /// The same problem cut off after a few iterations is reported as not converged, with the
+    /// iterations it took.
+    #[test]
+    fn a_fit_stopped_at_its_iteration_limit_is_not_converged() {
+        for limit in [1, 2, 3] {
+            let f = decay(limit);
+            assert!(!f.converged, "{limit}: {f:?}");
+            assert_eq!(f.iterations, limit, "{f:?}");
+        }
+    }
+
+    /// Eight points on `y = −x`.
+    fn slope_minus_one() -> (Vec<f64>, Vec<f64>) {
+        let x: Vec<f64> = (1..=8).map(f64::from).collect();
+        let y = x.iter().map(|x| -x).collect();
+        (x, y)
+    }
+
+    /// `y = x/θ` through points of slope −1: χ² falls as θ → ∞ and has no minimum, so the
+    /// iteration cannot converge however long it runs.
+    #[test]
+    fn a_minimum_at_infinity_is_not_converged() {
+        let (x, y) = slope_minus_one();
+        let f = nonlinear(
+            &y,
+            &[1.0; 8],
+            vec![1.0],
+            MAX_ITERATIONS,
+            |c, i| (x[i] / c[0], vec![-x[i] / (c[0] * c[0])]),
+            |c| c[0] > 0.0 && c[0].is_finite(),
+        )
+        .unwrap();
+        assert!(!f.converged, "{f:?}");
+        assert!(f.params[0] > 1e3, "{f:?}");
+    }
+
+    /// `y = u x` with `u > 0` through points of slope −1: χ² falls towards the edge of the
+    /// domain, `u = 0`; there no step inside the domain lowers it and the damping runs away,
+    /// but the Gauss–Newton step (out of the domain) still would, so this is no optimum.
+    #[test]
+    fn a_minimum_outside_the_domain_is_not_converged() {
+        let (x, y) = slope_minus_one();
+        let f = nonlinear(
+            &y,
+            &[1.0; 8],
+            vec![1.0],
+            MAX_ITERATIONS,
+            |c, i| (c[0] * x[i], vec![x[i]]),
+            |c| c[0] > 0.0,
+        )
+        .unwrap();
+        assert!(!f.converged, "{f:?}");
+        assert!(f.params[0] < 1e-3, "{f:?}");
     }
 
     /// With noise of known size the parameter errors are honest: the estimate lies within
