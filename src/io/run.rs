@@ -20,7 +20,7 @@ use crate::provenance::Build;
 use crate::statistics::window::{
     CorrelationAccumulator, CorrelationSummary, HistogramAccumulator, WindowStatistics, HISTOGRAMS,
 };
-use crate::statistics::{frame_velocities, snapshot, Snapshot};
+use crate::statistics::{frame_velocities, snapshot, snapshot_of, Snapshot};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::fs::OpenOptions;
@@ -486,13 +486,14 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
             check_stability(&system, case.stability_speed).map_err(|e| fail(n, e))?;
         }
         if sample {
-            let snap = snapshot(&system);
+            let velocities = frame_velocities(&system);
+            let snap = snapshot_of(&system, &velocities);
             writeln!(csv, "{}", csv_line(&snap, s, vt)).map_err(output_error(&csv_path))?;
             csv.flush().map_err(output_error(&csv_path))?;
             samples.push(snap);
             if n >= window_start {
-                correlation.add(&system);
-                histograms.add(&system, vt);
+                correlation.add(&system, &velocities);
+                histograms.add(&velocities, vt);
             }
         }
         if outputs.due(n) {

@@ -61,6 +61,8 @@ pub fn zero_volume_flux_frame(system: &CoupledSystem) -> [f64; 3] {
 /// Per-particle velocities in the zero-volume-flux frame, in storage order.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FrameVelocities {
+    /// The frame velocity `U` (lattice frame components).
+    pub frame: [f64; 3],
     /// Along gravity, positive when settling.
     pub par: Vec<f64>,
     /// The two horizontal components (x, y).
@@ -73,37 +75,38 @@ pub fn frame_velocities(system: &CoupledSystem) -> FrameVelocities {
     let p = &system.particles;
     let rel = |a: usize, k: usize| p.v[a][k] - frame[a];
     FrameVelocities {
+        frame,
         par: (0..p.len())
             .map(|k| (0..3).map(|a| rel(a, k) * GRAVITY_DIRECTION[a]).sum())
             .collect(),
+        // horizontal axes for gravity along z
         horizontal: [0, 1].map(|a| (0..p.len()).map(|k| rel(a, k)).collect()),
     }
 }
 
 /// Samples the suspension at the current time.
 pub fn snapshot(system: &CoupledSystem) -> Snapshot {
-    let frame = zero_volume_flux_frame(system);
+    snapshot_of(system, &frame_velocities(system))
+}
+
+/// [`snapshot`] from the frame velocities of the current time (computed once per sample by a
+/// caller that also accumulates them).
+pub fn snapshot_of(system: &CoupledSystem, v: &FrameVelocities) -> Snapshot {
     let p = &system.particles;
     let n = p.len().max(1) as f64;
     let g = GRAVITY_DIRECTION;
-    let par = |i: usize| (0..3).map(|a| (p.v[a][i] - frame[a]) * g[a]).sum::<f64>();
-    let v_par = (0..p.len()).map(par).sum::<f64>() / n;
-    let dv_par = ((0..p.len()).map(|i| (par(i) - v_par).powi(2)).sum::<f64>() / n).sqrt();
-    // horizontal axes for gravity along z
-    let horizontal = [0usize, 1usize];
-    let v_perp = horizontal
+    let v_par = v.par.iter().sum::<f64>() / n;
+    let dv_par = (v.par.iter().map(|w| (w - v_par).powi(2)).sum::<f64>() / n).sqrt();
+    let v_perp = v
+        .horizontal
         .iter()
-        .map(|&a| p.v[a].iter().map(|v| v - frame[a]).sum::<f64>())
+        .map(|h| h.iter().sum::<f64>())
         .sum::<f64>()
         / (2.0 * n);
-    let dv_perp = (horizontal
+    let dv_perp = (v
+        .horizontal
         .iter()
-        .map(|&a| {
-            p.v[a]
-                .iter()
-                .map(|v| (v - frame[a] - v_perp).powi(2))
-                .sum::<f64>()
-        })
+        .map(|h| h.iter().map(|w| (w - v_perp).powi(2)).sum::<f64>())
         .sum::<f64>()
         / (2.0 * n))
         .sqrt();
@@ -115,7 +118,7 @@ pub fn snapshot(system: &CoupledSystem) -> Snapshot {
         v_perp,
         dv_par,
         dv_perp,
-        frame,
+        frame: v.frame,
         fluid_momentum: (0..3).map(|a| t.momentum[a] * g[a]).sum(),
         particle_momentum: (0..3).map(|a| mp * p.v[a].iter().sum::<f64>() * g[a]).sum(),
         mass: t.mass,

@@ -5,7 +5,7 @@
 
 use super::correlation::{cell_means, correlation_sums, first_zero, normalised, separation};
 use super::series::{block_average, SeriesEstimate};
-use super::{frame_velocities, FrameVelocities, Snapshot};
+use super::{FrameVelocities, Snapshot};
 use crate::coupling::CoupledSystem;
 use serde::Serialize;
 
@@ -96,9 +96,10 @@ fn add_into(acc: &mut Vec<(f64, f64)>, sums: &[(f64, f64)]) {
 }
 
 impl CorrelationAccumulator {
-    /// Adds the current state (fluctuations about the mean in the zero-volume-flux frame).
-    pub fn add(&mut self, system: &CoupledSystem) {
-        let par = frame_velocities(system).par;
+    /// Adds the current state (fluctuations about the mean in the zero-volume-flux frame;
+    /// `velocities` are [`super::frame_velocities`] of `system` now).
+    pub fn add(&mut self, system: &CoupledSystem, velocities: &FrameVelocities) {
+        let par = &velocities.par;
         let p = &system.particles;
         let mean = par.iter().sum::<f64>() / par.len().max(1) as f64;
         let delta: Vec<f64> = par.iter().map(|v| v - mean).collect();
@@ -203,12 +204,14 @@ pub struct HistogramAccumulator {
 }
 
 impl HistogramAccumulator {
-    /// Adds the current velocities.
-    pub fn add(&mut self, system: &CoupledSystem, v_t: f64) {
+    /// Adds the current velocities ([`super::frame_velocities`] of the system).
+    pub fn add(&mut self, velocities: &FrameVelocities, v_t: f64) {
         if self.counts.is_empty() {
             self.counts = vec![vec![0.0; HISTOGRAM_BINS + 2]; HISTOGRAMS.len()];
         }
-        let FrameVelocities { par, horizontal } = frame_velocities(system);
+        let FrameVelocities {
+            par, horizontal, ..
+        } = velocities;
         let n = par.len();
         let mean_par = par.iter().sum::<f64>() / n.max(1) as f64;
         // δV_⊥ about the pooled horizontal mean, as ΔV_⊥ of `snapshot`
@@ -294,6 +297,7 @@ mod tests {
     use crate::coupling::CouplingOptions;
     use crate::fluid::{FluidLattice, Grid, SchemeParams, YBoundary};
     use crate::particles::{ClosureOptions, ParticleModel, Particles, SpherePhysics};
+    use crate::statistics::frame_velocities;
     use crate::statistics::zero_volume_flux_frame;
     use std::f64::consts::PI;
 
@@ -361,7 +365,7 @@ mod tests {
         assert!(frame[0].abs() < 1e-15 && frame[1].abs() < 1e-15);
         assert!((frame[2] - u_z).abs() < 1e-15, "{frame:?}");
         let mut h = HistogramAccumulator::default();
-        h.add(&s, V_T);
+        h.add(&frame_velocities(&s), V_T);
         assert_eq!(h.counts.len(), 4);
         assert!(h.counts.iter().all(|c| c.len() == HISTOGRAM_BINS + 2));
         // V_∥/V_t ≈ 0.93046 (×2), 1.93046, 0.43046, 3.93046 (above)
@@ -429,7 +433,7 @@ mod tests {
 
         // pooling a second sample doubles the counts, not the densities
         let mut twice = h.clone();
-        twice.add(&s, V_T);
+        twice.add(&frame_velocities(&s), V_T);
         for (c2, c1) in twice.counts.iter().zip(&h.counts) {
             assert_eq!(c2, &c1.iter().map(|c| 2.0 * c).collect::<Vec<f64>>());
         }
@@ -440,7 +444,7 @@ mod tests {
     #[test]
     fn histogram_counts_nan_above_the_range() {
         let mut h = HistogramAccumulator::default();
-        h.add(&histogram_system(f64::NAN), V_T);
+        h.add(&frame_velocities(&histogram_system(f64::NAN)), V_T);
         // U_x, hence every V_x and the pooled horizontal mean, is NaN; so is every V_∥, as
         // `frame_velocities` projects all three components on gravity (NaN · 0 = NaN)
         assert_eq!(occupied_bins(&h, 0), (vec![], 0.0, 5.0));
@@ -463,7 +467,7 @@ mod tests {
     fn histogram_arrays_round_trip_and_reject_wrong_shapes() {
         assert_eq!(HistogramAccumulator::default().densities(), None);
         let mut h = HistogramAccumulator::default();
-        h.add(&histogram_system(VX[0]), V_T);
+        h.add(&frame_velocities(&histogram_system(VX[0])), V_T);
         let arrays = h.to_arrays();
         assert_eq!(arrays.len(), 4);
         assert_eq!(arrays[2].0, "histogram_dv_par_over_v_par");
@@ -524,7 +528,7 @@ mod tests {
         let s = correlation_system();
         let mut acc = CorrelationAccumulator::default();
         assert!(acc.summary(0.5, 0.125).is_none());
-        acc.add(&s);
+        acc.add(&s, &frame_velocities(&s));
         assert_eq!(acc.samples, 1);
         assert_sums(&acc.horizontal, &[(21.5, 12.0), (-1.75, 3.0), (3.0, 2.0)]);
         assert_sums(&acc.vertical, &[(10.75, 6.0), (-1.5, 2.0), (1.0, 2.0)]);
@@ -547,7 +551,7 @@ mod tests {
 
         // a second sample doubles the sums, not the correlation
         let mut twice = acc.clone();
-        twice.add(&s);
+        twice.add(&s, &frame_velocities(&s));
         assert_eq!(twice.samples, 2);
         assert_sums(&twice.horizontal, &[(43.0, 24.0), (-3.5, 6.0), (6.0, 4.0)]);
         assert_sums(&twice.vertical, &[(21.5, 12.0), (-3.0, 4.0), (2.0, 4.0)]);
@@ -558,8 +562,9 @@ mod tests {
     #[test]
     fn correlation_arrays_round_trip_and_reject_bad_lengths() {
         let mut acc = CorrelationAccumulator::default();
-        acc.add(&correlation_system());
-        acc.add(&correlation_system());
+        let s = correlation_system();
+        acc.add(&s, &frame_velocities(&s));
+        acc.add(&s, &frame_velocities(&s));
         let arrays = acc.to_arrays();
         assert_eq!(arrays[0], ("correlation_samples".to_string(), vec![2.0]));
         assert_eq!(arrays[1].1.len(), 6);
