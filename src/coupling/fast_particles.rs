@@ -43,6 +43,7 @@ const SLAB: usize = 2;
 pub struct FastParticles {
     packed: Vec<[f64; PACKED]>,
     dx: Vec<[f64; 3]>,
+    slab_of: Vec<u32>,
     slab_order: Vec<u32>,
     slab_start: Vec<usize>,
 }
@@ -235,7 +236,7 @@ impl FastParticles {
         let grid = self.packed.capacity() * std::mem::size_of::<[f64; PACKED]>()
             + self.slab_start.capacity() * std::mem::size_of::<usize>();
         let particles = self.dx.capacity() * std::mem::size_of::<[f64; 3]>()
-            + self.slab_order.capacity() * std::mem::size_of::<u32>();
+            + (self.slab_order.capacity() + self.slab_of.capacity()) * std::mem::size_of::<u32>();
         (grid, particles)
     }
 
@@ -350,16 +351,32 @@ impl FastParticles {
     }
 
     /// Assigns the particles to the slabs of their current cells (counting sort, storage order
-    /// kept within a slab).
+    /// kept within a slab). The slab of each particle is found in parallel chunks; the counting
+    /// and placing, integer work in storage order, on the calling thread.
     fn bucket(&mut self, grid: &Grid, particles: &Particles) {
         let nz = grid.n()[2];
         let slabs = nz.div_ceil(SLAB);
         let origin = grid.origin()[2] as f64;
+        let z = &particles.x[2];
         // positions lie in [0, L): truncation is the floor
-        let slab_of = |p: usize| (((particles.x[2][p] - origin) as usize).min(nz - 1)) / SLAB;
+        let slab_of = |p: usize| ((((z[p] - origin) as usize).min(nz - 1)) / SLAB) as u32;
+        self.slab_of.resize(particles.len(), 0);
+        let find = |(c, out): (usize, &mut [u32])| {
+            for (k, s) in out.iter_mut().enumerate() {
+                *s = slab_of(c * CHUNK + k);
+            }
+        };
+        if particles.len() < PARALLEL_MIN_MOVES {
+            self.slab_of.chunks_mut(CHUNK).enumerate().for_each(find);
+        } else {
+            self.slab_of
+                .par_chunks_mut(CHUNK)
+                .enumerate()
+                .for_each(find);
+        }
         let mut count = vec![0usize; slabs + 1];
-        for p in 0..particles.len() {
-            count[slab_of(p) + 1] += 1;
+        for &s in &self.slab_of {
+            count[s as usize + 1] += 1;
         }
         for k in 0..slabs {
             count[k + 1] += count[k];
@@ -367,8 +384,8 @@ impl FastParticles {
         self.slab_start = count.clone();
         self.slab_order.resize(particles.len(), 0);
         let mut next = count;
-        for p in 0..particles.len() {
-            let k = slab_of(p);
+        for (p, &s) in self.slab_of.iter().enumerate() {
+            let k = s as usize;
             self.slab_order[next[k]] = p as u32;
             next[k] += 1;
         }

@@ -1,6 +1,6 @@
 //! The particle volume fraction on the grid and the mass source of Eq. (7).
 
-use super::grid_ops::gradient_at;
+use super::grid_ops::{for_rows_mut, gradient_at};
 use super::mapping::{fill_halo, fold_halo, stencil};
 use crate::fluid::{Grid, ScalarField, VectorField};
 use crate::particles::Particles;
@@ -63,14 +63,19 @@ pub fn mass_source(
         *w = 1.0 - 0.5 * (a + b);
     }
     fill_halo(&mut work.data, pairs);
-    for [x, y, z] in grid.interior() {
-        let i = grid.interior_index(x, y, z);
-        let dphi_l_dt = -(phi_new.data[i] - phi_old.data[i]) / dt;
-        let grad = gradient_at(grid, work, i);
-        let v = u.at(i);
-        let advect = v[0] * grad[0] + v[1] * grad[1] + v[2] * grad[2];
-        out.data[i] = -rho.data[i] / work.data[i] * (dphi_l_dt + advect);
-    }
+    let work = &*work;
+    let (nx, h) = (grid.n()[0], grid.halo());
+    // rows in parallel, each node written by its own row
+    for_rows_mut(grid, vec![&mut out.data], |row, first| {
+        for x in 0..nx {
+            let i = first + x;
+            let dphi_l_dt = -(phi_new.data[i] - phi_old.data[i]) / dt;
+            let grad = gradient_at(grid, work, i);
+            let v = u.at(i);
+            let advect = v[0] * grad[0] + v[1] * grad[1] + v[2] * grad[2];
+            row.slices[0][h + x] = -rho.data[i] / work.data[i] * (dphi_l_dt + advect);
+        }
+    });
 }
 
 #[cfg(test)]
