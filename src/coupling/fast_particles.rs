@@ -230,6 +230,74 @@ mod chunk_variants {
     }
 }
 
+/// One slab's share of [`FastParticles::distribute`]: its particles in order, and the
+/// allocated index `lo` where its piece of the target fields starts.
+struct SlabSpread<'a, V> {
+    grid: &'a Grid,
+    particles: &'a Particles,
+    order: &'a [u32],
+    value: &'a V,
+    lo: usize,
+}
+
+/// Adds each particle's `value` with the weights of Eq. (18) to the slab's pieces `fields`.
+#[inline(always)]
+fn spread_slab<const K: usize, V: Fn(usize) -> [f64; K]>(
+    s: &SlabSpread<V>,
+    fields: &mut [&mut [f64]],
+) {
+    for &p in s.order {
+        let p = p as usize;
+        let st: Stencil = stencil(s.grid, s.particles.position(p));
+        let v = (s.value)(p);
+        for c in 0..8 {
+            let idx = st.idx[c] - s.lo;
+            for q in 0..K {
+                fields[q][idx] += st.w[c] * v[q];
+            }
+        }
+    }
+}
+
+/// [`spread_slab`] compiled for each instruction-set level (the same operations, no product
+/// and sum fused, so the same bits at every level).
+mod spread_variants {
+    use super::*;
+
+    fn baseline<const K: usize, V: Fn(usize) -> [f64; K]>(s: &SlabSpread<V>, f: &mut [&mut [f64]]) {
+        spread_slab(s, f)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn avx2<const K: usize, V: Fn(usize) -> [f64; K]>(s: &SlabSpread<V>, f: &mut [&mut [f64]]) {
+        spread_slab(s, f)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    fn avx512<const K: usize, V: Fn(usize) -> [f64; K]>(s: &SlabSpread<V>, f: &mut [&mut [f64]]) {
+        spread_slab(s, f)
+    }
+
+    /// Runs the slab at `level` (which [`SimdLevel::detect`] found on this CPU).
+    pub(super) fn run<const K: usize, V: Fn(usize) -> [f64; K]>(
+        level: SimdLevel,
+        s: &SlabSpread<V>,
+        f: &mut [&mut [f64]],
+    ) {
+        match level {
+            // SAFETY: the level was detected on this CPU, so it has the enabled features
+            #[cfg(target_arch = "x86_64")]
+            SimdLevel::Avx512 => unsafe { avx512(s, f) },
+            // SAFETY: as above
+            #[cfg(target_arch = "x86_64")]
+            SimdLevel::Avx2 => unsafe { avx2(s, f) },
+            _ => baseline(s, f),
+        }
+    }
+}
+
 impl FastParticles {
     /// Bytes of heap memory held: `(per-node buffers, per-particle buffers)`.
     pub fn heap_bytes(&self) -> (usize, usize) {
@@ -402,6 +470,7 @@ impl FastParticles {
         targets: [&mut [f64]; K],
     ) {
         self.bucket(grid, particles);
+        let level = SimdLevel::detect();
         let plane = grid.plane_len();
         let halo = grid.halo();
         let slabs = self.slab_start.len() - 1;
@@ -435,17 +504,14 @@ impl FastParticles {
                 pieces.push((k, lo, mine));
             }
             let spread = |(k, lo, mut fields): (usize, usize, Vec<&mut [f64]>)| {
-                for &p in &order[starts[k]..starts[k + 1]] {
-                    let p = p as usize;
-                    let st: Stencil = stencil(grid, particles.position(p));
-                    let v = value(p);
-                    for c in 0..8 {
-                        let idx = st.idx[c] - lo;
-                        for q in 0..K {
-                            fields[q][idx] += st.w[c] * v[q];
-                        }
-                    }
-                }
+                let slab = SlabSpread {
+                    grid,
+                    particles,
+                    order: &order[starts[k]..starts[k + 1]],
+                    value: &value,
+                    lo,
+                };
+                spread_variants::run(level, &slab, &mut fields);
             };
             if particles.len() < PARALLEL_MIN_SPREADS {
                 pieces.into_iter().for_each(spread);
