@@ -9,6 +9,8 @@
 //!   n = 3.65 that the implemented equations predict (`verification/README.md`, S4), within
 //!   0.1: the precision the issue asks for, a tenth of the distance to the 4.65 of
 //!   mixture-density buoyancy alone. `.../n_stderr`: the fit's standard error, at most 0.1.
+//!   `suspension/fcc/n_on_minus_off`: what the volume-fraction terms add to n (Fig. 13's
+//!   question), against S4's prediction 0 within three standard errors of the difference.
 //! * `suspension/rz/re={Re}/phi={φ}` (full suite): ⟨V_par⟩ over the single-particle velocity
 //!   V_1 (S3) in the paper-size runs of `fig5 --preset paper`, within 1% of `(1 − φ)^4.65`,
 //!   as the paper reports for Fig. 5. S4 predicts `(1 − φ)^3.65`, 1.0% above it at φ = 0.01.
@@ -146,7 +148,7 @@ fn rows_of(
 }
 
 fn fcc_ids() -> Vec<String> {
-    ["on", "off"]
+    let mut ids: Vec<String> = ["on", "off"]
         .iter()
         .flat_map(|vf| {
             [
@@ -154,12 +156,30 @@ fn fcc_ids() -> Vec<String> {
                 format!("suspension/fcc/vf={vf}/n_stderr"),
             ]
         })
-        .collect()
+        .collect();
+    ids.push(FCC_DIFFERENCE.to_string());
+    ids
 }
 
-/// The FCC exponent rows from a fig13 summary.
+/// The row of `n(vf on) − n(vf off)`.
+const FCC_DIFFERENCE: &str = "suspension/fcc/n_on_minus_off";
+
+/// The FCC exponent rows from a fig13 summary: each set's n against S4, and the difference
+/// the volume-fraction terms make, which S4 predicts to be zero (they change how the fluid
+/// carries the reaction, not the slip; with particles on a lattice f^φ = 0), against three
+/// standard errors of the difference (the two fits are of independent runs).
 pub fn fcc_rows(summary: &Value) -> Vec<Row> {
-    ["on", "off"]
+    let (on, se_on) = fitted_n(summary, "vf=on");
+    let (off, se_off) = fitted_n(summary, "vf=off");
+    let difference = Row::within(
+        FCC_DIFFERENCE,
+        "n(vf on) - n(vf off), FCC (pred. S4: 0, tol 3 sigma)",
+        on - off,
+        0.0,
+        3.0 * se_on.hypot(se_off),
+    )
+    .with_kernel(KERNEL);
+    let mut rows: Vec<Row> = ["on", "off"]
         .iter()
         .flat_map(|vf| {
             let (n, se) = fitted_n(summary, &format!("vf={vf}"));
@@ -180,7 +200,9 @@ pub fn fcc_rows(summary: &Value) -> Vec<Row> {
             ]
         })
         .map(|r| r.with_kernel(KERNEL))
-        .collect()
+        .collect();
+    rows.push(difference);
+    rows
 }
 
 fn rz_ids() -> Vec<String> {
@@ -337,6 +359,13 @@ mod tests {
         ]});
         let fcc = fcc_rows(&fits);
         let pass: Vec<bool> = fcc.iter().map(|r| r.pass).collect();
-        assert_eq!(pass, [true, true, false, false]);
+        // the difference −0.95 lies beyond 3 × 0.201
+        assert_eq!(pass, [true, true, false, false, false]);
+        assert!((fcc[4].measured + 0.95).abs() < 1e-12 && (fcc[4].tolerance - 0.603).abs() < 1e-3);
+        let close = serde_json::json!({"fits": [
+            {"fit": "richardson_zaki", "quantity": "v_par_over_vt", "group": "vf=on", "n": 3.66, "n_stderr": 0.01},
+            {"fit": "richardson_zaki", "quantity": "v_par_over_vt", "group": "vf=off", "n": 3.65, "n_stderr": 0.01},
+        ]});
+        assert!(fcc_rows(&close)[4].pass);
     }
 }
