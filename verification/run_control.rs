@@ -1,7 +1,7 @@
 //! Run control through the real binary: a run killed with SIGKILL during a checkpoint write and
 //! stopped with SIGINT, resumed each time, ends bit-identical to an uninterrupted run on another
-//! thread count; bad input fails before any work with exit code 2 and a message that names the
-//! problem.
+//! thread count, and `sedlbm stats` recomputes its window statistics from the time series;
+//! bad input fails before any work with exit code 2 and a message that names the problem.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -136,6 +136,45 @@ fn interrupted_and_resumed_runs_end_bit_identical() {
         serde_json::from_str::<serde_json::Value>(&s).unwrap()["window"].to_string()
     };
     assert_eq!(window(&whole), window(&cut));
+
+    // `sedlbm stats` recomputes the run's window statistics from timeseries.csv: the means over
+    // V_t are the same numbers (the CSV holds every double in its shortest exact form), the
+    // ratios to <V_par> are formed from the normalised columns and agree to round-off
+    let stats = Command::new(BIN)
+        .args(["stats", whole.to_str().unwrap(), "--from", "150", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        stats.status.success(),
+        "{}",
+        String::from_utf8_lossy(&stats.stderr)
+    );
+    let stats: serde_json::Value = serde_json::from_slice(&stats.stdout).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(whole.join("summary.json")).unwrap())
+            .unwrap();
+    let run = &summary["window"];
+    assert_eq!(stats["from_stokes"], run["from_stokes"]);
+    for name in [
+        "v_par_over_vt",
+        "v_perp_over_vt",
+        "dv_par_over_vt",
+        "dv_perp_over_vt",
+    ] {
+        assert_eq!(stats[name], run[name], "{name}");
+    }
+    for name in ["dv_par_over_v_par", "dv_perp_over_v_par"] {
+        for field in ["mean", "stderr"] {
+            let (a, b) = (
+                stats[name][field].as_f64().unwrap(),
+                run[name][field].as_f64().unwrap(),
+            );
+            assert!(
+                (a - b).abs() <= 1e-12 * b.abs(),
+                "{name}.{field}: {a} vs {b}"
+            );
+        }
+    }
     std::fs::remove_dir_all(&root).unwrap();
 }
 

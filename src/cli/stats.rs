@@ -2,7 +2,8 @@
 //! (for another window than the run's own).
 
 use crate::io::plots::read_columns;
-use crate::statistics::series::{block_average, MIN_BLOCKS};
+use crate::statistics::series::MIN_BLOCKS;
+use crate::statistics::window::{WindowSeries, WindowStatistics};
 use clap::Args;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -49,24 +50,20 @@ pub fn run(args: StatsArgs) -> ExitCode {
         );
         return ExitCode::from(2);
     }
-    let mut out = serde_json::Map::new();
-    out.insert("from_stokes".into(), from.into());
-    let v_par = &cols[1][start..];
-    let mut rows = Vec::new();
-    for (k, name) in COLUMNS.iter().enumerate().skip(1) {
-        rows.push((name.to_string(), block_average(&cols[k][start..])));
-    }
-    for (k, name) in [(3, "dv_par_over_v_par"), (4, "dv_perp_over_v_par")] {
-        let ratio: Vec<f64> = cols[k][start..]
-            .iter()
-            .zip(v_par)
-            .map(|(d, v)| d / v)
-            .collect();
-        rows.push((name.to_string(), block_average(&ratio)));
-    }
+    let window = |k: usize| cols[k][start..].to_vec();
+    let series = WindowSeries {
+        v_par: window(1),
+        v_perp: window(2),
+        dv_par: window(3),
+        dv_perp: window(4),
+    };
+    // the columns are over V_t already
+    let stats = WindowStatistics::from_series(from, &series, 1.0, None);
     if args.json {
-        for (name, e) in &rows {
-            out.insert(name.clone(), serde_json::to_value(e).expect("serialise"));
+        let mut out = serde_json::Map::new();
+        out.insert("from_stokes".into(), from.into());
+        for (name, e) in stats.estimates() {
+            out.insert(name.into(), serde_json::to_value(e).expect("serialise"));
         }
         println!("{}", serde_json::to_string_pretty(&out).expect("serialise"));
     } else {
@@ -74,7 +71,7 @@ pub fn run(args: StatsArgs) -> ExitCode {
             "window from {from} tau_s, {} samples (±: block-averaging standard error; tau_int in samples)",
             t.len() - start
         );
-        for (name, e) in &rows {
+        for (name, e) in stats.estimates() {
             println!(
                 "  {name:<20} {:>10.5} ± {:.5}   tau_int {:>6.2}{}",
                 e.mean,

@@ -30,6 +30,19 @@ pub struct WindowStatistics {
     pub correlation: Option<CorrelationSummary>,
 }
 
+/// The sampled series of a window, one value per sample, all in one velocity unit.
+#[derive(Clone, Debug, Default)]
+pub struct WindowSeries {
+    /// `⟨V_∥⟩`.
+    pub v_par: Vec<f64>,
+    /// `⟨V_⊥⟩`.
+    pub v_perp: Vec<f64>,
+    /// `ΔV_∥`.
+    pub dv_par: Vec<f64>,
+    /// `ΔV_⊥`.
+    pub dv_perp: Vec<f64>,
+}
+
 impl WindowStatistics {
     /// The statistics of the samples at or after step `from_step` (`steps_per_stokes` converts
     /// to Stokes times).
@@ -41,19 +54,60 @@ impl WindowStatistics {
         correlation: Option<CorrelationSummary>,
     ) -> Self {
         let inside: Vec<&Snapshot> = samples.iter().filter(|s| s.step >= from_step).collect();
-        let series = |f: &dyn Fn(&Snapshot) -> f64| {
-            block_average(&inside.iter().map(|s| f(s)).collect::<Vec<f64>>())
+        let column = |f: fn(&Snapshot) -> f64| inside.iter().map(|s| f(s)).collect();
+        let series = WindowSeries {
+            v_par: column(|s| s.v_par),
+            v_perp: column(|s| s.v_perp),
+            dv_par: column(|s| s.dv_par),
+            dv_perp: column(|s| s.dv_perp),
+        };
+        Self::from_series(
+            from_step as f64 / steps_per_stokes,
+            &series,
+            v_t,
+            correlation,
+        )
+    }
+
+    /// The statistics of a window's series (in units in which the terminal velocity is `v_t`:
+    /// the lattice's, or 1 for series already over `V_t`), the window starting at `from_stokes`.
+    pub fn from_series(
+        from_stokes: f64,
+        series: &WindowSeries,
+        v_t: f64,
+        correlation: Option<CorrelationSummary>,
+    ) -> Self {
+        let over_vt = |x: &[f64]| block_average(&x.iter().map(|v| v / v_t).collect::<Vec<f64>>());
+        let over_v_par = |x: &[f64]| {
+            block_average(
+                &x.iter()
+                    .zip(&series.v_par)
+                    .map(|(d, v)| d / v)
+                    .collect::<Vec<f64>>(),
+            )
         };
         Self {
-            from_stokes: from_step as f64 / steps_per_stokes,
-            v_par_over_vt: series(&|s| s.v_par / v_t),
-            v_perp_over_vt: series(&|s| s.v_perp / v_t),
-            dv_par_over_vt: series(&|s| s.dv_par / v_t),
-            dv_perp_over_vt: series(&|s| s.dv_perp / v_t),
-            dv_par_over_v_par: series(&|s| s.dv_par / s.v_par),
-            dv_perp_over_v_par: series(&|s| s.dv_perp / s.v_par),
+            from_stokes,
+            v_par_over_vt: over_vt(&series.v_par),
+            v_perp_over_vt: over_vt(&series.v_perp),
+            dv_par_over_vt: over_vt(&series.dv_par),
+            dv_perp_over_vt: over_vt(&series.dv_perp),
+            dv_par_over_v_par: over_v_par(&series.dv_par),
+            dv_perp_over_v_par: over_v_par(&series.dv_perp),
             correlation,
         }
+    }
+
+    /// The six estimates with their names (as in the summary).
+    pub fn estimates(&self) -> [(&'static str, &SeriesEstimate); 6] {
+        [
+            ("v_par_over_vt", &self.v_par_over_vt),
+            ("v_perp_over_vt", &self.v_perp_over_vt),
+            ("dv_par_over_vt", &self.dv_par_over_vt),
+            ("dv_perp_over_vt", &self.dv_perp_over_vt),
+            ("dv_par_over_v_par", &self.dv_par_over_v_par),
+            ("dv_perp_over_v_par", &self.dv_perp_over_v_par),
+        ]
     }
 }
 
