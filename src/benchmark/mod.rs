@@ -89,7 +89,8 @@ pub struct Memory {
     pub bytes_per_node: f64,
     /// Bytes per particle: position, velocity, last fluid force, id and fast-path buffers.
     pub bytes_per_particle: f64,
-    /// Extra bytes per node when the reference kernel runs (its second population buffer).
+    /// Extra bytes per node when the reference kernel runs (its second population buffer, and
+    /// the vorticity and fluid-acceleration fields its particle path interpolates).
     pub reference_kernel_extra_bytes_per_node: f64,
 }
 
@@ -353,7 +354,9 @@ pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> BenchRepor
         Memory {
             bytes_per_node: grid_bytes as f64 / nodes,
             bytes_per_particle: particle_bytes as f64 / system.particles.len() as f64,
-            reference_kernel_extra_bytes_per_node: (crate::lattice::Q * 8) as f64 * alloc / nodes,
+            // a second population buffer, and the ω and D_t u fields of the reference particle path
+            reference_kernel_extra_bytes_per_node: ((crate::lattice::Q + 6) * 8) as f64 * alloc
+                / nodes,
         }
     };
     progress(&format!(

@@ -291,13 +291,14 @@ pub fn derive(inputs: &CaseInputs) -> Result<LatticeCase, CaseError> {
     let response = sphere.response_time(inputs.closures.added_mass);
     let mach = v_t / SOUND_SPEED;
     let grid_reynolds = v_t / nu;
-    // Measured by `sedlbm bench` (heap bytes of the coupled system): ~506 B per node with the
-    // fast kernel plus 144 B (a second population buffer) with the reference kernel, ~104 B
-    // per particle. Writing a checkpoint holds a copy of the state (`saved_state.rs`: 30
-    // doubles per node, 9 doubles and an id per particle) beside it. Estimated here for the
-    // larger, reference case at a checkpoint, with 10% margin.
+    // Measured by `sedlbm bench` (heap bytes of the coupled system): ~452 B per node with the
+    // fast kernel; the reference kernel adds 144 B (a second population buffer) and 48 B (its
+    // ω and D_t u fields); ~108 B per particle. Writing a checkpoint holds a copy of the state
+    // (`saved_state.rs`: 30 doubles per node, 9 doubles and an id per particle) beside it.
+    // Estimated here for the larger, reference case at a checkpoint, per allocated node (halo
+    // included), with 10% margin.
     let alloc = ((n + 2) * (n + 2) * (n + 2)) as f64;
-    let (per_node, per_particle) = (506.0 + 144.0 + 240.0, 104.0 + 76.0);
+    let (per_node, per_particle) = (452.0 + 144.0 + 48.0 + 240.0, 108.0 + 76.0);
     let memory_bytes = 1.1 * (alloc * per_node + particles as f64 * per_particle);
     if memory_bytes > MEMORY_LIMIT {
         return Err(CaseError::OutOfRange {
