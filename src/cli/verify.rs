@@ -28,7 +28,7 @@ pub struct VerifyArgs {
     #[arg(long)]
     markdown: Option<std::path::PathBuf>,
     /// Full suite: the campaign folder of its paper-size suspension runs (`suspension/rz`,
-    /// `suspension/segre`: `sedlbm reproduce fig5 --preset paper` runs, ≈ 27 h each on 2
+    /// `suspension/segre`: `sedlbm reproduce fig5 --preset paper` runs, ≈ 25 h each on 2
     /// cores). Interrupted runs resume from their checkpoints, finished ones are reused.
     #[arg(long, default_value = "sedlbm-full-suite-runs")]
     runs: std::path::PathBuf,
@@ -92,7 +92,7 @@ pub fn run(args: VerifyArgs) -> ExitCode {
                 Err(code) => return code,
             };
         eprintln!(
-            "note: the full suite's suspension cases run the paper-size campaigns fig5 and fig6 in {} ({} at a time; about 27 h per run on 2 cores). Ctrl-C stops them after a checkpoint; rerun to resume.",
+            "note: the full suite's suspension cases run the paper-size campaigns fig5 and fig6 in {} ({} at a time; about 25 h per run on 2 cores). Ctrl-C stops them after a checkpoint; rerun to resume.",
             args.runs.display(),
             args.jobs.max(1)
         );

@@ -19,7 +19,7 @@
 //!   `.../anisotropy/{lower|upper}`: their ratio between 2 and 4.
 //!
 //! The full-suite runs are the paper's (L/d_p = 200, 1000 steps per τ_s, 5000 τ_s averaged over
-//! the last 2500): about 27 h each on this 2-core machine. They run as a campaign in the
+//! the last 2500): about 25 h each on this 2-core machine. They run as a campaign in the
 //! folder set by `sedlbm verify --runs DIR` ([`set_runs_folder`]), so an interrupted
 //! verification resumes them from their checkpoints and never recomputes a finished run; the
 //! runs of `sedlbm reproduce fig5 --preset paper --out DIR` (made on a cluster, say) are the
