@@ -2,7 +2,9 @@
 //! vorticity on the nodes, spacing h = 1, and the particle velocity mapped on the cells for
 //! Fig. 2-like slices), the particles as poly data (`.vtp`: positions with
 //! velocity, |V|/V_t, the interphase force on the particle and the id), and `.pvd` collections
-//! that ParaView opens as time series (time in Stokes times).
+//! that ParaView opens as time series (time in Stokes times). Velocities are in the lattice
+//! frame, the frame of the fluid's u (the statistics and the mid-plane plot use the
+//! zero-volume-flux frame instead).
 
 use super::atomic;
 use crate::coupling::grid_ops::vorticity;
@@ -54,12 +56,13 @@ pub fn write_fluid(system: &CoupledSystem, path: &Path) -> std::io::Result<()> {
     }
     let mut omega = VectorField::filled(grid, [0.0; 3]);
     vorticity(grid, &u, &mut omega);
-    // the particle velocity mapped on the cells [i, i+1)³ (the paper's Fig. 2: a slice of it
-    // through the middle of the box), zero where a cell holds no particle
+    // the particle velocity mapped on the cells [i, i+1)³, stored at their corner node i (the
+    // paper's Fig. 2: a slice of it through the middle of the box), zero where a cell holds no
+    // particle
     let p = &system.particles;
     let positions: Vec<[f64; 3]> = (0..p.len()).map(|k| p.position(k)).collect();
     let cells: Vec<Vec<f64>> = (0..3)
-        .map(|a| cell_means(&positions, &p.v[a], n[0]).0)
+        .map(|a| cell_means(&positions, &p.v[a], n).0)
         .collect();
     let particle_velocity: Vec<f64> = (0..cells[0].len())
         .flat_map(|i| [cells[0][i], cells[1][i], cells[2][i]])
@@ -200,8 +203,27 @@ mod tests {
                 let rho = point_array(&piece.data, "rho");
                 assert_eq!(rho, interior(&grid, &system.fluid.rho.data));
                 let u = point_array(&piece.data, "u");
-                assert_eq!(u.len(), 3 * n[0] * n[1] * n[2]);
+                assert_eq!(u, interleaved(&grid, &system.fluid_velocity_now()));
                 assert!(u.iter().any(|&v| v != 0.0));
+                let phi = point_array(&piece.data, "phi_p");
+                assert_eq!(phi, interior(&grid, &system.volume_fraction().data));
+                assert_eq!(point_array(&piece.data, "vorticity").len(), 3 * phi.len());
+                // each particle alone in its cell: the cell carries its velocity
+                let mapped = point_array(&piece.data, "particle_velocity");
+                let p = &system.particles;
+                let cell = |k: usize| {
+                    let c: [usize; 3] = std::array::from_fn(|a| p.x[a][k] as usize);
+                    (c[2] * n[1] + c[1]) * n[0] + c[0]
+                };
+                let cells: Vec<usize> = (0..p.len()).map(cell).collect();
+                let alone = (0..p.len())
+                    .find(|&k| cells.iter().filter(|&&c| c == cells[k]).count() == 1)
+                    .expect("a particle alone in its cell");
+                for a in 0..3 {
+                    assert_eq!(mapped[3 * cells[alone] + a], p.v[a][alone]);
+                }
+                let empty = (0..phi.len()).find(|c| !cells.contains(c)).unwrap();
+                assert_eq!(mapped[3 * empty..3 * empty + 3], [0.0; 3]);
             }
             other => panic!("not image data: {other:?}"),
         }

@@ -12,14 +12,16 @@
 //! length follow Segrè, Herbolzheimer & Chaikin (Phys. Rev. Lett. 79, 2574, 1997), which the
 //! spec's Figs. 10 and 14 compare with.
 
-/// Cell averages of `values` at `positions` (lattice units, in `[0, L)`) on an `n³` box:
-/// `(mean per cell, whether the cell holds a particle)`, cell index `(z·n + y)·n + x`.
-pub fn cell_means(positions: &[[f64; 3]], values: &[f64], n: usize) -> (Vec<f64>, Vec<bool>) {
-    let mut sum = vec![0.0; n * n * n];
-    let mut count = vec![0u32; n * n * n];
+/// Cell averages of `values` at `positions` (lattice units, in `[0, n_a)` along axis a) on a box
+/// of `n[0] × n[1] × n[2]` cells: `(mean per cell, whether the cell holds a particle)`, cell
+/// index `(z·n_y + y)·n_x + x`.
+pub fn cell_means(positions: &[[f64; 3]], values: &[f64], n: [usize; 3]) -> (Vec<f64>, Vec<bool>) {
+    let cells = n[0] * n[1] * n[2];
+    let mut sum = vec![0.0; cells];
+    let mut count = vec![0u32; cells];
     for (x, &v) in positions.iter().zip(values) {
-        let c = x.map(|c| (c as usize).min(n - 1));
-        let i = (c[2] * n + c[1]) * n + c[0];
+        let c: [usize; 3] = std::array::from_fn(|a| (x[a] as usize).min(n[a] - 1));
+        let i = (c[2] * n[1] + c[1]) * n[0] + c[0];
         sum[i] += v;
         count[i] += 1;
     }
@@ -78,4 +80,27 @@ pub fn first_zero(c: &[f64]) -> Option<f64> {
 /// The interparticle separation `r_p φ^{−1/3}`.
 pub fn separation(r_p: f64, phi: f64) -> f64 {
     r_p / phi.cbrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// On a box of 3 × 2 × 4 cells: cell `(x, y, z)` is `(z·2 + y)·3 + x`, two particles in
+    /// one cell give their mean, and the far faces are clamped into the last cell.
+    #[test]
+    fn cell_means_index_boxes_of_any_shape() {
+        let positions = [
+            [2.5, 1.5, 3.5],
+            [0.2, 0.1, 1.9],
+            [0.7, 0.9, 1.0],
+            [3.0, 2.0, 4.0],
+        ];
+        let (mean, occupied) = cell_means(&positions, &[1.0, 2.0, 4.0, 8.0], [3, 2, 4]);
+        assert_eq!(mean.len(), 24);
+        let cell = |x: usize, y: usize, z: usize| (z * 2 + y) * 3 + x;
+        assert_eq!(mean[cell(2, 1, 3)], 4.5);
+        assert_eq!(mean[cell(0, 0, 1)], 3.0);
+        assert_eq!(occupied.iter().filter(|&&o| o).count(), 2);
+    }
 }

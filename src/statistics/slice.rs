@@ -18,8 +18,8 @@ pub struct PlaneField {
 /// cells of the middle layer `y ∈ [⌊n/2⌋, ⌊n/2⌋ + 1)`.
 pub fn mid_plane(positions: &[[f64; 3]], v_x: &[f64], v_par: &[f64], n: usize) -> PlaneField {
     let layer = n / 2;
-    let (mx, occupied) = cell_means(positions, v_x, n);
-    let (mp, _) = cell_means(positions, v_par, n);
+    let (mx, occupied) = cell_means(positions, v_x, [n; 3]);
+    let (mp, _) = cell_means(positions, v_par, [n; 3]);
     let cells = (0..n * n)
         .map(|i| {
             let (z, x) = (i / n, i % n);

@@ -159,7 +159,8 @@ impl CorrelationAccumulator {
         let delta: Vec<f64> = par.iter().map(|v| v - mean).collect();
         let positions: Vec<[f64; 3]> = (0..p.len()).map(|k| p.position(k)).collect();
         let n = system.fluid.grid().n()[0];
-        let (field, occupied) = cell_means(&positions, &delta, n);
+        // the correlation is taken on the cases' cubic boxes
+        let (field, occupied) = cell_means(&positions, &delta, [n; 3]);
         for axis in [0, 1] {
             add_into(
                 &mut self.horizontal,

@@ -73,7 +73,7 @@ fn correlation_rows() -> Vec<Row> {
             }
         }
     }
-    let (field, occupied) = cell_means(&positions, &values, n);
+    let (field, occupied) = cell_means(&positions, &values, [n; 3]);
     let vertical = normalised(&correlation_sums(&field, &occupied, n, 2));
     let horizontal = normalised(&correlation_sums(&field, &occupied, n, 0));
     let worst = (0..=n / 2)
