@@ -317,6 +317,16 @@ pub fn power_law(points: &[(f64, f64, f64, f64)]) -> Result<Fit, String> {
     })
 }
 
+/// Test data: noise-free amplitudes of Eq. (20) with `C₁ = 2.5`, `C₂ = 40` at `phi` in five
+/// boxes up to `x = 120`, each with a standard error of 10⁻³.
+#[cfg(test)]
+pub(crate) fn saturating_set(phi: f64) -> Vec<(f64, f64, f64)> {
+    [17.0, 30.0, 50.0, 80.0, 120.0]
+        .iter()
+        .map(|&x| (x, 2.5 * phi.cbrt() * (1.0 - (-x / 40.0f64).exp()), 1e-3))
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -330,11 +340,7 @@ mod tests {
         let f = richardson_zaki(&rz).unwrap();
         assert!((f.params[0] - 0.97).abs() < 1e-12 && (f.params[1] - 4.2).abs() < 1e-10);
         let phi: f64 = 0.005;
-        let sat: Vec<(f64, f64, f64)> = [17.0, 30.0, 50.0, 80.0, 120.0]
-            .iter()
-            .map(|&x| (x, 2.5 * phi.cbrt() * (1.0 - (-x / 40.0f64).exp()), 1e-3))
-            .collect();
-        let f = segre_saturation(phi, &sat).unwrap();
+        let f = segre_saturation(phi, &saturating_set(phi)).unwrap();
         assert!((f.params[0] - 2.5).abs() < 1e-8, "{f:?}");
         assert!((f.params[1] - 40.0).abs() < 1e-6, "{f:?}");
         let pl: Vec<(f64, f64, f64, f64)> =

@@ -4,6 +4,7 @@
 //! Running them is `crate::io::campaign`; this module only defines and evaluates.
 
 pub mod eq20;
+pub mod fit_report;
 pub mod fits;
 
 use crate::cases::file::CaseFile;
