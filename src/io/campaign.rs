@@ -222,7 +222,7 @@ fn collect<'a>(study: &'a Study, study_dir: &Path) -> Result<Vec<ResultRow<'a>>,
                 let single = study
                     .points
                     .iter()
-                    .find(|q| q.single && q.case.physics.re_p == p.case.physics.re_p)
+                    .find(|q| q.normalises(p))
                     .ok_or_else(|| format!("{}: no single-particle run", p.label))?;
                 let single = summary(single)?;
                 converged = plateau(&s, "v_par_over_vt") && plateau(&single, "v_par_over_vt");

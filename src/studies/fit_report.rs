@@ -436,8 +436,9 @@ fn eq20_all_sets(
         power_law_row(md, js, "eq20_global", "gamma_a", &gamma);
     }
 }
-/// Fig. 12 (reading S6): the functions fitted by the `eq20` study (its summary, `eq20`)
-/// against each run's amplitudes, each box against `L_s`.
+
+/// Figs. 12 and 7 (reading S6): the functions fitted by the `eq20` study (its summary,
+/// `eq20`) against each run's amplitudes, each box against `L_s`.
 fn eq20_closed_form(
     points: &[PointResult],
     preset: Preset,

@@ -54,6 +54,23 @@ pub struct Point {
     pub single: bool,
 }
 
+impl Point {
+    /// Whether `self` is the single-particle run that normalises `other` (reading S3): the
+    /// same physics, numerics and kernel except for the particles (their number, φ, placement
+    /// and seed); its duration and sampling may differ.
+    pub fn normalises(&self, other: &Point) -> bool {
+        let strip = |c: &CaseFile| {
+            let mut physics = c.physics.clone();
+            physics.particles = None;
+            physics.phi = 0.0;
+            physics.placement = crate::cases::PlacementKind::Random;
+            physics.seed = 0;
+            (physics, c.numerics.clone())
+        };
+        self.single && !other.single && strip(&self.case) == strip(&other.case)
+    }
+}
+
 /// A reference value for a quantity at a point: `(value, source)`.
 pub type Reference = fn(&CaseFile) -> Option<(f64, &'static str)>;
 
@@ -91,7 +108,8 @@ pub enum FitKind {
     Eq20,
     /// The functions the `eq20` study fitted (read from its `summary.json` beside this study's
     /// folder) against each run's amplitudes: `C₁,∥ φ^{1/3}` for ΔV_∥/⟨V_∥⟩ and for
-    /// `γ_a ΔV_⊥/⟨V_∥⟩`, with the box size against `L_s` (Fig. 12).
+    /// `γ_a ΔV_⊥/⟨V_∥⟩`, with the box size against `L_s` (Fig. 12, and the Re_p sweeps of
+    /// Fig. 7, as Sec. III E checks them).
     Eq20ClosedForm,
 }
 
@@ -101,7 +119,7 @@ pub const STUDIES: &[(&str, &str)] = &[
     ("fig4", "time development of <V_par>/V_t and the amplitudes, Re_p = 0.52"),
     ("fig5", "<V_par> over V_t and over the single-particle V_1 versus phi_p at Re_p = 0.05 and 0.33, against Richardson-Zaki n = 4.65"),
     ("fig6", "fluctuation amplitudes over <V_par> versus phi_p at Re_p = 0.05 and 0.33, against 3 phi^(1/3) and phi^(1/3)"),
-    ("fig7", "fluctuation amplitudes versus Re_p at phi_p = 0.01 and 0.005, d_p/h = 0.1 and 0.25"),
+    ("fig7", "fluctuation amplitudes versus Re_p at phi_p = 0.01 and 0.005, d_p/h = 0.1 and 0.25, against the eq20 functions where eq20 has run"),
     ("fig8", "fluctuation amplitudes versus the Stokes number at Re_p = 0.33"),
     ("fig9", "fluctuation amplitudes versus Re_p at St = 0.09"),
     ("fig10", "correlation of dV_par and its length xi versus Re_p"),
@@ -496,6 +514,8 @@ pub fn study(name: &str, preset: Preset) -> Result<Study, String> {
         // studies reuses them
         "fig6" => ("fig5", vec![]),
         "fig12" => ("fig5", vec![FitKind::Eq20ClosedForm]),
+        // Sec. III E checks the fitted functions against the Re_p sweeps of Fig. 7 as well
+        "fig7" => ("fig7", vec![FitKind::Eq20ClosedForm]),
         "fig13" => ("fig13", vec![FitKind::RichardsonZaki("v_par_over_vt")]),
         other => (other, vec![]),
     };
@@ -595,6 +615,32 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Every suspension run of a study with `V_1` normalisation has exactly one
+    /// single-particle run that matches it in everything but the particles.
+    #[test]
+    fn each_suspension_run_has_its_single_particle_run() {
+        for preset in [Preset::Quick, Preset::Paper] {
+            for (name, _) in STUDIES {
+                let s = study(name, preset).unwrap();
+                if !s.points.iter().any(|p| p.single) {
+                    continue;
+                }
+                for p in s.points.iter().filter(|p| !p.single) {
+                    let n = s.points.iter().filter(|q| q.normalises(p)).count();
+                    assert_eq!(n, 1, "{name}/{}", p.label);
+                }
+            }
+        }
+        // another resolution is not normalised by it, nor is a single-particle run
+        let s = study("fig5", Preset::Quick).unwrap();
+        let run = s.points.iter().find(|p| !p.single).unwrap();
+        let single = s.points.iter().find(|q| q.normalises(run)).unwrap();
+        let mut other = run.clone();
+        other.case.physics.dp_over_h = 0.1;
+        assert!(!single.normalises(&other));
+        assert!(!single.normalises(single));
     }
 
     /// Reading S7: Fig. 8 runs ρ_r = 2, 2.5, 3, 4 at Re_p = 0.33, each at St = ρ_r Re_p/9.
