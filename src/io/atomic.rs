@@ -85,7 +85,7 @@ mod tests {
         let writer = {
             let lock = dir.join(".lock");
             std::thread::spawn(move || {
-                std::thread::sleep(std::time::Duration::from_millis(100));
+                std::thread::sleep(std::time::Duration::from_millis(50));
                 std::fs::write(lock, "1").unwrap();
             })
         };
@@ -96,6 +96,15 @@ mod tests {
         // one that stays empty is abandoned: taken over
         std::fs::write(dir.join(".lock"), "").unwrap();
         assert!(FolderLock::acquire(&dir).is_ok());
+        // garbage that holds no id (not even UTF-8) likewise
+        std::fs::write(dir.join(".lock"), [0xff, 0xfe, 0x00]).unwrap();
+        assert!(FolderLock::acquire(&dir).is_ok());
+        // a guard whose lock was replaced meanwhile leaves the new owner's lock alone
+        let held = FolderLock::acquire(&dir).unwrap();
+        std::fs::write(dir.join(".lock"), "1").unwrap();
+        drop(held);
+        assert_eq!(std::fs::read_to_string(dir.join(".lock")).unwrap(), "1");
+        std::fs::remove_file(dir.join(".lock")).unwrap();
         // no temporary file is left beside the lock
         let left: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
         assert!(left.is_empty(), "{left:?}");
@@ -122,9 +131,11 @@ mod tests {
 /// The lock appears with its content already written: the id goes to a file of this process's
 /// own, which is then hard-linked to `.lock` (the link fails if `.lock` exists), so another
 /// process never reads a lock that is there but still empty. Where the file system has no hard
-/// links, `.lock` is created exclusively and then written; an empty lock is then re-read for a
-/// moment before it counts as abandoned. What remains: two processes that find the same stale
-/// lock at the same instant may both take it over.
+/// links, `.lock` is created exclusively and then written; an empty lock is then re-read for
+/// two seconds before it counts as abandoned. A lock released while another process looks at
+/// it is not removed by that process, and a guard removes the lock only while it holds its own
+/// id. What remains: two processes that find the same stale lock at the same instant may both
+/// take it over.
 #[derive(Debug)]
 pub struct FolderLock {
     path: PathBuf,
@@ -136,23 +147,38 @@ fn process_alive(pid: u32) -> bool {
 }
 
 /// How long an empty lock file may still be its creator's, being written.
-const EMPTY_LOCK_GRACE: std::time::Duration = std::time::Duration::from_millis(500);
+const EMPTY_LOCK_GRACE: std::time::Duration = std::time::Duration::from_secs(2);
 
-/// The process id in an existing lock file: `None` if it is gone or holds no id after
-/// [`EMPTY_LOCK_GRACE`]; `Some(Err)` if it cannot be read.
-fn lock_owner(path: &Path) -> Option<Result<u32, String>> {
+/// What an existing lock file says.
+enum LockOwner {
+    /// The process id it holds.
+    Process(u32),
+    /// It no longer exists (released meanwhile).
+    Gone,
+    /// It holds no id, still after [`EMPTY_LOCK_GRACE`] (abandoned while being created, or
+    /// garbage).
+    NoId,
+}
+
+/// Reads the lock file at `path`; an error where it exists but cannot be read.
+fn lock_owner(path: &Path) -> Result<LockOwner, String> {
     let start = std::time::Instant::now();
     loop {
-        match std::fs::read_to_string(path) {
-            Ok(s) => match s.trim().parse::<u32>() {
-                Ok(pid) => return Some(Ok(pid)),
+        match std::fs::read(path) {
+            Ok(bytes) => match String::from_utf8_lossy(&bytes).trim().parse::<u32>() {
+                Ok(pid) => return Ok(LockOwner::Process(pid)),
                 Err(_) if start.elapsed() < EMPTY_LOCK_GRACE => {
                     std::thread::sleep(std::time::Duration::from_millis(20))
                 }
-                Err(_) => return None,
+                Err(_) => return Ok(LockOwner::NoId),
             },
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return None,
-            Err(e) => return Some(Err(format!("{}: {e}", path.display()))),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(LockOwner::Gone),
+            Err(e) => {
+                return Err(format!(
+                    "{}: {e}; if no sedlbm process uses the folder, delete the file",
+                    path.display()
+                ))
+            }
         }
     }
 }
@@ -184,20 +210,21 @@ impl FolderLock {
     pub fn acquire(dir: &Path) -> Result<Self, String> {
         let path = dir.join(".lock");
         let me = std::process::id();
-        for _ in 0..2 {
+        for _ in 0..8 {
             if create_lock_file(&path, &me.to_string())? {
                 return Ok(Self { path });
             }
-            match lock_owner(&path) {
-                Some(Ok(pid)) if pid != me && process_alive(pid) => {
+            match lock_owner(&path)? {
+                LockOwner::Process(pid) if pid != me && process_alive(pid) => {
                     return Err(format!(
                         "{} is in use by process {pid}; wait for it or stop it first",
                         dir.display()
                     ))
                 }
-                Some(Err(e)) => return Err(e),
+                // released meanwhile: try again, removing nothing (it may be another's now)
+                LockOwner::Gone => {}
                 // a stale lock (its owner is gone) or one without an id: take it over
-                _ => {
+                LockOwner::Process(_) | LockOwner::NoId => {
                     let _ = std::fs::remove_file(&path);
                 }
             }
@@ -208,6 +235,11 @@ impl FolderLock {
 
 impl Drop for FolderLock {
     fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.path);
+        // only a lock that is still ours (not taken over meanwhile as stale) is removed
+        if let Ok(LockOwner::Process(pid)) = lock_owner(&self.path) {
+            if pid == std::process::id() {
+                let _ = std::fs::remove_file(&self.path);
+            }
+        }
     }
 }

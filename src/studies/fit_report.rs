@@ -1,7 +1,7 @@
 //! The fits a study's report makes over its results ([`FitKind`]), as a markdown section and
 //! JSON entries: Richardson–Zaki per group (Figs. 5, 13), Eq. (20) per set, the power laws
 //! across the sets and the fit of all sets at once (Sec. III E), and the fitted functions
-//! against each run's amplitudes (Fig. 12). Plain data in, text and JSON out: the campaign
+//! against each run's amplitudes (Figs. 12 and 7). Plain data in, text and JSON out: the campaign
 //! (`io::campaign`) collects the results, reads the `eq20` study's summary and writes
 //! the files.
 
@@ -377,7 +377,7 @@ fn eq20_all_sets(
     md: &mut String,
     js: &mut Vec<Value>,
 ) {
-    md.push_str("\n## Fit: Eq. (20) with the power laws inside, all sets at once\n\nStarted from the power laws above (or from constant laws where fewer than four sets were determined), `C_1 = a Re_p^b phi^c` and `C_2` likewise inside Eq. (20) are fitted to every set's amplitudes together, which is where the iteration of Sec. III E ends (functions that fit all sets); gamma_a = C_1,par/C_1,perp is the ratio of the two C_1 laws. Standard errors of predictions use the full covariance of (ln a, b, c). Fig. 12 (`sedlbm reproduce fig12`) uses these.\n\n| function | a | b | c | reduced chi^2 |\n|---|---|---|---|---|\n");
+    md.push_str("\n## Fit: Eq. (20) with the power laws inside, all sets at once\n\nStarted from the power laws above (or from constant laws where fewer than four sets were determined), `C_1 = a Re_p^b phi^c` and `C_2` likewise inside Eq. (20) are fitted to every set's amplitudes together, which is where the iteration of Sec. III E ends (functions that fit all sets); gamma_a = C_1,par/C_1,perp is the ratio of the two C_1 laws. Standard errors of predictions use the full covariance of (ln a, b, c). Figs. 12 and 7 (`sedlbm reproduce fig12`, `fig7`) compare their runs with these.\n\n| function | a | b | c | reduced chi^2 |\n|---|---|---|---|---|\n");
     let mut global = |points: &[SetPoint], names: [&str; 2]| -> Option<Fit> {
         if points.len() <= 6 {
             md.push_str(&format!(
