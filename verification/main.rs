@@ -29,7 +29,7 @@ const FAMILIES: &[&str] = &[
     "particles/caflisch_luke",
     "kernels/fluid",
     "kernels/coupled/",
-    "determinism/threads",
+    "determinism/",
     "statistics/",
     "suspension/",
 ];
@@ -152,7 +152,7 @@ fn kernels_coupled() {
 }
 
 #[test]
-fn determinism_threads() {
+fn determinism() {
     assert_family_passes(FAMILIES[18]);
 }
 

@@ -41,6 +41,8 @@ const SLAB: usize = 2;
 /// Work buffers of the fast path.
 #[derive(Clone, Debug, Default)]
 pub struct FastParticles {
+    /// Instruction-set level of the chunk and spreading code (`None`: the CPU's widest).
+    level: Option<SimdLevel>,
     packed: Vec<[f64; PACKED]>,
     dx: Vec<[f64; 3]>,
     slab_of: Vec<u32>,
@@ -308,6 +310,18 @@ impl FastParticles {
         (grid, particles)
     }
 
+    /// The instruction-set level the particle code runs at.
+    pub fn level(&self) -> SimdLevel {
+        self.level.unwrap_or_else(SimdLevel::detect)
+    }
+
+    /// Runs the particle code at `level` (one this CPU supports; otherwise the baseline). The
+    /// lanes and the spreading fuse no product and sum, so every level gives the same bits:
+    /// `determinism/simd` compares them.
+    pub fn set_level(&mut self, level: SimdLevel) {
+        self.level = Some(crate::fluid::FastKernel::with_level(level).level());
+    }
+
     /// Sorts the particles by cell if `time` is a multiple of [`SORT_INTERVAL`].
     pub fn maybe_sort(&mut self, grid: &Grid, particles: &mut Particles, time: u64) {
         if time % SORT_INTERVAL != 0 || particles.is_empty() {
@@ -349,7 +363,7 @@ impl FastParticles {
         self.dx.resize(n, [0.0; 3]);
         let packed = &self.packed;
         let volume = inp.model.sphere.volume();
-        let level = SimdLevel::detect();
+        let level = self.level();
         let x = &particles.x;
         let [v0, v1, v2] = &mut particles.v;
         let [f0, f1, f2] = &mut particles.fluid_force;
@@ -470,7 +484,7 @@ impl FastParticles {
         targets: [&mut [f64]; K],
     ) {
         self.bucket(grid, particles);
-        let level = SimdLevel::detect();
+        let level = self.level();
         let plane = grid.plane_len();
         let halo = grid.halo();
         let slabs = self.slab_start.len() - 1;

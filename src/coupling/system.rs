@@ -254,6 +254,12 @@ impl CoupledSystem {
         }
     }
 
+    /// Runs the fast particle path at an instruction-set level (see [`FastParticles::set_level`];
+    /// for the tests that compare levels).
+    pub fn set_particle_simd_level(&mut self, level: crate::fluid::fast::SimdLevel) {
+        self.fast.set_level(level);
+    }
+
     /// Bytes of heap memory held: `(fluid and coupling fields, particles and their buffers)`.
     pub fn heap_bytes(&self) -> (usize, usize) {
         let w = &self.work;

@@ -25,11 +25,16 @@ pub fn cases() -> Vec<Case> {
 /// Stokes time (the particle response time is then 17 steps), random placement, with the given
 /// coupling options: a dense exercise of every closure and of the two-way coupling.
 pub fn coupled_system(coupling: CouplingOptions) -> CoupledSystem {
+    coupled_system_of(coupling, 10_000)
+}
+
+/// [`coupled_system`] with another number of particles.
+pub fn coupled_system_of(coupling: CouplingOptions, particles: usize) -> CoupledSystem {
     let mut inputs = CaseInputs {
         re_p: 0.6,
         l_over_dp: 128.0,
         steps_per_stokes: 100.0,
-        particles: Some(10_000),
+        particles: Some(particles),
         placement: PlacementKind::Random,
         seed: 11,
         ..CaseInputs::paper_base()
