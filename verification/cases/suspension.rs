@@ -13,7 +13,8 @@
 //!   question), against S4's prediction 0 within three standard errors of the difference.
 //! * `suspension/rz/re={Re}/phi={φ}` (full suite): ⟨V_par⟩ over the single-particle velocity
 //!   V_1 (S3) in the paper-size runs of `fig5 --preset paper`, within 1% of `(1 − φ)^4.65`,
-//!   as the paper reports for Fig. 5. S4 predicts `(1 − φ)^3.65`, 1.0% above it at φ = 0.01.
+//!   as the paper reports for Fig. 5. S4 predicts `(1 − φ)^3.65`, 1.0% above it at φ = 0.01;
+//!   `.../s4` checks that prediction within three standard errors of the point.
 //! * `suspension/segre/phi={φ}/{par|perp}` (full suite): ΔV_par/⟨V_par⟩ and ΔV_perp/⟨V_par⟩ at
 //!   Re_p = 0.05 in the same runs within 20% of `3φ^{1/3}` and `φ^{1/3}` (Fig. 6a), and
 //!   `.../anisotropy/{lower|upper}`: their ratio between 2 and 4.
@@ -95,7 +96,12 @@ fn campaign(
 
 /// The value of `quantity` at the point with `re_p` and nominal `phi` (NaN if absent).
 fn point_value(summary: &Value, quantity: &str, re: f64, phi: f64) -> f64 {
-    summary["points"]
+    point_estimate(summary, quantity, re, phi).0
+}
+
+/// `(value, standard error)` of `quantity` at `(re, φ)` in a campaign summary (NaN if absent).
+fn point_estimate(summary: &Value, quantity: &str, re: f64, phi: f64) -> (f64, f64) {
+    let point = summary["points"]
         .as_array()
         .into_iter()
         .flatten()
@@ -103,9 +109,9 @@ fn point_value(summary: &Value, quantity: &str, re: f64, phi: f64) -> f64 {
             p["quantity"] == quantity
                 && p["re_p"].as_f64() == Some(re)
                 && p["phi"].as_f64() == Some(phi)
-        })
-        .and_then(|p| p["value"].as_f64())
-        .unwrap_or(f64::NAN)
+        });
+    let field = |name: &str| point.and_then(|p| p[name].as_f64()).unwrap_or(f64::NAN);
+    (field("value"), field("stderr"))
 }
 
 /// The Richardson–Zaki fit `(n, n_stderr)` of `V_par/V_t` in group `group` (NaN if absent).
@@ -206,30 +212,47 @@ pub fn fcc_rows(summary: &Value) -> Vec<Row> {
 }
 
 fn rz_ids() -> Vec<String> {
-    RZ_RE
+    ["", "/s4"]
         .iter()
-        .flat_map(|re| PHIS.map(|phi| format!("suspension/rz/re={re}/phi={phi}")))
-        .collect()
-}
-
-/// The Richardson–Zaki rows from a fig5 summary.
-pub fn rz_rows(summary: &Value) -> Vec<Row> {
-    RZ_RE
-        .iter()
-        .flat_map(|&re| {
-            PHIS.map(|phi| {
-                let expected = (1.0 - phi).powf(RZ_N);
-                Row::within(
-                    format!("suspension/rz/re={re}/phi={phi}"),
-                    "<V_par>/V_1 vs (1-phi)^4.65",
-                    point_value(summary, "v_par_over_v1", re, phi),
-                    expected,
-                    0.01 * expected,
-                )
-                .with_kernel(KERNEL)
+        .flat_map(|suffix| {
+            RZ_RE.iter().flat_map(move |re| {
+                PHIS.map(|phi| format!("suspension/rz/re={re}/phi={phi}{suffix}"))
             })
         })
         .collect()
+}
+
+/// The Richardson–Zaki rows from a fig5 summary: ⟨V_par⟩/V_1 within 1% of `(1 − φ)^4.65`, as
+/// the paper states for Fig. 5; and (`.../s4`) against S4's `(1 − φ)^3.65` within three of
+/// the point's standard errors (V_1's included, S3). The two lines lie 1.0% apart at
+/// φ = 0.01, so the paper's 1% cannot tell them apart; the standard error of a paper-size run
+/// can.
+pub fn rz_rows(summary: &Value) -> Vec<Row> {
+    let paper = RZ_RE.iter().flat_map(|&re| {
+        PHIS.map(|phi| {
+            let expected = (1.0 - phi).powf(RZ_N);
+            Row::within(
+                format!("suspension/rz/re={re}/phi={phi}"),
+                "<V_par>/V_1 vs (1-phi)^4.65",
+                point_value(summary, "v_par_over_v1", re, phi),
+                expected,
+                0.01 * expected,
+            )
+        })
+    });
+    let s4 = RZ_RE.iter().flat_map(|&re| {
+        PHIS.map(|phi| {
+            let (value, stderr) = point_estimate(summary, "v_par_over_v1", re, phi);
+            Row::within(
+                format!("suspension/rz/re={re}/phi={phi}/s4"),
+                "<V_par>/V_1 vs (1-phi)^3.65 (pred. S4, tol 3 sigma)",
+                value,
+                (1.0 - phi).powf(PREDICTED_N),
+                3.0 * stderr,
+            )
+        })
+    });
+    paper.chain(s4).map(|r| r.with_kernel(KERNEL)).collect()
 }
 
 fn segre_ids() -> Vec<String> {
@@ -337,15 +360,34 @@ mod tests {
         }
         let summary = serde_json::json!({"points": points});
         let rz = rz_rows(&summary);
-        assert_eq!(rz.len(), 6);
-        assert!(rz.iter().all(|r| r.pass), "{rz:?}");
+        assert_eq!(rz.len(), 12);
+        // (1 − φ)^4.2 lies within 1% of the 4.65 line; the S4 rows need standard errors
+        assert!(rz[..6].iter().all(|r| r.pass), "{rz:?}");
+        assert!(rz[6..].iter().all(|r| !r.pass && r.id.ends_with("/s4")));
+        // values on the 4.65 line with standard errors of 0.1%: S4's rows fail them where the
+        // lines lie more than 0.3% apart (φ = 0.005: 0.5%, φ = 0.01: 1.0%)
+        let paper = serde_json::json!({"points": PHIS.map(|phi| serde_json::json!(
+            {"quantity": "v_par_over_v1", "re_p": 0.05, "phi": phi,
+             "value": (1.0 - phi).powf(4.65), "stderr": 0.001}
+        ))});
+        let pass: Vec<bool> = rz_rows(&paper)[6..9].iter().map(|r| r.pass).collect();
+        assert_eq!(pass, [true, false, false]);
+        let on_s4 = serde_json::json!({"points": PHIS.map(|phi| serde_json::json!(
+            {"quantity": "v_par_over_v1", "re_p": 0.05, "phi": phi,
+             "value": (1.0 - phi).powf(3.65) + 0.002, "stderr": 0.001}
+        ))});
+        let pass: Vec<bool> = rz_rows(&on_s4)[6..9].iter().map(|r| r.pass).collect();
+        assert_eq!(pass, [true, true, true]);
         // the S4 prediction (1 − φ)^3.65 lies (1 − φ)^−1 − 1 above 4.65's: 1.01% at φ = 0.01
         let s4 = serde_json::json!({"points": [
             {"quantity": "v_par_over_v1", "re_p": 0.05, "phi": 0.005, "value": 0.995f64.powf(3.65)},
             {"quantity": "v_par_over_v1", "re_p": 0.05, "phi": 0.01, "value": 0.99f64.powf(3.65)},
         ]});
-        let pass: Vec<bool> = rz_rows(&s4).iter().take(3).map(|r| r.pass).collect();
+        let rows = rz_rows(&s4);
+        let pass: Vec<bool> = rows.iter().take(3).map(|r| r.pass).collect();
         assert_eq!(pass, [false, true, false]);
+        // without standard errors no S4 row can pass
+        assert!(rows[6..].iter().all(|r| !r.pass));
         let segre = segre_rows(&summary);
         assert_eq!(segre.len(), 12);
         // 2.5/3 is 17% low (passes), the anisotropy 2.78 lies in [2, 4]
