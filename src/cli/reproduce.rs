@@ -1,7 +1,7 @@
 //! `sedlbm reproduce`: runs one of the paper's studies and writes its report.
 
 use crate::io::campaign::{reproduce, StudyOutcome};
-use crate::studies::{study, Preset, STUDIES};
+use crate::studies::{study, Preset, StudyEntry, STUDIES};
 use clap::Args;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -30,7 +30,7 @@ pub struct ReproduceArgs {
 /// after a signal (the runs keep their checkpoints).
 pub fn run(args: ReproduceArgs) -> ExitCode {
     if args.list {
-        for (name, what) in STUDIES {
+        for StudyEntry { name, what, .. } in STUDIES {
             println!("{name:<6} {what}");
         }
         return ExitCode::SUCCESS;

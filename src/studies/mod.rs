@@ -113,21 +113,106 @@ pub enum FitKind {
     Eq20ClosedForm,
 }
 
-/// The studies available, with what each shows.
-pub const STUDIES: &[(&str, &str)] = &[
-    ("fig3", "histograms of V and dV over the window, Re_p = 0.05, phi_p = 0.01 (in runs/*/histogram.png)"),
-    ("fig4", "time development of <V_par>/V_t and the amplitudes, Re_p = 0.52"),
-    ("fig5", "<V_par> over V_t and over the single-particle V_1 versus phi_p at Re_p = 0.05 and 0.33, against Richardson-Zaki n = 4.65"),
-    ("fig6", "fluctuation amplitudes over <V_par> versus phi_p at Re_p = 0.05 and 0.33, against 3 phi^(1/3) and phi^(1/3)"),
-    ("fig7", "fluctuation amplitudes versus Re_p at phi_p = 0.01 and 0.005, d_p/h = 0.1 and 0.25, against the eq20 functions where eq20 has run"),
-    ("fig8", "fluctuation amplitudes versus the Stokes number at Re_p = 0.33"),
-    ("fig9", "fluctuation amplitudes versus Re_p at St = 0.09"),
-    ("fig10", "correlation of dV_par and its length xi versus Re_p"),
-    ("fig11", "fluctuation amplitudes versus the domain size, four sets"),
-    ("eq20", "fit of Eq. (20) to the fig11 sets: C_1, C_2 per set, then a Re^b phi^c for C_1,par, C_2 and gamma_a (uses fig11's runs)"),
-    ("fig12", "fluctuation amplitudes versus phi_p at Re_p = 0.05 and 0.33 against the eq20 functions, perpendicular ones scaled by gamma_a (uses fig5's runs and eq20's fit)"),
-    ("fig13", "ordered (FCC) suspensions with and without the volume-fraction terms: <V_par>/V_t versus phi_p"),
-    ("fig14", "xi and the amplitudes versus Re_p with and without the volume-fraction terms"),
+/// One study of the list: its name, what it shows, whose runs it analyses and the fits its
+/// report makes.
+#[derive(Clone, Copy, Debug)]
+pub struct StudyEntry {
+    /// Name (`fig5`, ...).
+    pub name: &'static str,
+    /// What it shows.
+    pub what: &'static str,
+    /// The study whose run folders hold its runs (its own name unless it analyses another's).
+    pub runs_of: &'static str,
+    /// The fits of its report.
+    pub fits: &'static [FitKind],
+}
+
+/// The studies available.
+pub const STUDIES: &[StudyEntry] = &[
+    StudyEntry {
+        name: "fig3",
+        what: "histograms of V and dV over the window, Re_p = 0.05, phi_p = 0.01 (in runs/*/histogram.png)",
+        runs_of: "fig3",
+        fits: &[],
+    },
+    StudyEntry {
+        name: "fig4",
+        what: "time development of <V_par>/V_t and the amplitudes, Re_p = 0.52",
+        runs_of: "fig4",
+        fits: &[],
+    },
+    StudyEntry {
+        name: "fig5",
+        what: "<V_par> over V_t and over the single-particle V_1 versus phi_p at Re_p = 0.05 and 0.33, against Richardson-Zaki n = 4.65",
+        runs_of: "fig5",
+        fits: &[
+            FitKind::RichardsonZaki("v_par_over_v1"),
+            FitKind::RichardsonZaki("v_par_over_vt"),
+        ],
+    },
+    // the same cases as fig5's suspension runs: either study makes and reuses them
+    StudyEntry {
+        name: "fig6",
+        what: "fluctuation amplitudes over <V_par> versus phi_p at Re_p = 0.05 and 0.33, against 3 phi^(1/3) and phi^(1/3)",
+        runs_of: "fig5",
+        fits: &[],
+    },
+    // Sec. III E checks the fitted functions against the Re_p sweeps of Fig. 7 as well
+    StudyEntry {
+        name: "fig7",
+        what: "fluctuation amplitudes versus Re_p at phi_p = 0.01 and 0.005, d_p/h = 0.1 and 0.25, against the eq20 functions where eq20 has run",
+        runs_of: "fig7",
+        fits: &[FitKind::Eq20ClosedForm],
+    },
+    StudyEntry {
+        name: "fig8",
+        what: "fluctuation amplitudes versus the Stokes number at Re_p = 0.33",
+        runs_of: "fig8",
+        fits: &[],
+    },
+    StudyEntry {
+        name: "fig9",
+        what: "fluctuation amplitudes versus Re_p at St = 0.09",
+        runs_of: "fig9",
+        fits: &[],
+    },
+    StudyEntry {
+        name: "fig10",
+        what: "correlation of dV_par and its length xi versus Re_p",
+        runs_of: "fig10",
+        fits: &[],
+    },
+    StudyEntry {
+        name: "fig11",
+        what: "fluctuation amplitudes versus the domain size, four sets",
+        runs_of: "fig11",
+        fits: &[],
+    },
+    StudyEntry {
+        name: "eq20",
+        what: "fit of Eq. (20) to the fig11 sets: C_1, C_2 per set, then a Re^b phi^c for C_1,par, C_2 and gamma_a (uses fig11's runs)",
+        runs_of: "fig11",
+        fits: &[FitKind::Eq20],
+    },
+    // fig5's suspension runs, against the functions eq20 fitted
+    StudyEntry {
+        name: "fig12",
+        what: "fluctuation amplitudes versus phi_p at Re_p = 0.05 and 0.33 against the eq20 functions, perpendicular ones scaled by gamma_a (uses fig5's runs and eq20's fit)",
+        runs_of: "fig5",
+        fits: &[FitKind::Eq20ClosedForm],
+    },
+    StudyEntry {
+        name: "fig13",
+        what: "ordered (FCC) suspensions with and without the volume-fraction terms: <V_par>/V_t versus phi_p",
+        runs_of: "fig13",
+        fits: &[FitKind::RichardsonZaki("v_par_over_vt")],
+    },
+    StudyEntry {
+        name: "fig14",
+        what: "xi and the amplitudes versus Re_p with and without the volume-fraction terms",
+        runs_of: "fig14",
+        fits: &[],
+    },
 ];
 
 /// Richardson–Zaki `(1 − φ)^4.65` (Eq. 1 with k = 1, the paper's Fig. 5 line).
@@ -492,38 +577,23 @@ pub fn study(name: &str, preset: Preset) -> Result<Study, String> {
         other => {
             return Err(format!(
                 "unknown study '{other}'; available: {}",
-                STUDIES.iter().map(|s| s.0).collect::<Vec<_>>().join(", ")
+                STUDIES
+                    .iter()
+                    .map(|s| s.name)
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ));
         }
     };
-    let name = STUDIES
+    let entry = STUDIES
         .iter()
-        .find(|s| s.0 == name)
-        .map(|s| s.0)
-        .expect("listed");
-    let (runs_of, fits) = match name {
-        "eq20" => ("fig11", vec![FitKind::Eq20]),
-        "fig5" => (
-            "fig5",
-            vec![
-                FitKind::RichardsonZaki("v_par_over_v1"),
-                FitKind::RichardsonZaki("v_par_over_vt"),
-            ],
-        ),
-        // fig6's and fig12's runs are fig5's suspension runs (the same cases): any of the
-        // studies reuses them
-        "fig6" => ("fig5", vec![]),
-        "fig12" => ("fig5", vec![FitKind::Eq20ClosedForm]),
-        // Sec. III E checks the fitted functions against the Re_p sweeps of Fig. 7 as well
-        "fig7" => ("fig7", vec![FitKind::Eq20ClosedForm]),
-        "fig13" => ("fig13", vec![FitKind::RichardsonZaki("v_par_over_vt")]),
-        other => (other, vec![]),
-    };
+        .find(|s| s.name == name)
+        .expect("every study of the match is listed");
     let changes = quick_changes(preset, &points, &extra);
     Ok(Study {
-        name,
-        runs_of,
-        fits,
+        name: entry.name,
+        runs_of: entry.runs_of,
+        fits: entry.fits.to_vec(),
         title,
         preset,
         x_name,
@@ -569,7 +639,7 @@ mod tests {
     #[test]
     fn every_listed_study_has_valid_unique_points() {
         for preset in [Preset::Quick, Preset::Paper] {
-            for (name, _) in STUDIES {
+            for StudyEntry { name, .. } in STUDIES {
                 let s = study(name, preset).unwrap();
                 let mut labels: Vec<&str> = s.points.iter().map(|p| p.label.as_str()).collect();
                 labels.sort();
@@ -591,7 +661,7 @@ mod tests {
     #[test]
     fn studies_that_reuse_runs_have_the_points_of_the_study_they_read() {
         for preset in [Preset::Quick, Preset::Paper] {
-            for (name, _) in STUDIES {
+            for StudyEntry { name, .. } in STUDIES {
                 let s = study(name, preset).unwrap();
                 if s.runs_of == s.name {
                     continue;
@@ -622,7 +692,7 @@ mod tests {
     #[test]
     fn each_suspension_run_has_its_single_particle_run() {
         for preset in [Preset::Quick, Preset::Paper] {
-            for (name, _) in STUDIES {
+            for StudyEntry { name, .. } in STUDIES {
                 let s = study(name, preset).unwrap();
                 if !s.points.iter().any(|p| p.single) {
                     continue;
