@@ -421,27 +421,33 @@ mod tests {
         }
     }
 
-    /// Eight points on `y = −x`.
-    fn slope_minus_one() -> (Vec<f64>, Vec<f64>) {
+    /// A one-parameter model `(value, derivative)` fitted from θ = 1 to eight points on
+    /// `y = −x`, all with unit errors, inside `domain`.
+    fn fit_slope_minus_one(
+        model: impl Fn(f64, f64) -> (f64, f64),
+        domain: impl Fn(f64) -> bool,
+    ) -> Fit {
         let x: Vec<f64> = (1..=8).map(f64::from).collect();
-        let y = x.iter().map(|x| -x).collect();
-        (x, y)
+        let y: Vec<f64> = x.iter().map(|x| -x).collect();
+        nonlinear(
+            &y,
+            &[1.0; 8],
+            vec![1.0],
+            MAX_ITERATIONS,
+            |c, i| {
+                let (v, d) = model(c[0], x[i]);
+                (v, vec![d])
+            },
+            |c| domain(c[0]),
+        )
+        .unwrap()
     }
 
     /// `y = x/θ` through points of slope −1: χ² falls as θ → ∞ and has no minimum, so the
     /// iteration cannot converge however long it runs.
     #[test]
     fn a_minimum_at_infinity_is_not_converged() {
-        let (x, y) = slope_minus_one();
-        let f = nonlinear(
-            &y,
-            &[1.0; 8],
-            vec![1.0],
-            MAX_ITERATIONS,
-            |c, i| (x[i] / c[0], vec![-x[i] / (c[0] * c[0])]),
-            |c| c[0] > 0.0 && c[0].is_finite(),
-        )
-        .unwrap();
+        let f = fit_slope_minus_one(|t, x| (x / t, -x / (t * t)), |t| t > 0.0 && t.is_finite());
         assert!(!f.converged, "{f:?}");
         assert!(f.params[0] > 1e3, "{f:?}");
     }
@@ -451,16 +457,7 @@ mod tests {
     /// but the Gauss–Newton step (out of the domain) still would, so this is no optimum.
     #[test]
     fn a_minimum_outside_the_domain_is_not_converged() {
-        let (x, y) = slope_minus_one();
-        let f = nonlinear(
-            &y,
-            &[1.0; 8],
-            vec![1.0],
-            MAX_ITERATIONS,
-            |c, i| (c[0] * x[i], vec![x[i]]),
-            |c| c[0] > 0.0,
-        )
-        .unwrap();
+        let f = fit_slope_minus_one(|u, x| (u * x, x), |u| u > 0.0);
         assert!(!f.converged, "{f:?}");
         assert!(f.params[0] < 1e-3, "{f:?}");
     }
