@@ -110,13 +110,14 @@ fn sample_particle(
         phi: acc[9],
     };
     if let Some(si) = inp.correction {
-        let liquid = if inp.volume_fraction_terms {
-            1.0 - sample.phi
-        } else {
-            1.0
-        };
-        let own = own.map(|f| f / liquid);
-        si.correct(&st, pos, own, volume, &mut sample);
+        si.correct(
+            &st,
+            pos,
+            own,
+            inp.volume_fraction_terms,
+            volume,
+            &mut sample,
+        );
     }
     sample
 }

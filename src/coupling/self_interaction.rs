@@ -144,16 +144,25 @@ impl SelfInteraction {
         m
     }
 
-    /// Removes a particle's own disturbance from its sample: `own_force` is the force it gave
-    /// the fluid in the last step, `volume` its volume `V_p` (in units of `V_l = h³`).
+    /// Removes a particle's own disturbance from its sample: `given` is the force it gave the
+    /// fluid in the last step, `volume` its volume `V_p` (in units of `V_l = h³`). With the
+    /// volume-fraction terms the fluid received that force divided by the sampled φ_l
+    /// (Sec. II.A, `f = −F_p/(φ_l V_l)`), so the disturbance to remove is that of `given/φ_l`.
     pub fn correct(
         &self,
         st: &Stencil,
         x: [f64; 3],
-        own_force: [f64; 3],
+        given: [f64; 3],
+        volume_fraction_terms: bool,
         volume: f64,
         sample: &mut FluidSample,
     ) {
+        let liquid = if volume_fraction_terms {
+            1.0 - sample.phi
+        } else {
+            1.0
+        };
+        let own_force = given.map(|f| f / liquid);
         let m = self.mobility(st, x);
         for a in 0..3 {
             sample.u[a] -= (0..3).map(|b| m[a][b] * own_force[b]).sum::<f64>();

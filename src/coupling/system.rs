@@ -472,10 +472,8 @@ impl CoupledSystem {
                     phi: st.interpolate_scalar(&w.phi_p),
                 };
                 if let Some(si) = correction {
-                    // the fluid received the force divided by φ_l (with the volume-fraction terms)
-                    let liquid = if vf { 1.0 - sample.phi } else { 1.0 };
-                    let own = [0, 1, 2].map(|a| self.particles.fluid_force[a][p] / liquid);
-                    si.correct(&st, x, own, volume, &mut sample);
+                    let given = [0, 1, 2].map(|a| self.particles.fluid_force[a][p]);
+                    si.correct(&st, x, given, vf, volume, &mut sample);
                 }
                 let v0 = self.particles.velocity(p);
                 let step = self.model.advance(self.options.integrator, v0, &sample, dt);
