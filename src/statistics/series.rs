@@ -112,6 +112,10 @@ pub fn block_average(x: &[f64]) -> SeriesEstimate {
         (None, None) => (n, f64::NAN, false),
     };
     let (tau, window) = integral_correlation_time(x);
+    // an anti-correlated series (or round-off on a nearly constant one) can sum to τ ≤ 0,
+    // which no variance of the mean allows: reported as 0, and the independent samples are
+    // never more than the samples
+    let tau = tau.max(0.0);
     SeriesEstimate {
         samples: n,
         mean,
@@ -121,7 +125,7 @@ pub fn block_average(x: &[f64]) -> SeriesEstimate {
         converged,
         correlation_time: tau,
         correlation_window: window,
-        independent_samples: n as f64 / (2.0 * tau),
+        independent_samples: (n as f64 / (2.0 * tau)).min(n as f64),
     }
 }
 
@@ -144,4 +148,23 @@ pub fn ar1_series(a: f64, n: usize, seed: u64) -> Vec<f64> {
         state = a * state + (1.0 - a * a).sqrt() * gauss();
     }
     x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An alternating series has ρ(1) = −1, so the windowed sum gives τ < 0: reported as 0,
+    /// with the independent samples capped at the samples.
+    #[test]
+    fn an_anti_correlated_series_gets_no_negative_correlation_time() {
+        let x: Vec<f64> = (0..256)
+            .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
+        assert!(integral_correlation_time(&x).0 < 0.0);
+        let e = block_average(&x);
+        assert_eq!(e.correlation_time, 0.0);
+        assert_eq!(e.independent_samples, 256.0);
+        assert_eq!(e.mean, 0.0);
+    }
 }

@@ -9,7 +9,10 @@
 //!   for the block estimate with `n_b` blocks, `τ √(2(2M + 1)/N)` (Sokal's variance of the
 //!   windowed sum, M the estimator's own window) for the correlation time. The block
 //!   analysis must also find its plateau (`converged`), within 64 correlation times, so that a
-//!   failing detector cannot widen its own tolerance by falling back to the last level.
+//!   failing detector cannot widen its own tolerance by falling back to the last level; and
+//!   not too early: at the chosen block the exact `SE_b` must be at least 95% of the
+//!   asymptotic SE (`bias`; 5% is about twice the relative spread of a block estimate with
+//!   the thousand blocks of this series, the resolution of a plateau test).
 //! * `correlation/cosine`: particles on every cell centre of a 16³ box with
 //!   `δV_∥ = cos(2π z/L)`: the vertical correlation is exactly `cos(2π r/L)` (first zero at
 //!   `L/4` = 4 spacings), the horizontal one exactly 1.
@@ -50,6 +53,14 @@ fn series_rows(name: &str, a: f64, seed: u64) -> Vec<Row> {
             "plateau block length / tau_int",
             b / tau,
             64.0,
+        ),
+        // a plateau found too early passes the stderr row (it compares with SE_b at the
+        // chosen b): the exact SE_b/SE_∞ at that b says how much of the error it misses
+        Row::at_least(
+            format!("{id}/bias"),
+            "SE_b / asymptotic SE at the plateau block (exact)",
+            se_b / ((1.0 + a) / ((1.0 - a) * N as f64)).sqrt(),
+            0.95,
         ),
         Row::within(
             format!("{id}/correlation_time"),
@@ -113,6 +124,7 @@ pub fn cases() -> Vec<Case> {
             format!("statistics/block_average/{name}/stderr"),
             format!("statistics/block_average/{name}/converged"),
             format!("statistics/block_average/{name}/block"),
+            format!("statistics/block_average/{name}/bias"),
             format!("statistics/block_average/{name}/correlation_time"),
         ]
     };
