@@ -414,7 +414,10 @@ fn eq20_all_sets(
     let p = global(par, ["C_1,par", "C_2"]);
     let q = global(perp, ["C_1,perp", "C_2,perp"]);
     if let (Some(p), Some(q)) = (p, q) {
-        // ln γ_a = ln C₁,∥ − ln C₁,⊥: the two fits are of different data, their covariances add
+        // ln γ_a = ln C₁,∥ − ln C₁,⊥: the covariances of the two fits add. Both fits use the
+        // same runs (ΔV_∥ and ΔV_⊥ share ⟨V_∥⟩ and the swirls), so their errors are positively
+        // correlated and the sum overstates the error of the difference: a conservative bound
+        // (reading S5)
         let a = p.params[0] / q.params[0];
         let (cp, cq) = (block(&p.covariance, 0), block(&q.covariance, 0));
         let covariance: Vec<Vec<f64>> = (0..3)
