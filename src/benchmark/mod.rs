@@ -225,18 +225,21 @@ fn ratio_spread(values: impl Iterator<Item = f64>) -> f64 {
     hi / lo
 }
 
-/// The coupled step of the base case at `L/d_p` = 52 (13³ nodes) to 400 (100³ nodes), on a
-/// thread pool of `threads` workers.
+/// The coupled step of the base case at `L/d_p` = 52 (13³ nodes) to 400 (100³ nodes), on
+/// `threads` workers: the current pool (as the other coupled figures) if it has that many,
+/// a pool of its own otherwise.
 fn flatness_table(
     threads: usize,
     quick: bool,
     fast: &dyn FluidKernel,
     progress: &mut impl FnMut(&str),
 ) -> Flatness {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .expect("a thread pool");
+    let own = (rayon::current_num_threads() != threads).then(|| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("a thread pool")
+    });
     let mut rows = Vec::new();
     for l_over_dp in [52.0, 100.0, 200.0, 400.0] {
         let s = Sampling {
@@ -245,7 +248,11 @@ fn flatness_table(
             min_sample_s: if quick { 0.2 } else { 1.0 },
             samples: 3,
         };
-        let f = pool.install(|| coupled_figures(base_case_system(l_over_dp), l_over_dp, fast, s));
+        let measure = || coupled_figures(base_case_system(l_over_dp), l_over_dp, fast, s);
+        let f = match &own {
+            Some(pool) => pool.install(measure),
+            None => measure(),
+        };
         progress(&format!(
             "flatness, {threads} thread(s), L/d_p = {l_over_dp:>3}: {:8.2} ms/step, {:6.1} ns/node, {:6.1} ns/particle",
             f.ms_per_step, f.ns_per_node, f.ns_per_particle
