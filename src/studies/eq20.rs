@@ -21,16 +21,28 @@ pub struct PowerLaw {
 }
 
 impl PowerLaw {
-    /// The power law named `function` (`C_1,par`, `C_2`, `gamma_a`) among the `fits` of an
-    /// `eq20` summary, if that fit was determined: the fit of all sets at once
-    /// (`eq20_global`) where there is one, else the power law through the per-set values.
-    pub fn from_fits(fits: &Value, function: &str) -> Option<Self> {
-        let list = fits.as_array()?;
-        let find = |kind: &str| {
-            list.iter()
-                .find(|f| f["fit"] == kind && f["function"] == function)
-        };
-        let f = find("eq20_global").or_else(|| find("power_law"))?;
+    /// The power laws named `functions` (`C_1,par`, `C_2`, `gamma_a`) among the `fits` of an
+    /// `eq20` summary, all from one kind of fit, with that kind: the fit of all sets at once
+    /// (`eq20_global`) where it determined every one of them, else the power laws through the
+    /// per-set values (`power_law`); `None` where neither has them all (the two are never
+    /// mixed).
+    pub fn all_from_fits(fits: &Value, functions: &[&str]) -> Option<(Vec<Self>, &'static str)> {
+        ["eq20_global", "power_law"].into_iter().find_map(|kind| {
+            let laws: Option<Vec<Self>> = functions
+                .iter()
+                .map(|f| Self::from_fit(fits, f, kind))
+                .collect();
+            laws.map(|l| (l, kind))
+        })
+    }
+
+    /// The power law named `function` in the fit of kind `kind` (`eq20_global` or `power_law`)
+    /// among the `fits` of an `eq20` summary, if that fit determined it.
+    pub fn from_fit(fits: &Value, function: &str, kind: &str) -> Option<Self> {
+        let f = fits
+            .as_array()?
+            .iter()
+            .find(|f| f["fit"] == kind && f["function"] == function)?;
         let get = |k: &str| f[k].as_f64();
         let covariance = f["covariance_ln_a_b_c"].as_array().and_then(|rows| {
             let m: Option<Vec<Vec<f64>>> = rows
@@ -112,22 +124,29 @@ mod tests {
             {"fit": "power_law", "function": "gamma_a", "a": 3.0, "a_stderr": 0.0, "b": 0.0, "b_stderr": 0.0, "c": 0.0, "c_stderr": 0.0},
             {"fit": "power_law", "function": "C_2", "a": 20.0, "a_stderr": 0.0, "b": 0.0, "b_stderr": 0.0, "c": 0.0, "c_stderr": 0.0},
         ]);
-        let c1 = PowerLaw::from_fits(&fits, "C_1,par").unwrap();
+        let (laws, kind) = PowerLaw::all_from_fits(&fits, &["C_1,par", "gamma_a", "C_2"]).unwrap();
+        assert_eq!(kind, "power_law");
+        let [c1, g, c2] = [&laws[0], &laws[1], &laws[2]];
         let (v, s) = c1.eval(0.25, 0.01);
         let want = 2.0 * 0.25f64.powf(-0.5) * 0.01f64.powf(0.1);
         assert!((v - want).abs() < 1e-14 && (s - 0.1 * want).abs() < 1e-14);
-        let g = PowerLaw::from_fits(&fits, "gamma_a").unwrap();
-        let c2 = PowerLaw::from_fits(&fits, "C_2").unwrap();
-        let cf = closed_form(&c1, &g, &c2, 0.25, 0.01);
+        let cf = closed_form(c1, g, c2, 0.25, 0.01);
         assert!((cf.saturated_par.0 - want * 0.01f64.cbrt()).abs() < 1e-14);
         assert_eq!(cf.gamma_a, (3.0, 0.0));
         assert_eq!(cf.saturation_x, 50.0);
-        assert!(PowerLaw::from_fits(&fits, "C_3").is_none());
+        assert!(PowerLaw::all_from_fits(&fits, &["C_1,par", "C_3"]).is_none());
         let global = serde_json::json!([
             {"fit": "power_law", "function": "C_2", "a": 20.0, "a_stderr": 0.0, "b": 0.0, "b_stderr": 0.0, "c": 0.0, "c_stderr": 0.0},
             {"fit": "eq20_global", "function": "C_2", "a": 25.0, "a_stderr": 0.0, "b": 0.0, "b_stderr": 0.0, "c": 0.0, "c_stderr": 0.0},
         ]);
-        assert_eq!(PowerLaw::from_fits(&global, "C_2").unwrap().params[0], 25.0);
+        let (laws, kind) = PowerLaw::all_from_fits(&global, &["C_2"]).unwrap();
+        assert_eq!((laws[0].params[0], kind), (25.0, "eq20_global"));
+        // the global fit lacks gamma_a: all three come from the per-set power laws
+        let mut mixed = fits.as_array().unwrap().clone();
+        mixed.push(global[1].clone());
+        let (laws, kind) =
+            PowerLaw::all_from_fits(&Value::Array(mixed), &["C_1,par", "gamma_a", "C_2"]).unwrap();
+        assert_eq!((laws[2].params[0], kind), (20.0, "power_law"));
         // with a covariance: σ(ln C)² = gᵀΣg; perfectly anticorrelated ln a and b cancel at Re = e
         let law = PowerLaw {
             params: [1.0, 1.0, 0.0],

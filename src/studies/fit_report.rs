@@ -464,14 +464,19 @@ fn eq20_closed_form(
         return;
     }
     let fits = &summary["fits"];
-    let laws: Vec<Option<PowerLaw>> = ["C_1,par", "gamma_a", "C_2"]
-        .iter()
-        .map(|f| PowerLaw::from_fits(fits, f))
-        .collect();
-    let [Some(c1), Some(gamma), Some(c2)] = [&laws[0], &laws[1], &laws[2]] else {
+    let Some((laws, kind)) = PowerLaw::all_from_fits(fits, &["C_1,par", "gamma_a", "C_2"]) else {
         md.push_str(&format!("Not available: the eq20 fit in {path} left C_1,par, gamma_a or C_2 undetermined (see its report.md: the amplitudes of its runs must saturate within their box sizes).\n"));
         return;
     };
+    let [c1, gamma, c2] = [&laws[0], &laws[1], &laws[2]];
+    md.push_str(&format!(
+        "The functions are eq20's {} fits.\n\n",
+        if kind == "eq20_global" {
+            "all-sets (`eq20_global`)"
+        } else {
+            "per-set power-law (`power_law`)"
+        }
+    ));
     md.push_str("| run | Re_p | phi_p | L / separation | L_s / separation | dV_par/<V_par> | C_1,par phi^(1/3) | ratio | gamma_a | gamma_a dV_perp/<V_par> | ratio |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
     for r in points {
         let (Some(par), Some(perp)) = (r.value("dv_par_over_v_par"), r.value("dv_perp_over_v_par"))
