@@ -253,18 +253,23 @@ fn base(preset: Preset) -> CaseFile {
 
 /// What the quick preset changed from the paper's set-up, read off the points themselves (so
 /// a study that sweeps L or runs shorter says so), plus the study's own `extra` notes.
-fn quick_changes(preset: Preset, points: &[Point], extra: &[&str]) -> Vec<String> {
-    // the distinct values of `f` over the points, in order, as text
-    let distinct = |f: &dyn Fn(&CaseFile) -> String| {
-        let mut v: Vec<String> = Vec::new();
-        for p in points {
-            let x = f(&p.case);
-            if !v.contains(&x) {
-                v.push(x);
-            }
+/// The distinct values of `f` over the points, in order, as text.
+fn distinct(points: &[Point], f: &dyn Fn(&CaseFile) -> String) -> String {
+    let mut v: Vec<String> = Vec::new();
+    for p in points {
+        let x = f(&p.case);
+        if !v.contains(&x) {
+            v.push(x);
         }
-        v.join(", ")
-    };
+    }
+    v.join(", ")
+}
+
+/// What a preset changes from the paper's set-up, read off the study's points; for the quick
+/// preset against the points of the same study in the paper preset (`paper`).
+fn quick_changes(preset: Preset, points: &[Point], paper: &[Point], extra: &[&str]) -> Vec<String> {
+    let distinct = |f: &dyn Fn(&CaseFile) -> String| distinct(points, f);
+    let in_paper = |f: &dyn Fn(&CaseFile) -> String| self::distinct(paper, f);
     if preset == Preset::Paper {
         // the paper's set-up, except where a study's runs are shorter by design
         let durations = distinct(&|c| c.run.duration_stokes.to_string());
@@ -277,20 +282,30 @@ fn quick_changes(preset: Preset, points: &[Point], extra: &[&str]) -> Vec<String
             )]
         };
     }
+    let l = |c: &CaseFile| c.physics.l_over_dp.to_string();
+    let steps = |c: &CaseFile| c.numerics.steps_per_stokes.to_string();
+    let duration = |c: &CaseFile| c.run.duration_stokes.to_string();
+    let from = |c: &CaseFile| c.run.average_from().to_string();
+    let every = |c: &CaseFile| c.run.sample_every_stokes.to_string();
     let mut c = vec![
         format!(
-            "L/d_p = {} instead of the paper's 200 for this study (amplitudes grow with L up to L_s, Sec. III D)",
-            distinct(&|c| c.physics.l_over_dp.to_string())
+            "L/d_p = {} instead of the paper preset's {} for this study (amplitudes grow with L up to L_s, Sec. III D)",
+            distinct(&l),
+            in_paper(&l)
         ),
         format!(
-            "{} steps per Stokes time instead of 1000 (see the time-step study in the README)",
-            distinct(&|c| c.numerics.steps_per_stokes.to_string())
+            "{} steps per Stokes time instead of {} (see the time-step study in the README)",
+            distinct(&steps),
+            in_paper(&steps)
         ),
         format!(
-            "durations {} Stokes times, averaged from {}, sampled every {}, instead of 5000, from 2500, every 5",
-            distinct(&|c| c.run.duration_stokes.to_string()),
-            distinct(&|c| c.run.average_from().to_string()),
-            distinct(&|c| c.run.sample_every_stokes.to_string())
+            "durations {} Stokes times, averaged from {}, sampled every {}, instead of {}, from {}, every {}",
+            distinct(&duration),
+            distinct(&from),
+            distinct(&every),
+            in_paper(&duration),
+            in_paper(&from),
+            in_paper(&every)
         ),
     ];
     c.extend(extra.iter().map(|s| s.to_string()));
@@ -589,7 +604,12 @@ pub fn study(name: &str, preset: Preset) -> Result<Study, String> {
         .iter()
         .find(|s| s.name == name)
         .expect("every study of the match is listed");
-    let changes = quick_changes(preset, &points, &extra);
+    let paper = if preset == Preset::Paper {
+        Vec::new()
+    } else {
+        study(name, Preset::Paper)?.points
+    };
+    let changes = quick_changes(preset, &points, &paper, &extra);
     Ok(Study {
         name: entry.name,
         runs_of: entry.runs_of,
@@ -711,6 +731,24 @@ mod tests {
         other.case.physics.dp_over_h = 0.1;
         assert!(!single.normalises(&other));
         assert!(!single.normalises(single));
+    }
+
+    /// The quick preset's notes compare with the same study's paper preset: fig11 sweeps the
+    /// box in both, fig13's paper runs are 500 Stokes times long.
+    #[test]
+    fn quick_notes_name_the_paper_presets_values() {
+        let fig11 = study("fig11", Preset::Quick).unwrap();
+        let paper = study("fig11", Preset::Paper).unwrap();
+        let sweep = distinct(&paper.points, &|c| c.physics.l_over_dp.to_string());
+        assert!(sweep.contains(", "), "{sweep}");
+        assert!(fig11.changes[0].contains(&format!("instead of the paper preset's {sweep} ")));
+        let fig13 = study("fig13", Preset::Quick).unwrap();
+        assert!(
+            fig13.changes[2].contains("instead of 500,"),
+            "{:?}",
+            fig13.changes
+        );
+        assert!(study("fig5", Preset::Quick).unwrap().changes[1].contains("instead of 1000"));
     }
 
     /// Reading S7: Fig. 8 runs ρ_r = 2, 2.5, 3, 4 at Re_p = 0.33, each at St = ρ_r Re_p/9.
