@@ -90,7 +90,8 @@ pub fn linear(a: &[Vec<f64>], y: &[f64], sigma: Option<&[f64]>) -> Result<Fit, S
     })
 }
 
-/// `V/V_t = k (1 − φ)^n` through points `(φ, V/V_t, SE)`: params `[k, n]`.
+/// `V/V_t = k (1 − φ)^n` (Richardson & Zaki, Trans. Inst. Chem. Eng. 32, 35, 1954; the paper's
+/// Eq. 1) through points `(φ, V/V_t, SE)`: params `[k, n]`.
 pub fn richardson_zaki(points: &[(f64, f64, f64)]) -> Result<Fit, String> {
     let a: Vec<Vec<f64>> = points.iter().map(|p| vec![1.0, (1.0 - p.0).ln()]).collect();
     let y: Vec<f64> = points.iter().map(|p| p.1.ln()).collect();
@@ -108,7 +109,8 @@ pub fn richardson_zaki(points: &[(f64, f64, f64)]) -> Result<Fit, String> {
 }
 
 /// Weighted nonlinear least squares `min Σ ((f(θ, i) − y_i)/σ_i)²` by Gauss–Newton with a
-/// Levenberg–Marquardt damping (scaled by the Jacobian's column norms), from `start`, for at
+/// Levenberg–Marquardt damping (Levenberg 1944, Marquardt 1963; scaled by the Jacobian's
+/// column norms, as in Marquardt's paper), from `start`, for at
 /// most `max_iterations` trial steps. `model(θ, i)` returns `f(θ, i)` and its gradient in θ;
 /// `valid(θ)` rejects a trial step outside the parameters' domain. The uncertainties are those
 /// of the linearised problem where the iteration stopped (see [`linear`]).
