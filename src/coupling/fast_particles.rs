@@ -160,7 +160,7 @@ fn advance_chunk(
             sample.phi.0[lane] = one.phi;
         }
         let step = inp.model.advance(inp.integrator, v0, &sample, dt);
-        let fg = inp.model.gravity_force(&sample);
+        let fg = step.gravity;
         for lane in 0..filled {
             let k = batch + lane;
             let new_v = step.v.map(|c| c.0[lane]);

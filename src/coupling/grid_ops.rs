@@ -10,13 +10,13 @@ use rayon::prelude::*;
 
 /// Runs `f(row, index of its x = 0)` for every interior row, with `arrays` (grid layout)
 /// split by rows, on the thread pool for grids large enough. Every row writes only its own.
-pub fn for_rows_mut(
+pub fn for_rows_mut<const N: usize>(
     grid: &Grid,
-    arrays: Vec<&mut [f64]>,
-    f: impl Fn(&mut RowSlices, usize) + Sync + Send,
+    arrays: [&mut [f64]; N],
+    f: impl Fn(&mut RowSlices<N>, usize) + Sync + Send,
 ) {
     let rows = split_rows(arrays, grid);
-    let work = |mut row: RowSlices| {
+    let work = |mut row: RowSlices<N>| {
         let first = grid.interior_index(0, row.yz[0], row.yz[1]);
         f(&mut row, first)
     };
@@ -39,13 +39,13 @@ fn steps(grid: &Grid) -> [usize; 3] {
 
 /// Like [`for_rows_mut`], returning the sum of `f`'s per-row results, combined in row order
 /// (so the same for any number of threads).
-pub fn sum_rows_mut<const K: usize>(
+pub fn sum_rows_mut<const N: usize, const K: usize>(
     grid: &Grid,
-    arrays: Vec<&mut [f64]>,
-    f: impl Fn(&mut RowSlices, usize) -> [f64; K] + Sync + Send,
+    arrays: [&mut [f64]; N],
+    f: impl Fn(&mut RowSlices<N>, usize) -> [f64; K] + Sync + Send,
 ) -> [f64; K] {
     let rows = split_rows(arrays, grid);
-    let work = |mut row: RowSlices| {
+    let work = |mut row: RowSlices<N>| {
         let first = grid.interior_index(0, row.yz[0], row.yz[1]);
         f(&mut row, first)
     };
@@ -70,7 +70,7 @@ fn fill_vector(grid: &Grid, out: &mut VectorField, value: impl Fn(usize) -> [f64
     let h = grid.halo();
     for_rows_mut(
         grid,
-        out.comp.iter_mut().map(|c| c.as_mut_slice()).collect(),
+        out.comp.each_mut().map(|c| c.as_mut_slice()),
         |row, first| {
             for x in 0..nx {
                 let v = value(first + x);
@@ -158,9 +158,9 @@ pub fn vorticity_and_acceleration(
 ) {
     let nx = grid.n()[0];
     let h = grid.halo();
-    let mut arrays: Vec<&mut [f64]> = omega.comp.iter_mut().map(|c| c.as_mut_slice()).collect();
-    arrays.extend(accel.comp.iter_mut().map(|c| c.as_mut_slice()));
-    for_rows_mut(grid, arrays, |row, first| {
+    let [wx, wy, wz] = omega.comp.each_mut().map(|c| c.as_mut_slice());
+    let [ax, ay, az] = accel.comp.each_mut().map(|c| c.as_mut_slice());
+    for_rows_mut(grid, [wx, wy, wz, ax, ay, az], |row, first| {
         let st = RowStencil::new(grid, u, first);
         for x in 0..nx {
             let i = first + x;

@@ -356,9 +356,8 @@ impl CoupledSystem {
                 &w.mass_source,
                 w.uniform,
             );
-            let mut arrays: Vec<&mut [f64]> = vec![&mut w.rho_star.data];
-            arrays.extend(w.u_star.comp.iter_mut().map(|c| c.as_mut_slice()));
-            for_rows_mut(grid, arrays, |row, first| {
+            let [ux, uy, uz] = w.u_star.comp.each_mut().map(|c| c.as_mut_slice());
+            for_rows_mut(grid, [&mut w.rho_star.data, ux, uy, uz], |row, first| {
                 for x in 0..nx {
                     let i = first + x;
                     let rho = rho_minus.data[i];
@@ -483,7 +482,7 @@ impl CoupledSystem {
                         step: time,
                     });
                 }
-                let fg = self.model.gravity_force(&sample);
+                let fg = step.gravity;
                 let to_fluid = step.impulse.map(|i| -i / dt);
                 if two_way {
                     st.spread_vector(&mut w.force, to_fluid);
@@ -520,7 +519,7 @@ impl CoupledSystem {
         let phi_p = &w.phi_p;
         let sums = sum_rows_mut(
             grid,
-            w.force.comp.iter_mut().map(|c| c.as_mut_slice()).collect(),
+            w.force.comp.each_mut().map(|c| c.as_mut_slice()),
             |row, first| {
                 let mut acc = [0.0f64; 7];
                 for x in 0..nx {

@@ -66,7 +66,7 @@ pub fn mass_source(
     let work = &*work;
     let (nx, h) = (grid.n()[0], grid.halo());
     // rows in parallel, each node written by its own row
-    for_rows_mut(grid, vec![&mut out.data], |row, first| {
+    for_rows_mut(grid, [&mut out.data], |row, first| {
         for x in 0..nx {
             let i = first + x;
             let dphi_l_dt = -(phi_new.data[i] - phi_old.data[i]) / dt;

@@ -146,8 +146,8 @@ impl Populations {
     }
 
     /// All direction arrays as mutable slices, in direction order.
-    pub fn dirs_mut(&mut self) -> Vec<&mut [f64]> {
-        self.data.chunks_mut(self.len).collect()
+    pub fn dirs_mut(&mut self) -> [&mut [f64]; Q] {
+        array_of(self.data.chunks_mut(self.len))
     }
 
     /// The whole buffer (direction-major), e.g. for hashing or checkpoints.
@@ -166,46 +166,66 @@ impl Populations {
 /// the slice of that row (the whole allocated row, so interior `x` is at offset `halo + x`).
 ///
 /// This is how kernels hand disjoint rows of many SoA arrays to parallel workers without
-/// `unsafe`.
-pub fn split_rows<'a>(arrays: Vec<&'a mut [f64]>, grid: &Grid) -> Vec<RowSlices<'a>> {
+/// `unsafe`. The number of arrays `K` is fixed at compile time, so a pass allocates only the
+/// list of rows, not one list of slices per row.
+///
+/// # Panics
+/// If an array does not have the grid's length.
+pub fn split_rows<'a, const K: usize>(
+    arrays: [&'a mut [f64]; K],
+    grid: &Grid,
+) -> Vec<RowSlices<'a, K>> {
     let row_len = grid.alloc()[0];
     let rows_per_plane = grid.alloc()[1];
     let h = grid.halo();
     let [_, ny, nz] = grid.n();
-    let interior = |r: usize| {
+    let interior = move |r: usize| {
         let (y, z) = (r % rows_per_plane, r / rows_per_plane);
         (y >= h && y < ny + h && z >= h && z < nz + h).then(|| [y - h, z - h])
     };
-    let mut rows: Vec<RowSlices<'a>> = (0..grid.len() / row_len)
-        .filter_map(interior)
-        .map(|yz| RowSlices {
-            yz,
-            slices: Vec::with_capacity(arrays.len()),
-        })
-        .collect();
-    for array in arrays {
+    for array in &arrays {
         assert_eq!(
             array.len(),
             grid.len(),
             "arrays must share the grid's layout"
         );
-        let mut k = 0;
-        for (r, chunk) in array.chunks_mut(row_len).enumerate() {
-            if interior(r).is_some() {
-                rows[k].slices.push(chunk);
-                k += 1;
-            }
-        }
     }
-    rows
+    let mut chunks = arrays.map(|a| {
+        a.chunks_mut(row_len)
+            .enumerate()
+            .filter_map(move |(r, c)| interior(r).map(|_| c))
+    });
+    (0..grid.len() / row_len)
+        .filter_map(interior)
+        .map(|yz| RowSlices {
+            yz,
+            slices: std::array::from_fn(|k| {
+                chunks[k]
+                    .next()
+                    .expect("every array has the same interior rows")
+            }),
+        })
+        .collect()
 }
 
-/// One interior x-row of several arrays (see [`split_rows`]).
-pub struct RowSlices<'a> {
+/// The first `K` items of `items` as an array.
+///
+/// # Panics
+/// If `items` yields fewer than `K`.
+pub fn array_of<T, const K: usize>(items: impl IntoIterator<Item = T>) -> [T; K] {
+    let mut it = items.into_iter();
+    std::array::from_fn(|k| {
+        it.next()
+            .unwrap_or_else(|| panic!("expected {K} items, got {k}"))
+    })
+}
+
+/// One interior x-row of `K` arrays (see [`split_rows`]).
+pub struct RowSlices<'a, const K: usize> {
     /// Local `(y, z)` of the row.
     pub yz: [usize; 2],
     /// The row's slice of every array.
-    pub slices: Vec<&'a mut [f64]>,
+    pub slices: [&'a mut [f64]; K],
 }
 
 #[cfg(test)]
@@ -217,9 +237,9 @@ mod tests {
         let grid = Grid::periodic_box([3, 2, 2]);
         let mut a = vec![0.0; grid.len()];
         let mut b = vec![0.0; grid.len()];
-        let rows = split_rows(vec![&mut a, &mut b], &grid);
+        let rows = split_rows([&mut a, &mut b], &grid);
         assert_eq!(rows.len(), 4);
-        for mut row in rows {
+        for row in rows {
             let [y, z] = row.yz;
             for x in 0..3 {
                 row.slices[0][grid.halo() + x] = (100 * z + 10 * y + x) as f64;

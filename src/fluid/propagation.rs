@@ -10,7 +10,7 @@ use crate::lattice::{opposite, C};
 /// Copies periodic images into the halo of every direction array (a single-box "exchange").
 pub fn fill_periodic_halo(pops: &mut Populations, pairs: &[(usize, usize)]) {
     let parallel = pops.nodes() >= PARALLEL_MIN_NODES;
-    for_each(pops.dirs_mut(), parallel, |dir| {
+    for_each(Vec::from(pops.dirs_mut()), parallel, |dir| {
         for &(dst, src) in pairs {
             dir[dst] = dir[src];
         }

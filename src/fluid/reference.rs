@@ -4,7 +4,7 @@
 //! kernel of a later issue must agree with it to round-off.
 
 use super::collision::{collide, SchemeParams};
-use super::fields::{split_rows, Populations};
+use super::fields::{array_of, split_rows, Populations};
 use super::forcing::Forcing;
 use super::kernel::FluidKernel;
 use super::parallel::{for_each, PARALLEL_MIN_NODES};
@@ -168,9 +168,13 @@ impl FluidKernel for ReferenceKernel {
 
         // Steps 1–6 at every interior node: N⁻ → α⁻ → (ρ, u) → α⁺ → N⁺ (into `scratch`),
         // row by row in parallel; every row writes only its own nodes.
-        let mut arrays = parts.scratch.dirs_mut();
-        arrays.push(&mut parts.rho.data);
-        arrays.extend(parts.u.comp.iter_mut().map(|c| c.as_mut_slice()));
+        let [ux, uy, uz] = parts.u.comp.each_mut().map(|c| c.as_mut_slice());
+        let arrays: [&mut [f64]; Q + 4] = array_of(parts.scratch.dirs_mut().into_iter().chain([
+            parts.rho.data.as_mut_slice(),
+            ux,
+            uy,
+            uz,
+        ]));
         let rows = split_rows(arrays, grid);
         for_each(rows, grid.len() >= PARALLEL_MIN_NODES, |mut row| {
             let first = grid.interior_index(0, row.yz[0], row.yz[1]);

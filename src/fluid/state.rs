@@ -236,15 +236,12 @@ impl FluidLattice {
     /// parallel.
     pub fn arriving_moments_into(&self, rho: &mut ScalarField, j: &mut VectorField) {
         let nx = self.grid.n()[0];
-        let mut arrays: Vec<&mut [f64]> = vec![&mut rho.data];
-        arrays.extend(j.comp.iter_mut().map(|c| c.as_mut_slice()));
-        let rows = split_rows(arrays, &self.grid);
+        let [jx, jy, jz] = j.comp.each_mut().map(|c| c.as_mut_slice());
+        let rows = split_rows([&mut rho.data, jx, jy, jz], &self.grid);
         let halo = self.grid.halo();
         let pops = &self.pops;
-        let work = |mut row: RowSlices| {
-            let [r, jx, jy, jz] = &mut row.slices[..] else {
-                unreachable!("four arrays")
-            };
+        let work = |mut row: RowSlices<4>| {
+            let [r, jx, jy, jz] = &mut row.slices;
             row_moments(
                 &self.grid,
                 self.y_boundary,

@@ -69,6 +69,8 @@ pub struct Step<T = f64> {
     pub dx: [T; 3],
     /// Interphase impulse received by the particle over the step, `m_p ΔV − Δt F_G`.
     pub impulse: [T; 3],
+    /// The net gravity `F_G` used in the step (Table I).
+    pub gravity: [T; 3],
 }
 
 impl ParticleModel {
@@ -96,16 +98,15 @@ impl ParticleModel {
         }
     }
 
-    /// Forces that do not depend on `V`: `F_G + F_S + C_m ρ_l V_p D_t u`.
+    /// Forces that do not depend on `V`: `F_G + F_S + C_m ρ_l V_p D_t u`, given `fg` = `F_G`.
     #[inline(always)]
-    fn velocity_independent_forces<T: Real>(&self, sample: &FluidSample<T>) -> [T; 3] {
+    fn velocity_independent_forces<T: Real>(&self, sample: &FluidSample<T>, fg: [T; 3]) -> [T; 3] {
         let phi_s = match self.options.stress_gradient_gravity {
             StressGradientGravity::DomainAverage => T::splat(self.phi_domain),
             StressGradientGravity::Local => sample.phi,
             StressGradientGravity::Dropped => T::splat(0.0),
         };
         let a = self.acceleration(sample);
-        let fg = self.gravity_force(sample);
         let fs = self.sphere.stress_gradient_force(a, self.g, phi_s);
         let am = self.options.added_mass * self.sphere.rho_l * self.sphere.volume();
         std::array::from_fn(|k| fg[k] + fs[k] + a[k] * am)
@@ -130,7 +131,8 @@ impl ParticleModel {
         sample: &FluidSample<T>,
         dt: f64,
     ) -> Step<T> {
-        let fixed = self.velocity_independent_forces(sample);
+        let fg = self.gravity_force(sample);
+        let fixed = self.velocity_independent_forces(sample, fg);
         let (v1, dx) = match integrator {
             Integrator::ExplicitRk2 => {
                 let k1 = self.rhs(v0, fixed, sample);
@@ -141,12 +143,12 @@ impl ParticleModel {
             }
             Integrator::Exponential => self.exponential(v0, fixed, sample, dt),
         };
-        let fg = self.gravity_force(sample);
         let mp = self.sphere.mass();
         Step {
             v: v1,
             dx,
             impulse: std::array::from_fn(|k| (v1[k] - v0[k]) * mp - fg[k] * dt),
+            gravity: fg,
         }
     }
 
