@@ -89,9 +89,10 @@ pub struct Memory {
     pub bytes_per_node: f64,
     /// Bytes per particle: position, velocity, last fluid force, id and fast-path buffers.
     pub bytes_per_particle: f64,
-    /// Extra bytes per node when the reference kernel runs (its second population buffer, and
-    /// the vorticity and fluid-acceleration fields its particle path interpolates).
-    pub reference_kernel_extra_bytes_per_node: f64,
+    /// Bytes per fluid node of the same system stepped with the reference kernel instead: its
+    /// second population buffer, and the vorticity and fluid-acceleration fields its particle
+    /// path interpolates, in place of the fast path's packed node values.
+    pub reference_kernel_bytes_per_node: f64,
 }
 
 /// The flatness table at one thread count.
@@ -353,17 +354,22 @@ pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> BenchRepor
     }
 
     let memory = {
-        let mut system = base_case_system(200.0);
-        system.step(fast.as_ref()).expect("steps");
-        let (grid_bytes, particle_bytes) = system.heap_bytes();
-        let nodes = system.fluid.grid().interior_len() as f64;
-        let alloc = system.fluid.grid().len() as f64;
+        // heap bytes after one step, per interior node and per particle
+        let held = |kernel: &dyn FluidKernel| {
+            let mut system = base_case_system(200.0);
+            system.step(kernel).expect("the base case steps");
+            let (grid_bytes, particle_bytes) = system.heap_bytes();
+            let nodes = system.fluid.grid().interior_len() as f64;
+            (
+                grid_bytes as f64 / nodes,
+                particle_bytes as f64 / system.particles.len() as f64,
+            )
+        };
+        let (bytes_per_node, bytes_per_particle) = held(fast.as_ref());
         Memory {
-            bytes_per_node: grid_bytes as f64 / nodes,
-            bytes_per_particle: particle_bytes as f64 / system.particles.len() as f64,
-            // a second population buffer, and the ω and D_t u fields of the reference particle path
-            reference_kernel_extra_bytes_per_node: ((crate::lattice::Q + 6) * 8) as f64 * alloc
-                / nodes,
+            bytes_per_node,
+            bytes_per_particle,
+            reference_kernel_bytes_per_node: held(reference.as_ref()).0,
         }
     };
     progress(&format!(
@@ -440,10 +446,10 @@ pub fn markdown(r: &BenchReport) -> String {
         s.push('\n');
     }
     s.push_str(&format!(
-        "\nMemory: {:.0} B per node, {:.0} B per particle (the reference kernel adds {:.0} B per node).\n\n",
+        "\nMemory: {:.0} B per node, {:.0} B per particle ({:.0} B per node with the reference kernel).\n\n",
         r.memory.bytes_per_node,
         r.memory.bytes_per_particle,
-        r.memory.reference_kernel_extra_bytes_per_node
+        r.memory.reference_kernel_bytes_per_node
     ));
     for table in &r.flatness {
         s.push_str(&format!(

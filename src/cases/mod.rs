@@ -167,6 +167,18 @@ fn check(name: &'static str, value: f64, ok: bool, why: &str) -> Result<(), Case
     }
 }
 
+/// Heap bytes per allocated node that a coupled system holds after a step, with the larger of
+/// the two kernels (the reference: a second population buffer and its ω, D_t u fields, against
+/// the fast path's packed node values). Tested against a built system
+/// (`memory_figures_bound_a_built_system`).
+const HELD_BYTES_PER_NODE: f64 = 520.0;
+/// Heap bytes per particle held (the fast path's buffers included).
+const HELD_BYTES_PER_PARTICLE: f64 = 108.0;
+/// Bytes per allocated node of a checkpoint's copy of the state (`saved_state.rs`: 30 doubles).
+const CHECKPOINT_BYTES_PER_NODE: f64 = 240.0;
+/// Bytes per particle of a checkpoint's copy (9 doubles and an id).
+const CHECKPOINT_BYTES_PER_PARTICLE: f64 = 76.0;
+
 /// Memory the run may use before a case is refused (bytes).
 pub const MEMORY_LIMIT: f64 = 16.0 * 1024.0 * 1024.0 * 1024.0;
 
@@ -291,14 +303,11 @@ pub fn derive(inputs: &CaseInputs) -> Result<LatticeCase, CaseError> {
     let response = sphere.response_time(inputs.closures.added_mass);
     let mach = v_t / SOUND_SPEED;
     let grid_reynolds = v_t / nu;
-    // Measured by `sedlbm bench` (heap bytes of the coupled system): ~452 B per node with the
-    // fast kernel; the reference kernel adds 144 B (a second population buffer) and 48 B (its
-    // ω and D_t u fields); ~108 B per particle. Writing a checkpoint holds a copy of the state
-    // (`saved_state.rs`: 30 doubles per node, 9 doubles and an id per particle) beside it.
-    // Estimated here for the larger, reference case at a checkpoint, per allocated node (halo
-    // included), with 10% margin.
+    // Estimated for the larger kernel at a checkpoint (the system and its saved copy), per
+    // allocated node (halo included), with 10% margin.
     let alloc = ((n + 2) * (n + 2) * (n + 2)) as f64;
-    let (per_node, per_particle) = (452.0 + 144.0 + 48.0 + 240.0, 108.0 + 76.0);
+    let per_node = HELD_BYTES_PER_NODE + CHECKPOINT_BYTES_PER_NODE;
+    let per_particle = HELD_BYTES_PER_PARTICLE + CHECKPOINT_BYTES_PER_PARTICLE;
     let memory_bytes = 1.1 * (alloc * per_node + particles as f64 * per_particle);
     if memory_bytes > MEMORY_LIMIT {
         return Err(CaseError::OutOfRange {
@@ -394,6 +403,55 @@ pub fn sphere_volume(d: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The memory check's per-node and per-particle figures bound what a built system holds
+    /// after a step with either kernel (and are within 5% of it), and equal what a checkpoint
+    /// copies.
+    #[test]
+    fn memory_figures_bound_a_built_system() {
+        use crate::fluid::kernel_by_name;
+        let inputs = CaseInputs {
+            l_over_dp: 100.0,
+            ..CaseInputs::paper_base()
+        };
+        let case = derive(&inputs).unwrap();
+        let positions = setup::initial_positions(&inputs, &case);
+        let mut held = [0.0f64; 2];
+        let mut per_particle = 0.0f64;
+        for (k, name) in ["fast", "reference"].iter().enumerate() {
+            let mut system = setup::build_system(&inputs, &case, &positions);
+            system.step(kernel_by_name(name).unwrap().as_ref()).unwrap();
+            let (grid, particles) = system.heap_bytes();
+            let alloc = system.fluid.grid().len() as f64;
+            held[k] = grid as f64 / alloc;
+            per_particle = per_particle.max(particles as f64 / system.particles.len() as f64);
+            let saved = system.save_state();
+            let doubles = |particle: bool| {
+                saved
+                    .arrays
+                    .iter()
+                    .filter(|(n, _)| n.starts_with("particle_") == particle)
+                    .map(|(_, a)| a.len() * 8)
+                    .sum::<usize>() as f64
+            };
+            let checkpoint_node = doubles(false) / alloc;
+            let checkpoint_particle =
+                (doubles(true) + saved.ids.len() as f64 * 4.0) / system.particles.len() as f64;
+            assert_eq!(checkpoint_node, CHECKPOINT_BYTES_PER_NODE, "{name}");
+            assert_eq!(checkpoint_particle, CHECKPOINT_BYTES_PER_PARTICLE, "{name}");
+        }
+        // measured: 403 (fast) and 515 (reference) B per allocated node, 108 and 76 B per particle
+        let larger = held[0].max(held[1]);
+        assert!(
+            larger <= HELD_BYTES_PER_NODE && HELD_BYTES_PER_NODE <= 1.05 * larger,
+            "{held:?}"
+        );
+        assert!(
+            per_particle <= HELD_BYTES_PER_PARTICLE
+                && HELD_BYTES_PER_PARTICLE <= 1.05 * per_particle,
+            "{per_particle}"
+        );
+    }
 
     /// Table A's lattice recipe and Table G's base case.
     #[test]

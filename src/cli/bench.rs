@@ -30,7 +30,7 @@ pub struct BenchArgs {
 
 fn check_writable(path: &Option<PathBuf>, what: &str) -> Result<(), ExitCode> {
     if let Some(p) = path {
-        if let Err(e) = std::fs::write(p, b"") {
+        if let Err(e) = crate::io::atomic::check_writable(p) {
             eprintln!("error: cannot write the {what} to {}: {e}", p.display());
             return Err(ExitCode::from(2));
         }
@@ -85,7 +85,7 @@ pub fn run_command(args: BenchArgs) -> ExitCode {
         }
     }
     if let Some(p) = &args.markdown {
-        if let Err(e) = std::fs::write(p, &md) {
+        if let Err(e) = crate::io::atomic::write(p, md.as_bytes()) {
             eprintln!("error: cannot write {}: {e}", p.display());
             return ExitCode::from(2);
         }

@@ -55,7 +55,7 @@ pub fn run(args: InitArgs) -> ExitCode {
         .find(|p| p.0 == args.preset)
         .map_or("", |p| p.1);
     let text = commented(&file, &format!("preset {} ({what})", args.preset));
-    if let Err(e) = std::fs::write(&path, text) {
+    if let Err(e) = crate::io::atomic::write(&path, text.as_bytes()) {
         eprintln!("error: cannot write {}: {e}", path.display());
         return ExitCode::from(2);
     }

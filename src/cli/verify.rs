@@ -68,7 +68,7 @@ pub fn run(args: VerifyArgs) -> ExitCode {
         }
     }
     if let Some(path) = &args.json {
-        if let Err(e) = std::fs::write(path, b"") {
+        if let Err(e) = crate::io::atomic::check_writable(path) {
             eprintln!(
                 "error: cannot write the JSON report to {}: {e}",
                 path.display()
@@ -172,7 +172,7 @@ fn write_reports(args: &VerifyArgs, suite: Suite, rows: &[Row]) -> Result<(), Ex
         }
     }
     if let Some(path) = &args.markdown {
-        if let Err(e) = std::fs::write(path, markdown_table(rows)) {
+        if let Err(e) = crate::io::atomic::write(path, markdown_table(rows).as_bytes()) {
             eprintln!(
                 "error: cannot write the markdown table to {}: {e}",
                 path.display()

@@ -43,6 +43,18 @@ pub fn write_with(
     Ok(())
 }
 
+/// Checks, before any work, that `path` can later be written by [`write_with`]: creates and
+/// removes its temporary file, leaving a file already at `path` (an earlier report) untouched.
+pub fn check_writable(path: &Path) -> std::io::Result<()> {
+    let tmp = temporary_path(path);
+    OpenOptions::new()
+        .write(true)
+        .create(true)
+        .truncate(true)
+        .open(&tmp)?;
+    std::fs::remove_file(&tmp)
+}
+
 /// Writes `bytes` to `path` atomically.
 pub fn write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     write_with(path, |w| w.write_all(bytes))
@@ -57,6 +69,23 @@ pub fn write_json(path: &Path, value: &impl serde::Serialize) -> std::io::Result
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn checking_a_report_path_keeps_the_earlier_report() {
+        let dir = std::env::temp_dir().join(format!("sedlbm-check-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let report = dir.join("report.md");
+        std::fs::write(&report, "earlier").unwrap();
+        check_writable(&report).unwrap();
+        assert_eq!(std::fs::read_to_string(&report).unwrap(), "earlier");
+        assert!(!temporary_path(&report).exists());
+        // a folder that does not exist is reported, not created
+        assert!(check_writable(&dir.join("missing").join("report.md")).is_err());
+        assert!(!dir.join("missing").exists());
+        write(&report, b"new").unwrap();
+        assert_eq!(std::fs::read_to_string(&report).unwrap(), "new");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn a_folder_is_claimed_once_and_a_stale_claim_taken_over() {
