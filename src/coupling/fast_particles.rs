@@ -20,6 +20,7 @@ use super::grid_ops::{pack_node_fields, PackInputs, PACKED};
 use super::mapping::{stencil, Stencil};
 use super::self_interaction::SelfInteraction;
 use crate::fluid::fast::SimdLevel;
+use crate::fluid::simd::simd_variants;
 use crate::fluid::Grid;
 use crate::particles::lanes::{Lanes, WIDTH};
 use crate::particles::motion::FluidSample;
@@ -180,39 +181,10 @@ fn advance_chunk(
     sums
 }
 
-/// [`advance_chunk`] compiled for each instruction-set level. The lanes give the same bits
-/// at every level (no product and sum are fused), so this only chooses the register width.
-mod chunk_variants {
-    use super::*;
-
-    type Args<'a, 'b> = (
-        &'a ParticleInputs<'a>,
-        &'a [[f64; PACKED]],
-        &'a [Vec<f64>; 3],
-        ChunkOutputs<'b>,
-        f64,
-        f64,
-    );
-
-    fn baseline((inp, packed, x, out, volume, dt): Args) -> ParticleSums {
-        advance_chunk(inp, packed, x, out, volume, dt)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn avx2((inp, packed, x, out, volume, dt): Args) -> ParticleSums {
-        advance_chunk(inp, packed, x, out, volume, dt)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f")]
-    fn avx512((inp, packed, x, out, volume, dt): Args) -> ParticleSums {
-        advance_chunk(inp, packed, x, out, volume, dt)
-    }
-
-    /// Runs the chunk at `level` (which [`SimdLevel::detect`] found on this CPU).
-    pub(super) fn run<'a, 'b>(
-        level: SimdLevel,
+simd_variants! {
+    /// [`advance_chunk`] compiled for each instruction-set level. The lanes give the same bits
+    /// at every level (no product and sum are fused), so this only chooses the register width.
+    chunk_variants ['a, 'b] (
         inp: &'a ParticleInputs<'a>,
         packed: &'a [[f64; PACKED]],
         x: &'a [Vec<f64>; 3],
@@ -220,16 +192,9 @@ mod chunk_variants {
         volume: f64,
         dt: f64,
     ) -> ParticleSums {
-        let args = (inp, packed, x, out, volume, dt);
-        match level {
-            // SAFETY: the level was detected on this CPU, so it has the enabled features
-            #[cfg(target_arch = "x86_64")]
-            SimdLevel::Avx512 => unsafe { avx512(args) },
-            // SAFETY: as above
-            #[cfg(target_arch = "x86_64")]
-            SimdLevel::Avx2 => unsafe { avx2(args) },
-            _ => baseline(args),
-        }
+        baseline: advance_chunk(inp, packed, x, out, volume, dt),
+        avx2: advance_chunk(inp, packed, x, out, volume, dt),
+        avx512: advance_chunk(inp, packed, x, out, volume, dt),
     }
 }
 
@@ -262,42 +227,16 @@ fn spread_slab<const K: usize, V: Fn(usize) -> [f64; K]>(
     }
 }
 
-/// [`spread_slab`] compiled for each instruction-set level (the same operations, no product
-/// and sum fused, so the same bits at every level).
-mod spread_variants {
-    use super::*;
-
-    fn baseline<const K: usize, V: Fn(usize) -> [f64; K]>(s: &SlabSpread<V>, f: &mut [&mut [f64]]) {
-        spread_slab(s, f)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn avx2<const K: usize, V: Fn(usize) -> [f64; K]>(s: &SlabSpread<V>, f: &mut [&mut [f64]]) {
-        spread_slab(s, f)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f")]
-    fn avx512<const K: usize, V: Fn(usize) -> [f64; K]>(s: &SlabSpread<V>, f: &mut [&mut [f64]]) {
-        spread_slab(s, f)
-    }
-
-    /// Runs the slab at `level` (which [`SimdLevel::detect`] found on this CPU).
-    pub(super) fn run<const K: usize, V: Fn(usize) -> [f64; K]>(
-        level: SimdLevel,
+simd_variants! {
+    /// [`spread_slab`] compiled for each instruction-set level (the same operations, no
+    /// product and sum fused, so the same bits at every level).
+    spread_variants [const K: usize, V: Fn(usize) -> [f64; K]] (
         s: &SlabSpread<V>,
         f: &mut [&mut [f64]],
     ) {
-        match level {
-            // SAFETY: the level was detected on this CPU, so it has the enabled features
-            #[cfg(target_arch = "x86_64")]
-            SimdLevel::Avx512 => unsafe { avx512(s, f) },
-            // SAFETY: as above
-            #[cfg(target_arch = "x86_64")]
-            SimdLevel::Avx2 => unsafe { avx2(s, f) },
-            _ => baseline(s, f),
-        }
+        baseline: spread_slab(s, f),
+        avx2: spread_slab(s, f),
+        avx512: spread_slab(s, f),
     }
 }
 
@@ -320,7 +259,7 @@ impl FastParticles {
     /// lanes and the spreading fuse no product and sum, so every level gives the same bits:
     /// `determinism/simd` compares them.
     pub fn set_level(&mut self, level: SimdLevel) {
-        self.level = Some(crate::fluid::FastKernel::with_level(level).level());
+        self.level = Some(level.supported_or_baseline());
     }
 
     /// Sorts the particles by cell if `time` is a multiple of [`SORT_INTERVAL`].
@@ -392,7 +331,8 @@ impl FastParticles {
                     v: [v0, v1, v2],
                     fluid_force: [f0, f1, f2],
                 };
-                chunk_variants::run(level, inp, packed, x, chunk, volume, dt)
+                // SAFETY: `level` is detected or checked against this CPU (`set_level`)
+                unsafe { chunk_variants::run(level, inp, packed, x, chunk, volume, dt) }
             })
             .collect();
         let mut total = ParticleSums::default();
@@ -526,7 +466,8 @@ impl FastParticles {
                     value: &value,
                     lo,
                 };
-                spread_variants::run(level, &slab, &mut fields);
+                // SAFETY: as in `advance`
+                unsafe { spread_variants::run(level, &slab, &mut fields) };
             };
             if particles.len() < PARALLEL_MIN_SPREADS {
                 pieces.into_iter().for_each(spread);

@@ -27,37 +27,12 @@ use super::grid::Grid;
 use super::kernel::FluidKernel;
 use super::layout::Layout;
 use super::parallel::PARALLEL_MIN_NODES;
+use super::simd::simd_variants;
 use super::state::{FluidLattice, YBoundary};
 use crate::lattice::{opposite, C, Q};
 use rayon::prelude::*;
 
-/// Instruction-set level of the chunk code.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum SimdLevel {
-    /// x86-64 baseline (SSE2), chunks of 4.
-    Baseline,
-    /// AVX2 with FMA, chunks of 4.
-    Avx2,
-    /// AVX-512F with FMA, chunks of 8.
-    Avx512,
-}
-
-impl SimdLevel {
-    /// The widest level this CPU supports.
-    pub fn detect() -> Self {
-        #[cfg(target_arch = "x86_64")]
-        {
-            let fma = std::arch::is_x86_feature_detected!("fma");
-            if fma && std::arch::is_x86_feature_detected!("avx512f") {
-                return SimdLevel::Avx512;
-            }
-            if fma && std::arch::is_x86_feature_detected!("avx2") {
-                return SimdLevel::Avx2;
-            }
-        }
-        SimdLevel::Baseline
-    }
-}
+pub use super::simd::SimdLevel;
 
 /// The fast kernel (see the module documentation).
 #[derive(Clone, Debug)]
@@ -82,14 +57,8 @@ impl FastKernel {
     /// The kernel at a given level (it must be supported by the CPU; falls back to the
     /// baseline otherwise).
     pub fn with_level(level: SimdLevel) -> Self {
-        let best = SimdLevel::detect();
-        let ok = match level {
-            SimdLevel::Baseline => true,
-            SimdLevel::Avx2 => best != SimdLevel::Baseline,
-            SimdLevel::Avx512 => best == SimdLevel::Avx512,
-        };
         Self {
-            level: if ok { level } else { SimdLevel::Baseline },
+            level: level.supported_or_baseline(),
         }
     }
 
@@ -585,26 +554,22 @@ unsafe fn b_chunk<const W: usize, const FMA: bool>(
     }
 }
 
-macro_rules! level_variants {
-    ($name:ident, $inner:ident, ($($arg:ident : $ty:ty),*)) => {
-        /// The row function compiled for each instruction-set level.
-        #[allow(clippy::too_many_arguments)]
-        mod $name {
-            use super::*;
-            #[inline(never)]
-            pub(super) unsafe fn baseline($($arg: $ty),*) { unsafe { $inner::<4, false>($($arg),*) } }
-            #[cfg(target_arch = "x86_64")]
-            #[target_feature(enable = "avx2,fma")]
-            pub(super) unsafe fn avx2($($arg: $ty),*) { unsafe { $inner::<4, true>($($arg),*) } }
-            #[cfg(target_arch = "x86_64")]
-            #[target_feature(enable = "avx512f,fma")]
-            pub(super) unsafe fn avx512($($arg: $ty),*) { unsafe { $inner::<8, true>($($arg),*) } }
-        }
-    };
+simd_variants! {
+    /// [`a_rows`] compiled for each instruction-set level.
+    a_variants [] (grid: &Grid, p: StepPointers, rows: std::ops::Range<usize>, forcing: &Forcing, k: &Coeffs, node_values: bool) {
+        baseline: unsafe { a_rows::<4, false>(grid, p, rows, forcing, k, node_values) },
+        avx2: unsafe { a_rows::<4, true>(grid, p, rows, forcing, k, node_values) },
+        avx512: unsafe { a_rows::<8, true>(grid, p, rows, forcing, k, node_values) },
+    }
 }
-
-level_variants!(a_variants, a_rows, (grid: &Grid, p: StepPointers, rows: std::ops::Range<usize>, forcing: &Forcing, k: &Coeffs, node_values: bool));
-level_variants!(b_variants, b_rows, (grid: &Grid, y_boundary: YBoundary, p: StepPointers, rows: std::ops::Range<usize>, forcing: &Forcing, k: &Coeffs, node_values: bool));
+simd_variants! {
+    /// [`b_rows`] compiled for each instruction-set level.
+    b_variants [] (grid: &Grid, y_boundary: YBoundary, p: StepPointers, rows: std::ops::Range<usize>, forcing: &Forcing, k: &Coeffs, node_values: bool) {
+        baseline: unsafe { b_rows::<4, false>(grid, y_boundary, p, rows, forcing, k, node_values) },
+        avx2: unsafe { b_rows::<4, true>(grid, y_boundary, p, rows, forcing, k, node_values) },
+        avx512: unsafe { b_rows::<8, true>(grid, y_boundary, p, rows, forcing, k, node_values) },
+    }
+}
 
 /// Runs `f` over the interior rows in chunks, on the thread pool for grids large enough.
 fn over_rows(grid: &Grid, f: impl Fn(std::ops::Range<usize>) + Sync + Send) {
@@ -632,17 +597,7 @@ impl FastKernel {
         over_rows(grid, |rows| {
             // SAFETY: the level was checked against the CPU when the kernel was made; the rows
             // are this task's own and `p` covers the lattice's arrays.
-            unsafe {
-                match level {
-                    #[cfg(target_arch = "x86_64")]
-                    SimdLevel::Avx512 => {
-                        a_variants::avx512(grid, p, rows, forcing, &k, node_values)
-                    }
-                    #[cfg(target_arch = "x86_64")]
-                    SimdLevel::Avx2 => a_variants::avx2(grid, p, rows, forcing, &k, node_values),
-                    _ => a_variants::baseline(grid, p, rows, forcing, &k, node_values),
-                }
-            }
+            unsafe { a_variants::run(level, grid, p, rows, forcing, &k, node_values) }
         });
     }
 
@@ -663,19 +618,7 @@ impl FastKernel {
         over_rows(grid, |rows| {
             // SAFETY: the level was checked against the CPU; `p` covers the arrays of `grid`
             // and each row touches only its own locations (see above).
-            unsafe {
-                match level {
-                    #[cfg(target_arch = "x86_64")]
-                    SimdLevel::Avx512 => {
-                        b_variants::avx512(grid, y_boundary, p, rows, forcing, &k, node_values)
-                    }
-                    #[cfg(target_arch = "x86_64")]
-                    SimdLevel::Avx2 => {
-                        b_variants::avx2(grid, y_boundary, p, rows, forcing, &k, node_values)
-                    }
-                    _ => b_variants::baseline(grid, y_boundary, p, rows, forcing, &k, node_values),
-                }
-            }
+            unsafe { b_variants::run(level, grid, y_boundary, p, rows, forcing, &k, node_values) }
         });
     }
 }

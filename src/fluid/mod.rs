@@ -12,6 +12,7 @@ pub mod layout;
 pub mod parallel;
 pub mod propagation;
 pub mod reference;
+pub mod simd;
 pub mod state;
 
 pub use collision::{NodeValues, SchemeParams};

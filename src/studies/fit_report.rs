@@ -708,5 +708,41 @@ mod tests {
             global_undetermined(&stuck, &points).as_deref(),
             Some("the fit did not converge (stopped after 37 iterations)")
         );
+        // converged, but C₂ beyond ten times the largest box (120) at every set
+        let mut far = stuck.clone();
+        far.converged = true;
+        far.params[3] *= 100.0;
+        let why = global_undetermined(&far, &points).unwrap();
+        assert!(
+            why.starts_with("at Re_p = 0.05, phi = 0.01 the fitted C_2 = ")
+                && why.ends_with(
+                    "is not within ten times the largest box (the amplitudes do not saturate)"
+                ),
+            "{why}"
+        );
+    }
+
+    /// A converged per-set fit whose C₂ is unknown to more than itself (or has no standard
+    /// error), or lies beyond ten times the largest box, does not determine the saturation.
+    #[test]
+    fn unsaturated_set_fits_are_undetermined() {
+        let phi: f64 = 0.005;
+        let a = segre_saturation(phi, &crate::studies::fits::saturating_set(phi)).unwrap();
+        let unsaturated = Some("the amplitudes do not saturate up to x = 120.0".to_string());
+        for change in [
+            |f: &mut Fit| f.stderr[1] = 1.01 * f.params[1],
+            |f: &mut Fit| f.stderr[1] = f64::NAN,
+            |f: &mut Fit| f.params[1] = 1201.0,
+        ] {
+            let mut b = a.clone();
+            change(&mut b);
+            assert!(b.converged);
+            assert_eq!(set_undetermined(&a, &b, 120.0), unsaturated, "{b:?}");
+            assert_eq!(set_undetermined(&b, &a, 120.0), unsaturated, "{b:?}");
+        }
+        // at the bounds themselves the fit still determines it
+        let mut edge = a.clone();
+        (edge.params[1], edge.stderr[1]) = (1200.0, 1200.0);
+        assert_eq!(set_undetermined(&edge, &a, 120.0), None);
     }
 }

@@ -1,0 +1,122 @@
+//! The instruction-set levels of the fast path and the one way its hot functions are compiled
+//! for each: [`simd_variants!`] compiles a body for the x86-64 baseline, AVX2 and AVX-512 (both
+//! with FMA enabled) and chooses among them at run time, so no `target-cpu=native` is needed.
+//!
+//! Enabling FMA never changes a result by itself: Rust does not contract a product and a sum
+//! into a fused multiply-add, so only the bodies that ask for one (`f64::mul_add`) use it.
+
+/// Instruction-set level of the chunk code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SimdLevel {
+    /// x86-64 baseline (SSE2); the fluid kernel in chunks of 4 nodes, without FMA.
+    Baseline,
+    /// AVX2 with FMA; the fluid kernel in chunks of 4.
+    Avx2,
+    /// AVX-512F with FMA; the fluid kernel in chunks of 8.
+    Avx512,
+}
+
+impl SimdLevel {
+    /// The widest level this CPU supports.
+    pub fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let fma = std::arch::is_x86_feature_detected!("fma");
+            if fma && std::arch::is_x86_feature_detected!("avx512f") {
+                return SimdLevel::Avx512;
+            }
+            if fma && std::arch::is_x86_feature_detected!("avx2") {
+                return SimdLevel::Avx2;
+            }
+        }
+        SimdLevel::Baseline
+    }
+
+    /// This level if the CPU supports it, the baseline otherwise.
+    pub fn supported_or_baseline(self) -> Self {
+        let best = Self::detect();
+        let ok = match self {
+            SimdLevel::Baseline => true,
+            SimdLevel::Avx2 => best != SimdLevel::Baseline,
+            SimdLevel::Avx512 => best == SimdLevel::Avx512,
+        };
+        if ok {
+            self
+        } else {
+            SimdLevel::Baseline
+        }
+    }
+}
+
+/// Compiles a body once per [`SimdLevel`] in a module `name` with
+/// `unsafe fn run(level, args…)` that calls the variant for `level`:
+///
+/// ```text
+/// simd_variants! {
+///     /// docs of the module
+///     name [generic parameters] (arg: Type, …) -> Return {
+///         baseline: expr, avx2: expr, avx512: expr,
+///     }
+/// }
+/// ```
+///
+/// The bodies see the arguments by name. `run`'s safety contract: `level` is supported by this
+/// CPU ([`SimdLevel::detect`] found it, or a lower one), and whatever the bodies require.
+macro_rules! simd_variants {
+    (
+        $(#[$doc:meta])*
+        $name:ident [$($gen:tt)*] ($($arg:ident : $ty:ty),* $(,)?) $(-> $ret:ty)? {
+            baseline: $baseline:expr,
+            avx2: $avx2:expr,
+            avx512: $avx512:expr $(,)?
+        }
+    ) => {
+        $(#[$doc])*
+        #[allow(clippy::too_many_arguments)]
+        mod $name {
+            use super::*;
+
+            #[inline(never)]
+            unsafe fn baseline<$($gen)*>($($arg: $ty),*) $(-> $ret)? {
+                $baseline
+            }
+
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2,fma")]
+            #[inline(never)]
+            unsafe fn avx2<$($gen)*>($($arg: $ty),*) $(-> $ret)? {
+                $avx2
+            }
+
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx512f,fma")]
+            #[inline(never)]
+            unsafe fn avx512<$($gen)*>($($arg: $ty),*) $(-> $ret)? {
+                $avx512
+            }
+
+            /// Runs the variant of `level`.
+            ///
+            /// # Safety
+            /// `level` is supported by this CPU, and the arguments meet the body's own
+            /// requirements.
+            pub(super) unsafe fn run<$($gen)*>(
+                level: $crate::fluid::simd::SimdLevel,
+                $($arg: $ty),*
+            ) $(-> $ret)? {
+                use $crate::fluid::simd::SimdLevel;
+                match level {
+                    // SAFETY: the caller guarantees the CPU has these features
+                    #[cfg(target_arch = "x86_64")]
+                    SimdLevel::Avx512 => unsafe { avx512($($arg),*) },
+                    // SAFETY: as above
+                    #[cfg(target_arch = "x86_64")]
+                    SimdLevel::Avx2 => unsafe { avx2($($arg),*) },
+                    // SAFETY: the body's own requirements are the caller's
+                    _ => unsafe { baseline($($arg),*) },
+                }
+            }
+        }
+    };
+}
+pub(crate) use simd_variants;
