@@ -29,7 +29,7 @@ impl CoupledSystem {
     pub fn save_state(&self) -> SavedState {
         let mut arrays: Vec<(String, Vec<f64>)> = Vec::new();
         let mut push = |name: String, data: &[f64]| arrays.push((name, data.to_vec()));
-        push("populations".into(), self.fluid.pops.as_slice());
+        push("populations".into(), &self.fluid.pops.to_direction_major());
         push("rho".into(), &self.fluid.rho.data);
         let w = &self.work;
         for a in 0..3 {
@@ -83,8 +83,9 @@ impl CoupledSystem {
             target.copy_from_slice(data);
             Ok(())
         };
-        self.fluid.pops.ensure_allocated();
-        get("populations", self.fluid.pops.as_mut_slice())?;
+        let mut populations = vec![0.0; crate::lattice::Q * self.fluid.pops.nodes()];
+        get("populations", &mut populations)?;
+        self.fluid.pops.copy_from_direction_major(&populations);
         get("rho", &mut self.fluid.rho.data)?;
         let has_prev = state.arrays.iter().any(|(k, _)| k == "u_prev_x");
         let w = &mut self.work;

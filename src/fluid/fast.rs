@@ -742,13 +742,12 @@ mod tests {
                     FastKernel::new().step(&mut a, &forcing);
                     ReferenceKernel::new().step(&mut b, &forcing);
                 }
-                let pa = a.populations();
-                let pb = b.populations();
-                let max = pb.as_slice().iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                let pa = a.populations().to_direction_major();
+                let pb = b.populations().to_direction_major();
+                let max = pb.iter().fold(0.0f64, |m, v| m.max(v.abs()));
                 let diff = pa
-                    .as_slice()
                     .iter()
-                    .zip(pb.as_slice())
+                    .zip(&pb)
                     .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
                 assert!(
                     diff <= 1e-13 * max,
@@ -780,7 +779,7 @@ mod tests {
                 FastKernel::with_level(level).step(&mut l, &forcing);
             }
             l.populations()
-                .as_slice()
+                .to_direction_major()
                 .iter()
                 .map(|v| v.to_bits())
                 .collect::<Vec<_>>()

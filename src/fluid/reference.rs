@@ -235,7 +235,7 @@ mod tests {
             });
             let mut bits: Vec<u64> = lattice
                 .populations()
-                .as_slice()
+                .to_direction_major()
                 .iter()
                 .map(|v| v.to_bits())
                 .collect();
@@ -279,7 +279,7 @@ mod tests {
         }
         let bits = |l: &FluidLattice| {
             l.populations()
-                .as_slice()
+                .to_direction_major()
                 .iter()
                 .map(|v| v.to_bits())
                 .collect::<Vec<_>>()
