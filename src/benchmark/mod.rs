@@ -122,6 +122,10 @@ pub struct BenchReport {
     pub fluid: BTreeMap<String, BTreeMap<String, FluidFigures>>,
     /// Fast over reference MLUPS per grid (node values written, as both run in a coupled step).
     pub fluid_speedup: BTreeMap<String, f64>,
+    /// The fast kernel (node values written) at [`CLIFF_SIZES`], whose allocated rows are a
+    /// multiple of 8 nodes: the grids where arrays packed back to back would share their
+    /// offsets within a page. Each beside the grid of [`FLUID_SIZES`] two nodes larger.
+    pub fluid_cliff: BTreeMap<String, FluidFigures>,
     /// `coupled["base" | "quarter" | "base_reference"]`.
     pub coupled: BTreeMap<String, CoupledFigures>,
     /// Memory per node and per particle.
@@ -135,6 +139,10 @@ pub struct BenchReport {
 
 /// Grids of the fluid benchmark.
 pub const FLUID_SIZES: [usize; 3] = [32, 64, 128];
+
+/// Grids checked for a cache cliff (allocated extents 64 and 128), each two nodes smaller than
+/// one of [`FLUID_SIZES`].
+pub const CLIFF_SIZES: [usize; 2] = [62, 126];
 
 fn fluid_sampling(quick: bool) -> Sampling {
     Sampling {
@@ -274,30 +282,42 @@ pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> BenchRepor
     let fast = kernel_by_name("fast").expect("built-in");
     let reference = kernel_by_name("reference").expect("built-in");
 
+    // the fluid step of `kernel` on n³ with and without writing the node values
+    let mut figures = |kernel: &dyn FluidKernel, n: usize, what: &str| {
+        let sampling = fluid_sampling(quick);
+        let with = fluid_step_time(kernel, n, true, sampling);
+        let without = fluid_step_time(kernel, n, false, sampling);
+        let f = FluidFigures {
+            mlups: mlups(n, with.median_ms),
+            mlups_no_node_values: mlups(n, without.median_ms),
+            step: with,
+            step_no_node_values: without,
+        };
+        progress(&format!(
+            "fluid {:>9} {n:>3}³: {:7.1} MLUPS ({:7.1} without node values){what}",
+            kernel.name(),
+            f.mlups,
+            f.mlups_no_node_values
+        ));
+        f
+    };
     let mut fluid: BTreeMap<String, BTreeMap<String, FluidFigures>> = BTreeMap::new();
     for kernel in [&fast, &reference] {
         for n in FLUID_SIZES {
-            let sampling = fluid_sampling(quick);
-            let with = fluid_step_time(kernel.as_ref(), n, true, sampling);
-            let without = fluid_step_time(kernel.as_ref(), n, false, sampling);
-            let figures = FluidFigures {
-                mlups: mlups(n, with.median_ms),
-                mlups_no_node_values: mlups(n, without.median_ms),
-                step: with,
-                step_no_node_values: without,
-            };
-            progress(&format!(
-                "fluid {:>9} {n:>3}³: {:7.1} MLUPS ({:7.1} without node values)",
-                kernel.name(),
-                figures.mlups,
-                figures.mlups_no_node_values
-            ));
             fluid
                 .entry(kernel.name().to_string())
                 .or_default()
-                .insert(n.to_string(), figures);
+                .insert(n.to_string(), figures(kernel.as_ref(), n, ""));
         }
     }
+    let fluid_cliff = CLIFF_SIZES
+        .iter()
+        .map(|&n| {
+            let f = figures(fast.as_ref(), n, "; cache-cliff check");
+            (n.to_string(), f)
+        })
+        .collect();
+
     let fluid_speedup = FLUID_SIZES
         .iter()
         .map(|n| {
@@ -397,6 +417,7 @@ pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> BenchRepor
         machine: Machine::detect(options.threads),
         fluid,
         fluid_speedup,
+        fluid_cliff,
         coupled,
         memory,
         flatness,
@@ -433,6 +454,17 @@ pub fn markdown(r: &BenchReport) -> String {
     s.push_str("| fast / reference |");
     for n in FLUID_SIZES {
         s.push_str(&format!(" {:.1}× |", r.fluid_speedup[&n.to_string()]));
+    }
+    s.push_str("\n\n| cache-cliff check, MLUPS (node values written / not) | 62³ | 64³ | 126³ | 128³ |\n|---|---|---|---|---|\n| fast |");
+    for n in [62, 64, 126, 128] {
+        let f = r
+            .fluid_cliff
+            .get(&n.to_string())
+            .unwrap_or_else(|| &r.fluid["fast"][&n.to_string()]);
+        s.push_str(&format!(
+            " {:.1} / {:.1} |",
+            f.mlups, f.mlups_no_node_values
+        ));
     }
     s.push_str("\n\n| coupled step | nodes | particles | ms/step | particle-steps/s | sort | grid | particles | spreading | sources | fluid |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (name, f) in &r.coupled {

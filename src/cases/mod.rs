@@ -171,7 +171,7 @@ fn check(name: &'static str, value: f64, ok: bool, why: &str) -> Result<(), Case
 /// the two kernels (the reference: a second population buffer and its ω, D_t u fields, against
 /// the fast path's packed node values). Tested against a built system
 /// (`memory_figures_bound_a_built_system`).
-const HELD_BYTES_PER_NODE: f64 = 520.0;
+const HELD_BYTES_PER_NODE: f64 = 525.0;
 /// Heap bytes per particle held (the fast path's buffers included).
 const HELD_BYTES_PER_PARTICLE: f64 = 108.0;
 /// Bytes per allocated node of a checkpoint's copy of the state (`saved_state.rs`: 30 doubles).
@@ -440,7 +440,8 @@ mod tests {
             assert_eq!(checkpoint_node, CHECKPOINT_BYTES_PER_NODE, "{name}");
             assert_eq!(checkpoint_particle, CHECKPOINT_BYTES_PER_PARTICLE, "{name}");
         }
-        // measured: 403 (fast) and 515 (reference) B per allocated node, 108 and 76 B per particle
+        // measured: 408 (fast) and 521 (reference) B per allocated node at this 27³ allocation
+        // (4 KiB of placement padding per node array), 108 and 76 B per particle
         let larger = held[0].max(held[1]);
         assert!(
             larger <= HELD_BYTES_PER_NODE && HELD_BYTES_PER_NODE <= 1.05 * larger,
