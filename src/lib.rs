@@ -18,6 +18,7 @@ pub mod coupling;
 pub mod fluid;
 pub mod io;
 pub mod lattice;
+pub mod memory;
 pub mod particles;
 pub mod provenance;
 pub mod statistics;

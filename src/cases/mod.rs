@@ -173,7 +173,7 @@ fn check(name: &'static str, value: f64, ok: bool, why: &str) -> Result<(), Case
 /// (`memory_figures_bound_a_built_system`).
 const HELD_BYTES_PER_NODE: f64 = 525.0;
 /// Heap bytes per particle held (the fast path's buffers included).
-const HELD_BYTES_PER_PARTICLE: f64 = 108.0;
+const HELD_BYTES_PER_PARTICLE: f64 = 112.0;
 /// Bytes per allocated node of a checkpoint's copy of the state (`saved_state.rs`: 30 doubles).
 const CHECKPOINT_BYTES_PER_NODE: f64 = 240.0;
 /// Bytes per particle of a checkpoint's copy (9 doubles and an id).
@@ -441,7 +441,8 @@ mod tests {
             assert_eq!(checkpoint_particle, CHECKPOINT_BYTES_PER_PARTICLE, "{name}");
         }
         // measured: 408 (fast) and 521 (reference) B per allocated node at this 27³ allocation
-        // (4 KiB of placement padding per node array), 108 and 76 B per particle
+        // and 110 B per particle (4 KiB of placement padding per array), 76 B per particle in
+        // a checkpoint
         let larger = held[0].max(held[1]);
         assert!(
             larger <= HELD_BYTES_PER_NODE && HELD_BYTES_PER_NODE <= 1.05 * larger,

@@ -22,6 +22,7 @@ use super::self_interaction::SelfInteraction;
 use crate::fluid::fast::SimdLevel;
 use crate::fluid::simd::simd_variants;
 use crate::fluid::Grid;
+use crate::memory::PlacedArray;
 use crate::particles::lanes::{Lanes, WIDTH};
 use crate::particles::motion::FluidSample;
 use crate::particles::store::wrap;
@@ -130,7 +131,7 @@ fn sample_particle(
 fn advance_chunk(
     inp: &ParticleInputs,
     packed: &[[f64; PACKED]],
-    x: &[Vec<f64>; 3],
+    x: &[PlacedArray; 3],
     out: ChunkOutputs,
     volume: f64,
     dt: f64,
@@ -187,7 +188,7 @@ simd_variants! {
     chunk_variants ['a, 'b] (
         inp: &'a ParticleInputs<'a>,
         packed: &'a [[f64; PACKED]],
-        x: &'a [Vec<f64>; 3],
+        x: &'a [PlacedArray; 3],
         out: ChunkOutputs<'b>,
         volume: f64,
         dt: f64,

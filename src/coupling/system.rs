@@ -24,6 +24,7 @@ use super::self_interaction::SelfInteraction;
 use super::volume_fraction::{deposit_volume_fraction, mass_source, MassSourceInputs};
 use crate::fluid::diagnostics::{source_totals, sum_interior};
 use crate::fluid::{FluidKernel, FluidLattice, Forcing, Grid, ScalarField, VectorField};
+use crate::memory::PlacedArray;
 use crate::particles::closures::FluidAcceleration;
 use crate::particles::motion::FluidSample;
 use crate::particles::store::wrap;
@@ -290,7 +291,7 @@ impl CoupledSystem {
             + w.pairs.capacity() * std::mem::size_of::<(usize, usize)>()
             + fast_grid;
         let p = &self.particles;
-        let per_array = |v: &[Vec<f64>; 3]| v.iter().map(|c| c.capacity() * 8).sum::<usize>();
+        let per_array = |v: &[PlacedArray; 3]| v.iter().map(|c| c.heap_bytes()).sum::<usize>();
         let particles = per_array(&p.x)
             + per_array(&p.v)
             + per_array(&p.fluid_force)

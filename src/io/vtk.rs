@@ -107,7 +107,7 @@ pub fn write_fluid(system: &CoupledSystem, path: &Path) -> std::io::Result<()> {
 pub fn write_particles(system: &CoupledSystem, v_t: f64, path: &Path) -> std::io::Result<()> {
     let p = &system.particles;
     let n = p.len();
-    let triple = |a: &[Vec<f64>; 3], sign: f64| -> Vec<f64> {
+    let triple = |a: &[crate::memory::PlacedArray; 3], sign: f64| -> Vec<f64> {
         (0..n)
             .flat_map(|i| [sign * a[0][i], sign * a[1][i], sign * a[2][i]])
             .collect()

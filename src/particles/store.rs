@@ -3,6 +3,7 @@
 //! Positions are in lattice units with node `i` at coordinate `i`; the periodic box is
 //! `[0, L)³` with `L` the number of nodes per side.
 
+use crate::memory::PlacedArray;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 use serde::{Deserialize, Serialize};
@@ -11,12 +12,12 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Particles {
     /// Positions `x_p`, in `[0, L)` per component.
-    pub x: [Vec<f64>; 3],
+    pub x: [PlacedArray; 3],
     /// Velocities `V`.
-    pub v: [Vec<f64>; 3],
+    pub v: [PlacedArray; 3],
     /// Force each particle gave the fluid in the last step (the negative of its interphase
     /// force), kept for the self-interaction correction.
-    pub fluid_force: [Vec<f64>; 3],
+    pub fluid_force: [PlacedArray; 3],
     /// Identity of each particle (its index at creation); the storage order may change when the
     /// fast path sorts the particles by cell.
     pub id: Vec<u32>,
@@ -26,7 +27,7 @@ impl Particles {
     /// Particles at rest at the given positions (wrapped into the box).
     pub fn at_rest(positions: &[[f64; 3]], box_length: [f64; 3]) -> Self {
         let n = positions.len();
-        let mut x = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+        let mut x = [0; 3].map(|_| PlacedArray::new(n, 0.0));
         for (p, pos) in positions.iter().enumerate() {
             for a in 0..3 {
                 x[a][p] = wrap(pos[a], box_length[a]);
@@ -34,15 +35,17 @@ impl Particles {
         }
         Self {
             x,
-            v: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
-            fluid_force: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+            v: [0; 3].map(|_| PlacedArray::new(n, 0.0)),
+            fluid_force: [0; 3].map(|_| PlacedArray::new(n, 0.0)),
             id: (0..n as u32).collect(),
         }
     }
 
     /// Reorders the particles: position `k` receives the particle now at `order[k]`.
     pub fn permute(&mut self, order: &[u32]) {
-        let gather = |v: &Vec<f64>| order.iter().map(|&i| v[i as usize]).collect::<Vec<f64>>();
+        let gather = |v: &PlacedArray| {
+            PlacedArray::from(order.iter().map(|&i| v[i as usize]).collect::<Vec<f64>>())
+        };
         for a in 0..3 {
             self.x[a] = gather(&self.x[a]);
             self.v[a] = gather(&self.v[a]);
