@@ -304,7 +304,7 @@ pub fn derive(inputs: &CaseInputs) -> Result<LatticeCase, CaseError> {
     let mach = v_t / SOUND_SPEED;
     let grid_reynolds = v_t / nu;
     // Estimated for the larger kernel at a checkpoint (the system and its saved copy), per
-    // allocated node (halo included), with 10% margin.
+    // allocated node (halo included), with 10% margin (reading C3).
     let alloc = ((n + 2) * (n + 2) * (n + 2)) as f64;
     let per_node = HELD_BYTES_PER_NODE + CHECKPOINT_BYTES_PER_NODE;
     let per_particle = HELD_BYTES_PER_PARTICLE + CHECKPOINT_BYTES_PER_PARTICLE;
@@ -321,7 +321,8 @@ pub fn derive(inputs: &CaseInputs) -> Result<LatticeCase, CaseError> {
         });
     }
 
-    // Scheme limits (scheme note §7d). Linear stability around a uniform stream: variant A
+    // Scheme limits (readings C1 and C2 of verification/README.md; scheme note §7d). Linear
+    // stability around a uniform stream: variant A
     // (the one implemented) is stable up to |U| ≈ 0.04 at ν = 1e-4, ≥ 0.10 at ν = 1e-3 and
     // ≥ 0.2 at ν ≥ 1e-2. The settling speed is the velocity scale of a case (fluctuations and
     // the induced flow are a few V_t): above the limit the run would blow up, so it is refused;

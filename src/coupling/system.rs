@@ -516,7 +516,8 @@ impl CoupledSystem {
             deposit_volume_fraction(grid, &w.pairs, &self.particles, volume, &mut w.phi_next);
         }
         pt.spreading += lap(&mut clock);
-        // force density f = F/φ_l (φ_l = 1 without the volume-fraction terms), with its sums
+        // force density f = F/φ_l (φ_l = 1 without the volume-fraction terms; reading P11),
+        // with its sums
         let phi_p = &w.phi_p;
         let sums = sum_rows_mut(
             grid,

@@ -32,7 +32,8 @@ use thiserror::Error;
 /// Name of the resolved case inside a run folder.
 pub const RESOLVED_CASE: &str = "case.resolved.toml";
 const TIMESERIES: &str = "timeseries.csv";
-/// Steps between the stability checks of the fluid and the particles (see the run loop).
+/// Steps between the stability checks of the fluid and the particles (see the run loop;
+/// reading C4 of `verification/README.md`).
 pub const STABILITY_CHECK_EVERY: u64 = 10;
 /// Accumulator name of the window start (in steps) the accumulators were summed for.
 const WINDOW_START: &str = "window_start_step";

@@ -63,7 +63,8 @@ pub enum LiftModel {
     /// Saffman–Mei with Mei's (1992) correction `f = (1 − 0.3314√β) e^{−0.1 Re} + 0.3314√β`
     /// for Re ≤ 40 and `0.0524 √(β Re)` above (Mei 1992). Table I prints `e^{+0.1 Re}`, which
     /// makes the correction grow as `e^{Re/10}` (×55 at Re = 40) instead of falling towards the
-    /// Re > 40 branch; the minus sign is the reading used.
+    /// Re > 40 branch; the minus sign is the reading used (reading P4 of
+    /// `verification/README.md`).
     #[default]
     SaffmanMei,
     /// Table I exactly as printed, with `e^{+0.1 Re}`.

@@ -2,7 +2,8 @@
 //! `(m_p + C_m ρ_l V_p) dV/dt = F_G + F_S + F_D + F_L + C_m ρ_l V_p D_t u` (the added-mass
 //! force `F_A = C_m ρ_l V_p (D_t u − dV/dt)` with its `dV/dt` part moved to the left).
 //!
-//! The fluid quantities at the particle are frozen over a step. Two integrators:
+//! The fluid quantities at the particle are frozen over a step. Two integrators (the paper
+//! states none: reading P13 of `verification/README.md`):
 //! * [`Integrator::ExplicitRk2`]: Heun's second-order explicit method. Accurate when the
 //!   response time is many steps (the paper's 1000 steps per Stokes time); unstable once
 //!   `Δt > 2τ_m` or so.

@@ -6,7 +6,8 @@
 //!   repeatedly by averaging neighbours; the standard error of the mean of the block means,
 //!   `SE_k = s_k/√(n_k − 1)`, grows with the block size until the blocks are longer than the
 //!   correlation time and then stays on a plateau; `SE_k` is known to a relative error of
-//!   `1/√(2(n_k − 1))`. The estimate taken is the first level `k` followed by at least two
+//!   `1/√(2(n_k − 1))`. The estimate taken (reading S2 of `verification/README.md`) is the
+//!   first level `k` followed by at least two
 //!   larger levels (each with at least [`MIN_BLOCKS`] blocks), all of which lie no more than
 //!   two combined errors `2√(err_k² + err_j²)` above it;
 //! * the integral correlation time `τ_int = 1/2 + Σ_{k=1}^{M} ρ_k` (in samples) with Sokal's
