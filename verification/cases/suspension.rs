@@ -99,9 +99,9 @@ fn point_value(summary: &Value, quantity: &str, re: f64, phi: f64) -> f64 {
     point_estimate(summary, quantity, re, phi).0
 }
 
-/// `(value, standard error)` of `quantity` at `(re, φ)` in a campaign summary (NaN if absent).
-fn point_estimate(summary: &Value, quantity: &str, re: f64, phi: f64) -> (f64, f64) {
-    let point = summary["points"]
+/// The point of `quantity` at `(re, φ)` in a campaign summary.
+fn find_point<'a>(summary: &'a Value, quantity: &str, re: f64, phi: f64) -> Option<&'a Value> {
+    summary["points"]
         .as_array()
         .into_iter()
         .flatten()
@@ -109,9 +109,22 @@ fn point_estimate(summary: &Value, quantity: &str, re: f64, phi: f64) -> (f64, f
             p["quantity"] == quantity
                 && p["re_p"].as_f64() == Some(re)
                 && p["phi"].as_f64() == Some(phi)
-        });
+        })
+}
+
+/// `(value, standard error)` of `quantity` at `(re, φ)` in a campaign summary (NaN if absent).
+fn point_estimate(summary: &Value, quantity: &str, re: f64, phi: f64) -> (f64, f64) {
+    let point = find_point(summary, quantity, re, phi);
     let field = |name: &str| point.and_then(|p| p[name].as_f64()).unwrap_or(f64::NAN);
     (field("value"), field("stderr"))
+}
+
+/// Whether that point's standard error comes from a plateau of its block averages (reading
+/// S2; a summary without the flag counts as converged).
+fn stderr_converged(summary: &Value, quantity: &str, re: f64, phi: f64) -> bool {
+    find_point(summary, quantity, re, phi)
+        .and_then(|p| p["stderr_converged"].as_bool())
+        .unwrap_or(true)
 }
 
 /// The Richardson–Zaki fit `(n, n_stderr)` of `V_par/V_t` in group `group` (NaN if absent).
@@ -243,6 +256,13 @@ pub fn rz_rows(summary: &Value) -> Vec<Row> {
     let s4 = RZ_RE.iter().flat_map(|&re| {
         PHIS.map(|phi| {
             let (value, stderr) = point_estimate(summary, "v_par_over_v1", re, phi);
+            // a standard error without a plateau of the block averages is only a lower bound:
+            // no significance test can rest on it
+            let stderr = if stderr_converged(summary, "v_par_over_v1", re, phi) {
+                stderr
+            } else {
+                f64::NAN
+            };
             Row::within(
                 format!("suspension/rz/re={re}/phi={phi}/s4"),
                 "<V_par>/V_1 vs (1-phi)^3.65 (pred. S4, tol 3 sigma)",
@@ -378,6 +398,17 @@ mod tests {
         ))});
         let pass: Vec<bool> = rz_rows(&on_s4)[6..9].iter().map(|r| r.pass).collect();
         assert_eq!(pass, [true, true, true]);
+        // the same points with standard errors that are only lower bounds decide nothing
+        let lower_bounds = serde_json::json!({"points": PHIS.map(|phi| serde_json::json!(
+            {"quantity": "v_par_over_v1", "re_p": 0.05, "phi": phi,
+             "value": (1.0 - phi).powf(3.65) + 0.002, "stderr": 0.001,
+             "stderr_converged": phi != 0.005}
+        ))});
+        let pass: Vec<bool> = rz_rows(&lower_bounds)[6..9]
+            .iter()
+            .map(|r| r.pass)
+            .collect();
+        assert_eq!(pass, [true, false, true]);
         // the S4 prediction (1 − φ)^3.65 lies (1 − φ)^−1 − 1 above 4.65's: 1.01% at φ = 0.01
         let s4 = serde_json::json!({"points": [
             {"quantity": "v_par_over_v1", "re_p": 0.05, "phi": 0.005, "value": 0.995f64.powf(3.65)},
