@@ -628,10 +628,13 @@ impl CoupledSystem {
             budget.source_momentum = dp;
         }
 
-        // Keep u* for the next ∂_t u, and the new volume fraction.
-        match &mut w.u_prev {
-            Some(prev) => std::mem::swap(prev, &mut w.u_star),
-            None => w.u_prev = Some(w.u_star.clone()),
+        // Keep u* for the next ∂_t u (not formed with a zero fluid acceleration), and the new
+        // volume fraction.
+        if self.model.options.fluid_acceleration != FluidAcceleration::Zero {
+            match &mut w.u_prev {
+                Some(prev) => std::mem::swap(prev, &mut w.u_star),
+                None => w.u_prev = Some(w.u_star.clone()),
+            }
         }
         std::mem::swap(&mut w.phi_p, &mut w.phi_next);
         pt.fluid += lap(&mut clock);
