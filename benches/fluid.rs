@@ -1,9 +1,10 @@
 //! Criterion benchmarks of the fluid kernels (the same steps as `sedlbm bench`): one whole
 //! periodic step (collision, periodic images, propagation) on n³ nodes for n = 32, 64, 128,
-//! with and without the node values ρ, u written; throughput in nodes, so MLUPS = elements/s.
+//! and for the fast kernel also the cache-cliff grids n = 62, 126, with and without the node
+//! values ρ, u written; throughput in nodes, so MLUPS = elements/s.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use sedlbm::benchmark::FLUID_SIZES;
+use sedlbm::benchmark::{CLIFF_SIZES, FLUID_SIZES};
 use sedlbm::fluid::{
     kernel_by_name, FluidLattice, Forcing, Grid, SchemeParams, YBoundary, KERNEL_NAMES,
 };
@@ -19,7 +20,8 @@ fn fluid_step(c: &mut Criterion) {
         .expect("a thread pool");
     for &name in KERNEL_NAMES {
         let kernel = kernel_by_name(name).expect("registered kernel");
-        for n in FLUID_SIZES {
+        let cliff: &[usize] = if name == "fast" { &CLIFF_SIZES } else { &[] };
+        for &n in FLUID_SIZES.iter().chain(cliff) {
             for node_values in [true, false] {
                 let mut lattice = FluidLattice::new(
                     Grid::periodic_box([n, n, n]),
