@@ -44,7 +44,11 @@ impl Particles {
     /// Reorders the particles: position `k` receives the particle now at `order[k]`.
     pub fn permute(&mut self, order: &[u32]) {
         let gather = |v: &PlacedArray| {
-            PlacedArray::from(order.iter().map(|&i| v[i as usize]).collect::<Vec<f64>>())
+            let mut out = PlacedArray::new(order.len(), 0.0);
+            for (o, &i) in out.iter_mut().zip(order) {
+                *o = v[i as usize];
+            }
+            out
         };
         for a in 0..3 {
             self.x[a] = gather(&self.x[a]);
