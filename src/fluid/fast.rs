@@ -764,7 +764,8 @@ mod tests {
     }
 
     /// The AVX2 and AVX-512 builds (both with FMA) give identical bits; the baseline build
-    /// (without FMA) agrees to round-off.
+    /// (without FMA) agrees to round-off. Each level is compared only where this CPU has it
+    /// (an unsupported level runs the baseline).
     #[test]
     fn simd_levels_agree() {
         let (start, force, source) = forced_state(false);
@@ -784,9 +785,15 @@ mod tests {
                 .map(|v| v.to_bits())
                 .collect::<Vec<_>>()
         };
+        let best = SimdLevel::detect();
         let base = run(SimdLevel::Baseline);
+        if best == SimdLevel::Baseline {
+            return;
+        }
         let avx2 = run(SimdLevel::Avx2);
-        assert_eq!(avx2, run(SimdLevel::Avx512));
+        if best == SimdLevel::Avx512 {
+            assert_eq!(avx2, run(SimdLevel::Avx512));
+        }
         for (a, b) in base.iter().zip(&avx2) {
             let (a, b) = (f64::from_bits(*a), f64::from_bits(*b));
             assert!((a - b).abs() <= 1e-16, "{a} vs {b}");

@@ -22,7 +22,11 @@ impl SimdLevel {
         #[cfg(target_arch = "x86_64")]
         {
             let fma = std::arch::is_x86_feature_detected!("fma");
-            if fma && std::arch::is_x86_feature_detected!("avx512f") {
+            // AVX-512F CPUs have AVX2, but a virtual machine may hide it: ask for both
+            if fma
+                && std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx2")
+            {
                 return SimdLevel::Avx512;
             }
             if fma && std::arch::is_x86_feature_detected!("avx2") {
