@@ -50,6 +50,8 @@ pub fn run(args: StatsArgs) -> ExitCode {
         );
         return ExitCode::from(2);
     }
+    // the window starts at the first sample at or after `from`
+    let from = t[start];
     let window = |k: usize| cols[k][start..].to_vec();
     let series = WindowSeries {
         v_par: window(1),

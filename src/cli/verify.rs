@@ -67,13 +67,15 @@ pub fn run(args: VerifyArgs) -> ExitCode {
             return ExitCode::from(2);
         }
     }
-    if let Some(path) = &args.json {
-        if let Err(e) = crate::io::atomic::check_writable(path) {
-            eprintln!(
-                "error: cannot write the JSON report to {}: {e}",
-                path.display()
-            );
-            return ExitCode::from(2);
+    for (path, what) in [
+        (&args.json, "JSON report"),
+        (&args.markdown, "markdown table"),
+    ] {
+        if let Some(path) = path {
+            if let Err(e) = crate::io::atomic::check_writable(path) {
+                eprintln!("error: cannot write the {what} to {}: {e}", path.display());
+                return ExitCode::from(2);
+            }
         }
     }
 

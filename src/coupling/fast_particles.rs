@@ -34,7 +34,7 @@ pub const SORT_INTERVAL: u64 = 64;
 /// Particles per work chunk.
 const CHUNK: usize = 512;
 /// Fewest particles for which moving them is worth a parallel loop (a few ns each).
-const PARALLEL_MIN_MOVES: usize = 32_768;
+pub(crate) const PARALLEL_MIN_MOVES: usize = 32_768;
 /// Fewest particles for which spreading them is worth parallel slabs (tens of ns each).
 const PARALLEL_MIN_SPREADS: usize = 4096;
 /// Cell planes per distribution slab.

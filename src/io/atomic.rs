@@ -43,10 +43,20 @@ pub fn write_with(
     Ok(())
 }
 
-/// Checks, before any work, that `path` can later be written by [`write_with`]: creates and
-/// removes its temporary file, leaving a file already at `path` (an earlier report) untouched.
+/// Checks, before any work, that `path` can later be written by [`write_with`]: it is not a
+/// folder, and a file beside it can be created (a probe of this process's own, so that a
+/// writer of `path` elsewhere keeps its temporary file), leaving a file already at `path` (an
+/// earlier report) untouched.
 pub fn check_writable(path: &Path) -> std::io::Result<()> {
-    let tmp = temporary_path(path);
+    if path.is_dir() {
+        return Err(std::io::Error::other(format!(
+            "{} is a folder",
+            path.display()
+        )));
+    }
+    let mut name = temporary_path(path).into_os_string();
+    name.push(format!(".check-{}", std::process::id()));
+    let tmp = PathBuf::from(name);
     OpenOptions::new()
         .write(true)
         .create(true)
@@ -79,6 +89,8 @@ mod tests {
         check_writable(&report).unwrap();
         assert_eq!(std::fs::read_to_string(&report).unwrap(), "earlier");
         assert!(!temporary_path(&report).exists());
+        // a folder is not a report path
+        assert!(check_writable(&dir).is_err());
         // a folder that does not exist is reported, not created
         assert!(check_writable(&dir.join("missing").join("report.md")).is_err());
         assert!(!dir.join("missing").exists());

@@ -5,9 +5,11 @@
 //! (`io::campaign`) collects the results, reads the `eq20` study's summary and writes
 //! the files.
 
+use super::eq20::SATURATION_FACTOR;
 use super::eq20::{closed_form, separations, PowerLaw};
 use super::fits::{eq20_global, power_law, richardson_zaki, segre_saturation, Fit, SetPoint};
-use super::{ratio, FitKind, Preset, Study};
+use super::{product, ratio, FitKind, Preset, Study};
+use crate::statistics::series::MIN_BLOCKS;
 use serde_json::{json, Value};
 
 /// One run of a study as its fits read it.
@@ -112,15 +114,25 @@ fn pm(f: &Fit, k: usize) -> String {
 pub fn fit_report(study: &Study, points: &[PointResult], eq20: &Eq20Summary) -> FitReport {
     let mut md = String::new();
     let mut js = Vec::new();
-    // points without a standard error (too few window samples) cannot be weighted: left out
+    // results without a standard error (too few window samples) cannot be weighted: left out
+    // of the weighted fits (the closed form of Eq. 20 weights nothing)
+    let fitted: Vec<&str> = study
+        .fits
+        .iter()
+        .flat_map(|k| match *k {
+            FitKind::RichardsonZaki(q) => vec![q],
+            FitKind::Eq20ClosedForm => vec![],
+            FitKind::Eq20 => vec!["dv_par_over_v_par", "dv_perp_over_v_par"],
+        })
+        .collect();
     let left_out = points
         .iter()
         .flat_map(|p| &p.values)
-        .filter(|(_, (_, se))| weight(*se).is_none())
+        .filter(|(q, (v, se))| fitted.contains(q) && v.is_finite() && weight(*se).is_none())
         .count();
-    if !study.fits.is_empty() && left_out > 0 {
+    if left_out > 0 {
         md.push_str(&format!(
-            "\n{left_out} result(s) without a standard error (fewer than 8 window samples) are left out of the fits.\n"
+            "\n{left_out} result(s) without a standard error (fewer than {MIN_BLOCKS} window samples) are left out of the fits.\n"
         ));
     }
     for kind in &study.fits {
@@ -187,9 +199,9 @@ fn eq20_per_set(points: &[PointResult], md: &mut String, js: &mut Vec<Value>) ->
         let pp = weighted(points, "dv_perp_over_v_par", g, |p| p.x);
         par_all.extend(pts.iter().map(|p| (re, phi, p.0, p.1, p.2)));
         perp_all.extend(pp.iter().map(|p| (re, phi, p.0, p.1, p.2)));
-        let xmax = pts.iter().fold(0.0f64, |m, p| m.max(p.0));
+        let xmax = |v: &[(f64, f64, f64)]| v.iter().fold(0.0f64, |m, p| m.max(p.0));
         match (segre_saturation(phi, &pts), segre_saturation(phi, &pp)) {
-            (Ok(a), Ok(b)) => match set_undetermined(&a, &b, xmax) {
+            (Ok(a), Ok(b)) => match set_undetermined(&a, &b, xmax(&pts), xmax(&pp)) {
                 Some(why) => md.push_str(&format!(
                     "| {g} | {re} | {phi} | undetermined: {why} | - | - | - |\n"
                 )),
@@ -253,10 +265,11 @@ fn eq20_per_set(points: &[PointResult], md: &mut String, js: &mut Vec<Value>) ->
 }
 
 /// Why the per-set Eq. (20) fits of a set's parallel and perpendicular amplitudes (params
-/// `[C₁, C₂]`, boxes up to `xmax`) do not determine `C₁` and `C₂`, if they do not: a fit that
-/// did not converge, or a `C₂` far beyond the largest box or unknown to 100% (the amplitudes
-/// do not saturate within the sizes run, and `C₁`, `C₂` are not determined separately).
-fn set_undetermined(par: &Fit, perp: &Fit, xmax: f64) -> Option<String> {
+/// `[C₁, C₂]`, boxes up to `xmax_par` and `xmax_perp`, the largest each fit saw) do not
+/// determine `C₁` and `C₂`, if they do not: a fit that did not converge, or a `C₂` beyond ten
+/// times the largest box or unknown to 100% (the amplitudes do not saturate within the sizes
+/// run, and `C₁`, `C₂` are not determined separately; reading S5 of `verification/README.md`).
+fn set_undetermined(par: &Fit, perp: &Fit, xmax_par: f64, xmax_perp: f64) -> Option<String> {
     let mut why: Vec<String> = [(par, "parallel"), (perp, "perpendicular")]
         .iter()
         .filter(|(f, _)| !f.converged)
@@ -267,11 +280,13 @@ fn set_undetermined(par: &Fit, perp: &Fit, xmax: f64) -> Option<String> {
             )
         })
         .collect();
-    let unsaturated =
-        |f: &Fit| f.params[1] > 10.0 * xmax || f.stderr[1].is_nan() || f.stderr[1] > f.params[1];
-    if unsaturated(par) || unsaturated(perp) {
+    let unsaturated = |f: &Fit, xmax: f64| {
+        f.params[1] > 10.0 * xmax || f.stderr[1].is_nan() || f.stderr[1] > f.params[1]
+    };
+    if unsaturated(par, xmax_par) || unsaturated(perp, xmax_perp) {
         why.push(format!(
-            "the amplitudes do not saturate up to x = {xmax:.1}"
+            "the amplitudes do not saturate up to x = {:.1}",
+            xmax_par.max(xmax_perp)
         ));
     }
     (!why.is_empty()).then(|| why.join("; "))
@@ -449,7 +464,7 @@ fn eq20_closed_form(
     md: &mut String,
     js: &mut Vec<Value>,
 ) {
-    md.push_str("\n## Eq. (20) with the fitted functions\n\nSaturated amplitude `C_1,par(Re_p, phi) phi^(1/3)` (Eq. 20 with L >> L_s) against dV_par/<V_par> and against gamma_a(Re_p, phi) dV_perp/<V_par>; L_s = 2.5 C_2 interparticle separations. Standard errors propagate the power laws' parameter covariances; phi is each run's nominal value, as in eq20's fits.\n\n");
+    md.push_str(&format!("\n## Eq. (20) with the fitted functions\n\nSaturated amplitude `C_1,par(Re_p, phi) phi^(1/3)` (Eq. 20 with L >> L_s) against dV_par/<V_par> and against gamma_a(Re_p, phi) dV_perp/<V_par>; L_s = {SATURATION_FACTOR} C_2 interparticle separations. Standard errors propagate the power laws' parameter covariances; phi is each run's nominal value, as in eq20's fits.\n\n"));
     let path = &eq20.location;
     let Some(summary) = &eq20.contents else {
         md.push_str(&format!("Not available: {path} does not exist; run `sedlbm reproduce eq20` with the same preset and `--out` first.\n"));
@@ -483,15 +498,13 @@ fn eq20_closed_form(
         else {
             continue;
         };
+        if !(par.0.is_finite() && perp.0.is_finite()) {
+            continue; // the run has no amplitudes
+        }
         let label = &r.label;
         let cf = closed_form(c1, gamma, c2, r.re_p, r.phi);
         let x = separations(r.l_over_dp, r.phi);
-        let (g, p) = (cf.gamma_a, perp);
-        let product = g.0 * p.0;
-        let scaled = (
-            product,
-            product.abs() * ((g.1 / g.0).powi(2) + (p.1 / p.0).powi(2)).sqrt(),
-        );
+        let scaled = product(cf.gamma_a, perp);
         let size = if x < cf.saturation_x {
             " (box below L_s)"
         } else {
@@ -504,7 +517,7 @@ fn eq20_closed_form(
             cf.gamma_a.0, cf.gamma_a.1, scaled.0, scaled.1, scaled.0 / cf.saturated_par.0
         ));
         js.push(
-            json!({"fit": "eq20_closed_form", "run": label, "re_p": r.re_p, "phi": r.phi_actual,
+            json!({"fit": "eq20_closed_form", "run": label, "re_p": r.re_p, "phi": r.phi, "phi_actual": r.phi_actual,
             "separations": x, "saturation_separations": cf.saturation_x,
             "dv_par_over_v_par": par.0, "dv_par_over_v_par_stderr": par.1,
             "saturated_par": cf.saturated_par.0, "saturated_par_stderr": cf.saturated_par.1,
@@ -671,18 +684,18 @@ mod tests {
         let phi: f64 = 0.005;
         let a = segre_saturation(phi, &crate::studies::fits::saturating_set(phi)).unwrap();
         assert!(a.converged, "{a:?}");
-        assert_eq!(set_undetermined(&a, &a, 120.0), None);
+        assert_eq!(set_undetermined(&a, &a, 120.0, 120.0), None);
         let stuck = Fit {
             converged: false,
             iterations: 500,
             ..a.clone()
         };
-        let why = set_undetermined(&a, &stuck, 120.0).unwrap();
+        let why = set_undetermined(&a, &stuck, 120.0, 120.0).unwrap();
         assert_eq!(
             why,
             "the perpendicular fit did not converge (stopped after 500 iterations)"
         );
-        let why = set_undetermined(&stuck, &a, 3.0).unwrap();
+        let why = set_undetermined(&stuck, &a, 3.0, 3.0).unwrap();
         assert!(
             why.starts_with("the parallel fit did not converge")
                 && why.ends_with("the amplitudes do not saturate up to x = 3.0"),
@@ -737,12 +750,16 @@ mod tests {
             let mut b = a.clone();
             change(&mut b);
             assert!(b.converged);
-            assert_eq!(set_undetermined(&a, &b, 120.0), unsaturated, "{b:?}");
-            assert_eq!(set_undetermined(&b, &a, 120.0), unsaturated, "{b:?}");
+            assert_eq!(set_undetermined(&a, &b, 120.0, 120.0), unsaturated, "{b:?}");
+            assert_eq!(set_undetermined(&b, &a, 120.0, 120.0), unsaturated, "{b:?}");
         }
         // at the bounds themselves the fit still determines it
         let mut edge = a.clone();
         (edge.params[1], edge.stderr[1]) = (1200.0, 1200.0);
-        assert_eq!(set_undetermined(&edge, &a, 120.0), None);
+        assert_eq!(set_undetermined(&edge, &a, 120.0, 120.0), None);
+        // each side against the boxes its own fit saw
+        assert!(a.params[1] > 10.0, "{a:?}");
+        assert_eq!(set_undetermined(&a, &a, 120.0, 1.0), unsaturated);
+        assert_eq!(set_undetermined(&a, &a, 1.0, 120.0), unsaturated);
     }
 }

@@ -109,7 +109,7 @@ pub fn richardson_zaki(points: &[(f64, f64, f64)]) -> Result<Fit, String> {
 }
 
 /// Weighted nonlinear least squares `min Σ ((f(θ, i) − y_i)/σ_i)²` by Gauss–Newton with a
-/// Levenberg–Marquardt damping (Levenberg 1944, Marquardt 1963; scaled by the Jacobian's
+/// Levenberg–Marquardt damping (Levenberg, Q. Appl. Math. 2, 164, 1944; Marquardt, SIAM J. Appl. Math. 11, 431, 1963; scaled by the Jacobian's
 /// column norms, as in Marquardt's paper), from `start`, for at
 /// most `max_iterations` trial steps. `model(θ, i)` returns `f(θ, i)` and its gradient in θ;
 /// `valid(θ)` rejects a trial step outside the parameters' domain. The uncertainties are those

@@ -251,8 +251,6 @@ fn base(preset: Preset) -> CaseFile {
     f
 }
 
-/// What the quick preset changed from the paper's set-up, read off the points themselves (so
-/// a study that sweeps L or runs shorter says so), plus the study's own `extra` notes.
 /// The distinct values of `f` over the points, in order, as text.
 fn distinct(points: &[Point], f: &dyn Fn(&CaseFile) -> String) -> String {
     let mut v: Vec<String> = Vec::new();
@@ -265,8 +263,9 @@ fn distinct(points: &[Point], f: &dyn Fn(&CaseFile) -> String) -> String {
     v.join(", ")
 }
 
-/// What a preset changes from the paper's set-up, read off the study's points; for the quick
-/// preset against the points of the same study in the paper preset (`paper`).
+/// What a preset changes from the paper's set-up, read off the study's points (so a study that
+/// sweeps L or runs shorter says so); for the quick preset against the points of the same
+/// study in the paper preset (`paper`), plus the study's own `extra` notes.
 fn quick_changes(preset: Preset, points: &[Point], paper: &[Point], extra: &[&str]) -> Vec<String> {
     let distinct = |f: &dyn Fn(&CaseFile) -> String| distinct(points, f);
     let in_paper = |f: &dyn Fn(&CaseFile) -> String| self::distinct(paper, f);
@@ -603,7 +602,7 @@ pub fn study(name: &str, preset: Preset) -> Result<Study, String> {
     let entry = STUDIES
         .iter()
         .find(|s| s.name == name)
-        .expect("every study of the match is listed");
+        .ok_or_else(|| format!("study '{name}' has runs but no entry in STUDIES (a defect)"))?;
     let paper = if preset == Preset::Paper {
         Vec::new()
     } else {
@@ -649,7 +648,19 @@ pub fn quantity(summary: &Value, name: &str) -> Option<(f64, f64)> {
 /// `a/b` with the standard error from the relative errors in quadrature.
 pub fn ratio((a, sa): (f64, f64), (b, sb): (f64, f64)) -> (f64, f64) {
     let r = a / b;
-    (r, r.abs() * ((sa / a).powi(2) + (sb / b).powi(2)).sqrt())
+    (r, r.abs() * relative_in_quadrature((a, sa), (b, sb)))
+}
+
+/// `a·b` with the standard error from the relative errors in quadrature.
+pub fn product((a, sa): (f64, f64), (b, sb): (f64, f64)) -> (f64, f64) {
+    let p = a * b;
+    (p, p.abs() * relative_in_quadrature((a, sa), (b, sb)))
+}
+
+/// `√((σ_a/a)² + (σ_b/b)²)`: the relative error of a product or quotient of independent
+/// estimates (first order).
+fn relative_in_quadrature((a, sa): (f64, f64), (b, sb): (f64, f64)) -> f64 {
+    ((sa / a).powi(2) + (sb / b).powi(2)).sqrt()
 }
 
 #[cfg(test)]

@@ -56,12 +56,16 @@ fn series_rows(name: &str, a: f64, seed: u64) -> Vec<Row> {
         ),
         // a plateau found too early passes the stderr row (it compares with SE_b at the
         // chosen b): the exact SE_b/SE_∞ at that b says how much of the error it misses
-        Row::at_least(
-            format!("{id}/bias"),
-            "SE_b / asymptotic SE at the plateau block (exact)",
-            se_b / ((1.0 + a) / ((1.0 - a) * N as f64)).sqrt(),
-            0.95,
-        ),
+        {
+            let bias = se_b / ((1.0 + a) / ((1.0 - a) * N as f64)).sqrt();
+            let quantity = "SE_b / asymptotic SE at the plateau block (exact)";
+            if a == 0.0 {
+                // for white noise SE_b is the asymptotic SE at every b: 1 by construction
+                Row::report(format!("{id}/bias"), quantity, bias, 1.0)
+            } else {
+                Row::at_least(format!("{id}/bias"), quantity, bias, 0.95)
+            }
+        },
         Row::within(
             format!("{id}/correlation_time"),
             "integral correlation time (samples)",

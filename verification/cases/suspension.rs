@@ -120,11 +120,12 @@ fn point_estimate(summary: &Value, quantity: &str, re: f64, phi: f64) -> (f64, f
 }
 
 /// Whether that point's standard error comes from a plateau of its block averages (reading
-/// S2; a summary without the flag counts as converged).
+/// S2; a summary without the flag, written before it existed, does not say so and counts as
+/// not converged).
 fn stderr_converged(summary: &Value, quantity: &str, re: f64, phi: f64) -> bool {
     find_point(summary, quantity, re, phi)
         .and_then(|p| p["stderr_converged"].as_bool())
-        .unwrap_or(true)
+        .unwrap_or(false)
 }
 
 /// The Richardson–Zaki fit `(n, n_stderr)` of `V_par/V_t` in group `group` (NaN if absent).
@@ -388,13 +389,13 @@ mod tests {
         // lines lie more than 0.3% apart (φ = 0.005: 0.5%, φ = 0.01: 1.0%)
         let paper = serde_json::json!({"points": PHIS.map(|phi| serde_json::json!(
             {"quantity": "v_par_over_v1", "re_p": 0.05, "phi": phi,
-             "value": (1.0 - phi).powf(4.65), "stderr": 0.001}
+             "value": (1.0 - phi).powf(4.65), "stderr": 0.001, "stderr_converged": true}
         ))});
         let pass: Vec<bool> = rz_rows(&paper)[6..9].iter().map(|r| r.pass).collect();
         assert_eq!(pass, [true, false, false]);
         let on_s4 = serde_json::json!({"points": PHIS.map(|phi| serde_json::json!(
             {"quantity": "v_par_over_v1", "re_p": 0.05, "phi": phi,
-             "value": (1.0 - phi).powf(3.65) + 0.002, "stderr": 0.001}
+             "value": (1.0 - phi).powf(3.65) + 0.002, "stderr": 0.001, "stderr_converged": true}
         ))});
         let pass: Vec<bool> = rz_rows(&on_s4)[6..9].iter().map(|r| r.pass).collect();
         assert_eq!(pass, [true, true, true]);
@@ -409,6 +410,12 @@ mod tests {
             .map(|r| r.pass)
             .collect();
         assert_eq!(pass, [true, false, true]);
+        // nor do those of a summary that does not say (written before the flag existed)
+        let unflagged = serde_json::json!({"points": PHIS.map(|phi| serde_json::json!(
+            {"quantity": "v_par_over_v1", "re_p": 0.05, "phi": phi,
+             "value": (1.0 - phi).powf(3.65), "stderr": 0.001}
+        ))});
+        assert!(rz_rows(&unflagged)[6..9].iter().all(|r| !r.pass));
         // the S4 prediction (1 − φ)^3.65 lies (1 − φ)^−1 − 1 above 4.65's: 1.01% at φ = 0.01
         let s4 = serde_json::json!({"points": [
             {"quantity": "v_par_over_v1", "re_p": 0.05, "phi": 0.005, "value": 0.995f64.powf(3.65)},

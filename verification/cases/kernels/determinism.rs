@@ -22,6 +22,8 @@ use crate::verification::{Case, Row, Suite};
 const STEPS: usize = 200;
 /// Particles of the run that reaches the parallel moves and bucketing.
 const MANY: usize = 40_000;
+// the many-particle row must take the parallel branches of the particle moves
+const _: () = assert!(MANY > crate::coupling::fast_particles::PARALLEL_MIN_MOVES);
 /// Steps of that run.
 const MANY_STEPS: usize = 100;
 
