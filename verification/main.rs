@@ -2,6 +2,7 @@
 //! on the reference kernel, must pass; plus the goldens of `golden/` and the run-control
 //! tests of the binary (`run_control.rs`: restarts, bad input).
 
+mod cluster;
 mod golden;
 mod run_control;
 

@@ -2,6 +2,7 @@
 
 mod bench;
 mod case;
+mod collect;
 mod init;
 mod plot;
 mod reproduce;
@@ -41,8 +42,30 @@ enum Command {
     Stats(stats::StatsArgs),
     /// Run one of the paper's studies and write its report.
     Reproduce(reproduce::ReproduceArgs),
+    /// Write a study's report from runs that ran elsewhere (`reproduce --emit-slurm`).
+    Collect(collect::CollectArgs),
     /// Measure the speed of the kernels and of the coupled step.
     Bench(bench::BenchArgs),
+}
+
+/// Prints the files a command wrote, one a line, and exits with 0; or prints the error and
+/// exits with `failure`.
+fn report_files<E: std::fmt::Display>(
+    written: Result<Vec<std::path::PathBuf>, E>,
+    failure: u8,
+) -> ExitCode {
+    match written {
+        Ok(files) => {
+            for f in files {
+                println!("{}", f.display());
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(failure)
+        }
+    }
 }
 
 /// Parses the command line and runs the command.
@@ -73,6 +96,7 @@ pub fn main() -> ExitCode {
         Command::Plot(args) => plot::run(args),
         Command::Reproduce(args) => reproduce::run(args),
         Command::Stats(args) => stats::run(args),
+        Command::Collect(args) => collect::run(args),
         Command::Bench(args) => bench::run_command(args),
     })
 }

@@ -13,16 +13,5 @@ pub struct PlotArgs {
 
 /// Runs the command.
 pub fn run(args: PlotArgs) -> ExitCode {
-    match crate::io::plots::plot_run(&args.dir) {
-        Ok(files) => {
-            for f in files {
-                println!("{}", f.display());
-            }
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::from(2)
-        }
-    }
+    super::report_files(crate::io::plots::plot_run(&args.dir), 2)
 }

@@ -1,6 +1,7 @@
 //! `sedlbm reproduce`: runs one of the paper's studies and writes its report.
 
-use crate::io::campaign::{reproduce, StudyOutcome};
+use crate::io::campaign::{reproduce, FolderState, StudyOutcome};
+use crate::io::cluster::{emit_slurm, Emitted, SlurmOptions};
 use crate::studies::{study, Preset, StudyEntry, STUDIES};
 use clap::Args;
 use std::path::PathBuf;
@@ -24,6 +25,58 @@ pub struct ReproduceArgs {
     /// List the studies.
     #[arg(long)]
     list: bool,
+    /// Run nothing: write one case file per run and a Slurm job-array script
+    /// (OUT/STUDY/slurm/array.sh) that runs them; `sedlbm collect OUT/STUDY` then writes the
+    /// report.
+    #[arg(long, conflicts_with = "jobs")]
+    emit_slurm: bool,
+    /// With --emit-slurm: cores (worker threads) per run.
+    #[arg(long, default_value_t = 1, requires = "emit_slurm")]
+    cpus_per_task: usize,
+    /// With --emit-slurm: wall-time limit per run, in Slurm's format (e.g. 2-00:00:00); a run
+    /// stopped at its limit checkpoints, and submitting the script again continues it.
+    #[arg(long, requires = "emit_slurm")]
+    time: Option<String>,
+    /// With --emit-slurm: the Slurm partition.
+    #[arg(long, requires = "emit_slurm")]
+    partition: Option<String>,
+}
+
+/// Writes the job array of `study`: 0 when written, 2 when it cannot be.
+fn emit(study: &crate::studies::Study, args: &ReproduceArgs) -> ExitCode {
+    let binary = match std::env::current_exe() {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("error: cannot find this sedlbm binary: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let opts = SlurmOptions {
+        cpus_per_task: args.cpus_per_task,
+        time: args.time.clone(),
+        partition: args.partition.clone(),
+        binary,
+    };
+    match emit_slurm(study, &args.out, &opts) {
+        Ok(Emitted { script, runs }) => {
+            let count = |s: FolderState| runs.iter().filter(|r| r.1 == s).count();
+            eprintln!(
+                "{} runs ({} finished, {} to resume, {} to start); submit with `sbatch {}`, then `sedlbm collect {}`",
+                runs.len(),
+                count(FolderState::Finished),
+                count(FolderState::Resumable),
+                count(FolderState::Empty),
+                script.display(),
+                args.out.join(study.name).display()
+            );
+            println!("{}", script.display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
 }
 
 /// Runs the command: 0 when the report is written, 1 if a run failed, 2 on bad input, 130/143
@@ -35,7 +88,7 @@ pub fn run(args: ReproduceArgs) -> ExitCode {
         }
         return ExitCode::SUCCESS;
     }
-    let name = args.study.expect("clap requires a study");
+    let name = args.study.clone().expect("clap requires a study");
     let s = match Preset::parse(&args.preset).and_then(|p| study(&name, p)) {
         Ok(s) => s,
         Err(e) => {
@@ -43,6 +96,9 @@ pub fn run(args: ReproduceArgs) -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    if args.emit_slurm {
+        return emit(&s, &args);
+    }
     if args.jobs == 0 {
         eprintln!("error: --jobs must be at least 1");
         return ExitCode::from(2);

@@ -49,13 +49,59 @@ fn compact(x: f64) -> String {
     }
 }
 
-fn run_dir(study_dir: &Path, p: &Point) -> PathBuf {
+/// The run folder of a point under the folder of the study that holds its runs.
+pub(crate) fn run_dir(study_dir: &Path, p: &Point) -> PathBuf {
     study_dir.join("runs").join(&p.label)
 }
 
 fn read_summary(dir: &Path) -> Option<Value> {
     let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
     serde_json::from_str(&text).ok()
+}
+
+/// What a point's run folder holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FolderState {
+    /// Nothing of this run yet (or a run that stopped before its first checkpoint).
+    Empty,
+    /// A checkpoint to resume from.
+    Resumable,
+    /// The finished run (its `summary.json`).
+    Finished,
+}
+
+/// The state of the run folder `dir` of a point with `case`; an error when the folder holds a
+/// run of another case (say, of the other preset), which is never taken for this one.
+pub fn folder_state(
+    dir: &Path,
+    case: &crate::cases::file::CaseFile,
+) -> Result<FolderState, String> {
+    let resolved = dir.join(super::run::RESOLVED_CASE);
+    let finished = read_summary(dir).is_some();
+    if resolved.exists() {
+        let there = crate::cases::file::CaseFile::read(&resolved).map_err(|e| e.to_string())?;
+        let same_run = |a: &crate::cases::file::CaseFile| {
+            (
+                a.physics_fingerprint(),
+                a.run.average_from(),
+                a.run.sample_every_stokes,
+            )
+        };
+        let longer = there.run.duration_stokes >= case.run.duration_stokes;
+        if same_run(&there) != same_run(case) || (finished && !longer) {
+            return Err(format!(
+                "{} holds a run of another case (another preset?); use another --out folder or remove it",
+                dir.display()
+            ));
+        }
+    }
+    Ok(if finished {
+        FolderState::Finished
+    } else if dir.join(super::checkpoint::FILE_NAME).exists() {
+        FolderState::Resumable
+    } else {
+        FolderState::Empty
+    })
 }
 
 /// Runs one point to its end (or to a signal); `Ok(None)` when it finished.
@@ -66,29 +112,11 @@ fn run_point(
     stop: &(dyn Fn() -> Option<i32> + Sync),
 ) -> Result<Option<i32>, String> {
     let dir = run_dir(study_dir, p);
-    let resolved = dir.join(super::run::RESOLVED_CASE);
-    if resolved.exists() {
-        // a folder of another case (say, the other preset) is never taken for this one
-        let there = crate::cases::file::CaseFile::read(&resolved).map_err(|e| e.to_string())?;
-        let same_run = |a: &crate::cases::file::CaseFile| {
-            (
-                a.physics_fingerprint(),
-                a.run.average_from(),
-                a.run.sample_every_stokes,
-            )
-        };
-        let longer = there.run.duration_stokes >= p.case.run.duration_stokes;
-        if same_run(&there) != same_run(&p.case) || (read_summary(&dir).is_some() && !longer) {
-            return Err(format!(
-                "{} holds a run of another case (another preset?); use another --out folder or remove it",
-                dir.display()
-            ));
-        }
-    }
-    if read_summary(&dir).is_some() {
+    let state = folder_state(&dir, &p.case)?;
+    if state == FolderState::Finished {
         return Ok(None);
     }
-    let resume = dir.join(super::checkpoint::FILE_NAME).exists();
+    let resume = state == FolderState::Resumable;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -125,6 +153,7 @@ pub fn reproduce(
     let study_dir = out.join(study.name);
     let runs_root = out.join(study.runs_of);
     super::run::check_writable(&study_dir).map_err(|e| e.to_string())?;
+    Manifest::of(study).write(&study_dir)?;
     let began = Instant::now();
     let total = study.points.len();
     let jobs = jobs.clamp(1, total.max(1));
@@ -191,6 +220,104 @@ pub fn reproduce(
     Ok(StudyOutcome::Completed { files })
 }
 
+/// The file in a study's folder that names the study, its preset and its runs, so that
+/// `sedlbm collect` can rebuild the study and check the runs against it.
+pub const MANIFEST: &str = "study.json";
+
+/// The contents of a study's [`MANIFEST`].
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Manifest {
+    /// The study's name.
+    pub study: String,
+    /// Its preset.
+    pub preset: String,
+    /// The study whose run folders hold its runs.
+    pub runs_of: String,
+    /// The labels of its runs (their folders under `RUNS_OF/runs/`).
+    pub runs: Vec<String>,
+}
+
+impl Manifest {
+    /// The manifest of `study`.
+    pub fn of(study: &Study) -> Self {
+        Self {
+            study: study.name.to_string(),
+            preset: study.preset.name().to_string(),
+            runs_of: study.runs_of.to_string(),
+            runs: study.points.iter().map(|p| p.label.clone()).collect(),
+        }
+    }
+
+    /// Writes it into the study's folder.
+    pub fn write(&self, study_dir: &Path) -> Result<(), String> {
+        let path = study_dir.join(MANIFEST);
+        let value = serde_json::to_value(self).expect("a manifest serialises");
+        atomic::write_json(&path, &value).map_err(|e| format!("{}: {e}", path.display()))
+    }
+
+    /// Reads the manifest of the study folder `study_dir`.
+    pub fn read(study_dir: &Path) -> Result<Self, String> {
+        let path = study_dir.join(MANIFEST);
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            format!(
+                "{}: {e} (not a study folder written by `sedlbm reproduce`?)",
+                path.display()
+            )
+        })?;
+        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+    }
+
+    /// Checks that `study` (rebuilt from the manifest by this binary) has the runs the manifest
+    /// names: a binary whose study differs would report on other runs.
+    pub fn check(&self, study: &Study) -> Result<(), String> {
+        let mine = Self::of(study);
+        if mine != *self {
+            return Err(format!(
+                "the study {} ({} preset) of this sedlbm has the runs [{}] in {}, but the folder's manifest names [{}] in {}: collect with the sedlbm that wrote it",
+                mine.study,
+                mine.preset,
+                mine.runs.join(", "),
+                mine.runs_of,
+                self.runs.join(", "),
+                self.runs_of
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Writes the report of `study` into `out/STUDY` from its run folders under `out/RUNS_OF/runs`
+/// (the report [`reproduce`] writes), for runs that ran elsewhere, e.g. as the tasks of a
+/// cluster's job array ([`super::cluster`]). Every run must have finished: the error lists
+/// those that have not.
+pub fn collect(study: &Study, out: &Path) -> Result<Vec<PathBuf>, String> {
+    let began = Instant::now();
+    let study_dir = out.join(study.name);
+    let runs_root = out.join(study.runs_of);
+    let mut unfinished = Vec::new();
+    for p in &study.points {
+        match folder_state(&run_dir(&runs_root, p), &p.case)? {
+            FolderState::Finished => {}
+            FolderState::Resumable => {
+                unfinished.push(format!("{} (stopped at a checkpoint)", p.label))
+            }
+            FolderState::Empty => unfinished.push(format!("{} (not started)", p.label)),
+        }
+    }
+    if !unfinished.is_empty() {
+        return Err(format!(
+            "{} of the {} runs of {} have not finished: {}",
+            unfinished.len(),
+            study.points.len(),
+            study.name,
+            unfinished.join(", ")
+        ));
+    }
+    super::run::check_writable(&study_dir).map_err(|e| e.to_string())?;
+    Manifest::of(study).write(&study_dir)?;
+    write_report(study, &runs_root, &study_dir, began.elapsed().as_secs_f64())
+}
+
 /// One row of the study's results.
 struct ResultRow<'a> {
     point: &'a Point,
@@ -204,7 +331,7 @@ struct ResultRow<'a> {
     phi: f64,
 }
 
-fn collect<'a>(study: &'a Study, study_dir: &Path) -> Result<Vec<ResultRow<'a>>, String> {
+fn result_rows<'a>(study: &'a Study, study_dir: &Path) -> Result<Vec<ResultRow<'a>>, String> {
     let summary = |p: &Point| {
         read_summary(&run_dir(study_dir, p)).ok_or_else(|| format!("{}: no summary.json", p.label))
     };
@@ -289,7 +416,7 @@ fn write_report(
     dir: &Path,
     wall_s: f64,
 ) -> Result<Vec<PathBuf>, String> {
-    let rows = collect(study, runs_root)?;
+    let rows = result_rows(study, runs_root)?;
     let FitReport {
         markdown: fit_md,
         json: fit_json,

@@ -5,6 +5,7 @@
 pub mod atomic;
 pub mod campaign;
 pub mod checkpoint;
+pub mod cluster;
 pub mod plots;
 pub mod progress;
 pub mod run;

@@ -1,0 +1,44 @@
+//! `sedlbm collect`: writes a study's report from run folders that ran elsewhere (the tasks of
+//! the job array `sedlbm reproduce --emit-slurm` writes).
+
+use crate::io::campaign::{collect, Manifest};
+use crate::studies::{study, Preset};
+use clap::Args;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Arguments of `sedlbm collect`.
+#[derive(Args, Debug)]
+pub struct CollectArgs {
+    /// The study's folder (OUT/STUDY, with its study.json).
+    dir: PathBuf,
+}
+
+/// Runs the command: 0 when the report is written, 1 if some run has not finished, 2 if the
+/// folder is not a study's.
+pub fn run(args: CollectArgs) -> ExitCode {
+    let rebuilt = Manifest::read(&args.dir).and_then(|m| {
+        let s = Preset::parse(&m.preset).and_then(|p| study(&m.study, p))?;
+        m.check(&s)?;
+        Ok(s)
+    });
+    let s = match rebuilt {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    // the study's folder lies in the output folder beside the folder holding its runs
+    let out = args
+        .dir
+        .parent()
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("."));
+    let out = if out.as_os_str().is_empty() {
+        PathBuf::from(".")
+    } else {
+        out
+    };
+    super::report_files(collect(&s, &out), 1)
+}

@@ -1,0 +1,170 @@
+//! A study as a cluster's job array: one self-contained case file per run and a Slurm
+//! job-array script whose task `k` runs line `k` of the run list (resuming a run that has a
+//! checkpoint, skipping one that has finished), so that a study's runs spread over a cluster's
+//! nodes with the scheduler's own means; `sedlbm collect` ([`super::campaign::collect`]) then
+//! writes the study's report from the finished folders.
+//!
+//! The script is plain bash: outside Slurm, `SLURM_ARRAY_TASK_ID=k bash array.sh` runs task
+//! `k` (the test of this module does so).
+
+use super::atomic;
+use super::campaign::{folder_state, run_dir, FolderState, Manifest};
+use crate::studies::Study;
+use std::path::{Path, PathBuf};
+
+/// The case file written into each run folder.
+pub const CASE_FILE: &str = "case.toml";
+
+/// What the job array asks of the scheduler.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SlurmOptions {
+    /// Cores per run (`--cpus-per-task`; the run's worker threads).
+    pub cpus_per_task: usize,
+    /// Wall-time limit per task (`--time`, Slurm's format), if any. A task stopped at its
+    /// limit checkpoints on the SIGTERM Slurm sends first (asked for 5 minutes before the
+    /// limit); submitting the script again continues it.
+    pub time: Option<String>,
+    /// Partition (`--partition`), if any.
+    pub partition: Option<String>,
+    /// The `sedlbm` binary the tasks run (absolute; the script's `SEDLBM` overrides it).
+    pub binary: PathBuf,
+}
+
+/// What [`emit_slurm`] wrote.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Emitted {
+    /// The job-array script.
+    pub script: PathBuf,
+    /// Runs, in task order, with the state of each folder.
+    pub runs: Vec<(String, FolderState)>,
+}
+
+/// A bash word for `s` (single-quoted).
+fn shell_quoted(s: &str) -> String {
+    format!("'{}'", s.replace('\'', "'\\''"))
+}
+
+/// Writes `out/RUNS_OF/runs/LABEL/case.toml` for every run of `study`, the run list
+/// `out/STUDY/slurm/runs.txt` and the job-array script `out/STUDY/slurm/array.sh`, and the
+/// study's manifest. A folder that holds a run of another case is an error (as for
+/// `reproduce`); finished and resumable runs are listed and their tasks skip or resume them.
+pub fn emit_slurm(study: &Study, out: &Path, opts: &SlurmOptions) -> Result<Emitted, String> {
+    if opts.cpus_per_task == 0 {
+        return Err("--cpus-per-task must be at least 1".into());
+    }
+    let io = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
+    let study_dir = out.join(study.name);
+    let slurm_dir = study_dir.join("slurm");
+    super::run::check_writable(&slurm_dir).map_err(|e| e.to_string())?;
+    let root = std::fs::canonicalize(out).map_err(|e| io(out, e))?;
+    let root_text = root
+        .to_str()
+        .ok_or_else(|| format!("{}: not a UTF-8 path", root.display()))?;
+    let runs_root = out.join(study.runs_of);
+    let mut list = String::new();
+    let mut runs = Vec::new();
+    for p in &study.points {
+        let dir = run_dir(&runs_root, p);
+        let state = folder_state(&dir, &p.case)?;
+        std::fs::create_dir_all(&dir).map_err(|e| io(&dir, e))?;
+        let case = dir.join(CASE_FILE);
+        let text = format!(
+            "# Written by `sedlbm reproduce {} --preset {} --emit-slurm`: run {} of the study.\n# Run it with `sedlbm run {CASE_FILE} --out .` in this folder, or as a task of ../../../{}/slurm/array.sh.\n\n{}",
+            study.name,
+            study.preset.name(),
+            p.label,
+            study.name,
+            toml::to_string_pretty(&p.case).expect("case files serialise")
+        );
+        atomic::write(&case, text.as_bytes()).map_err(|e| io(&case, e))?;
+        list.push_str(&format!("{}/runs/{}\n", study.runs_of, p.label));
+        runs.push((p.label.clone(), state));
+    }
+    let list_path = slurm_dir.join("runs.txt");
+    atomic::write(&list_path, list.as_bytes()).map_err(|e| io(&list_path, e))?;
+    let binary = opts
+        .binary
+        .to_str()
+        .ok_or_else(|| format!("{}: not a UTF-8 path", opts.binary.display()))?;
+    let mut directives = vec![
+        format!("--job-name=sedlbm-{}", study.name),
+        format!("--array=0-{}", study.points.len().saturating_sub(1)),
+        "--ntasks=1".to_string(),
+        format!("--cpus-per-task={}", opts.cpus_per_task),
+        format!("--output={root_text}/{}/slurm/task-%A_%a.out", study.name),
+        // SIGTERM to the script (which is the run, by exec) 5 minutes before the limit: the
+        // run writes its checkpoint and exits with 143
+        "--signal=B:TERM@300".to_string(),
+    ];
+    if let Some(t) = &opts.time {
+        directives.push(format!("--time={t}"));
+    }
+    if let Some(p) = &opts.partition {
+        directives.push(format!("--partition={p}"));
+    }
+    let sbatch: String = directives
+        .iter()
+        .map(|d| format!("#SBATCH {d}\n"))
+        .collect();
+    let script = format!(
+        r#"#!/usr/bin/env bash
+# Written by `sedlbm reproduce {name} --preset {preset} --emit-slurm`: a Slurm job array with
+# one task per run of the study ({count} runs). Submit it with `sbatch {root}/{name}/slurm/array.sh`.
+# Task k runs line k+1 of runs.txt: it skips a finished run, resumes one that has a checkpoint
+# and starts the others from their case.toml. A task stopped at its time limit checkpoints;
+# submit the script again to continue (finished tasks end at once). When every run has
+# finished, `sedlbm collect {root}/{name}` writes the study's report.
+# Outside Slurm: SLURM_ARRAY_TASK_ID=k bash array.sh. SEDLBM and SEDLBM_ROOT override the
+# binary and the folder the runs lie in.
+{sbatch}
+set -euo pipefail
+DEFAULT_SEDLBM={binary}
+DEFAULT_ROOT={root_q}
+SEDLBM="${{SEDLBM:-$DEFAULT_SEDLBM}}"
+ROOT="${{SEDLBM_ROOT:-$DEFAULT_ROOT}}"
+TASK="${{SLURM_ARRAY_TASK_ID:?set SLURM_ARRAY_TASK_ID to the run to do (0-{last})}}"
+RUN="$(sed -n "$((TASK + 1))p" "$ROOT/{name}/slurm/runs.txt")"
+if [ -z "$RUN" ]; then
+    echo "task $TASK: no such run (runs.txt has {count})" >&2
+    exit 2
+fi
+DIR="$ROOT/$RUN"
+THREADS="${{SLURM_CPUS_PER_TASK:-1}}"
+if [ -f "$DIR/summary.json" ]; then
+    echo "$RUN: finished already"
+    exit 0
+elif [ -f "$DIR/{checkpoint}" ]; then
+    exec "$SEDLBM" --threads "$THREADS" run --resume "$DIR"
+else
+    exec "$SEDLBM" --threads "$THREADS" run "$DIR/{case}" --out "$DIR"
+fi
+"#,
+        name = study.name,
+        preset = study.preset.name(),
+        count = study.points.len(),
+        last = study.points.len().saturating_sub(1),
+        root = root_text,
+        root_q = shell_quoted(root_text),
+        binary = shell_quoted(binary),
+        checkpoint = super::checkpoint::FILE_NAME,
+        case = CASE_FILE,
+    );
+    let script_path = slurm_dir.join("array.sh");
+    atomic::write(&script_path, script.as_bytes()).map_err(|e| io(&script_path, e))?;
+    Manifest::of(study).write(&study_dir)?;
+    Ok(Emitted {
+        script: script_path,
+        runs,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shell_words_survive_quotes() {
+        assert_eq!(shell_quoted("/a b/c"), "'/a b/c'");
+        assert_eq!(shell_quoted("it's"), "'it'\\''s'");
+    }
+}
