@@ -4,6 +4,8 @@
 
 mod cluster;
 mod golden;
+#[cfg(feature = "mpi")]
+mod mpi;
 mod run_control;
 
 use sedlbm::fluid::ReferenceKernel;

@@ -171,9 +171,9 @@ fn check(name: &'static str, value: f64, ok: bool, why: &str) -> Result<(), Case
 /// the two kernels (the reference: a second population buffer and its ω, D_t u fields, against
 /// the fast path's packed node values). Tested against a built system
 /// (`memory_figures_bound_a_built_system`).
-const HELD_BYTES_PER_NODE: f64 = 525.0;
+const HELD_BYTES_PER_NODE: f64 = 540.0;
 /// Heap bytes per particle held (the fast path's buffers included).
-const HELD_BYTES_PER_PARTICLE: f64 = 112.0;
+const HELD_BYTES_PER_PARTICLE: f64 = 136.0;
 /// Bytes per allocated node of a checkpoint's copy of the state (`saved_state.rs`: 30 doubles).
 const CHECKPOINT_BYTES_PER_NODE: f64 = 240.0;
 /// Bytes per particle of a checkpoint's copy (9 doubles and an id).
@@ -441,9 +441,10 @@ mod tests {
             assert_eq!(checkpoint_node, CHECKPOINT_BYTES_PER_NODE, "{name}");
             assert_eq!(checkpoint_particle, CHECKPOINT_BYTES_PER_PARTICLE, "{name}");
         }
-        // measured: 408 (fast) and 521 (reference) B per allocated node at this 27³ allocation
-        // and 110 B per particle (4 KiB of placement padding per array), 76 B per particle in
-        // a checkpoint
+        // measured: 528 B per allocated node with the reference kernel at this 27³ allocation
+        // (the fast path's slab copies of the shared spreading planes add ~12), 134 B per
+        // particle (4 KiB of placement padding per array; each particle's F_G of the step is
+        // kept for the slab sums), 76 B per particle in a checkpoint
         let larger = held[0].max(held[1]);
         assert!(
             larger <= HELD_BYTES_PER_NODE && HELD_BYTES_PER_NODE <= 1.05 * larger,

@@ -9,6 +9,7 @@ mod reproduce;
 mod run;
 mod signals;
 mod stats;
+mod trajectories;
 mod verify;
 
 use clap::{Parser, Subcommand};
@@ -44,6 +45,9 @@ enum Command {
     Reproduce(reproduce::ReproduceArgs),
     /// Write a study's report from runs that ran elsewhere (`reproduce --emit-slurm`).
     Collect(collect::CollectArgs),
+    /// Step a case on the ranks of this job (`mpirun -np N`, `mpi` feature) and write the
+    /// particles, statistics and phase times, which must not depend on the rank count.
+    Trajectories(trajectories::TrajectoriesArgs),
     /// Measure the speed of the kernels and of the coupled step.
     Bench(bench::BenchArgs),
 }
@@ -97,6 +101,7 @@ pub fn main() -> ExitCode {
         Command::Reproduce(args) => reproduce::run(args),
         Command::Stats(args) => stats::run(args),
         Command::Collect(args) => collect::run(args),
+        Command::Trajectories(args) => trajectories::run(args),
         Command::Bench(args) => bench::run_command(args),
     })
 }

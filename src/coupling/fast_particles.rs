@@ -7,15 +7,17 @@
 //!   stencil walk reads one or two cache lines per corner instead of ten arrays.
 //! * Particles are advanced in fixed chunks on the thread pool; per-chunk sums are combined in
 //!   chunk order.
-//! * Distribution to the grid runs by slabs of `SLAB` cell planes: slab `k` writes only planes
-//!   `kS ..= kS + S`, so the even slabs run in parallel, then the odd ones. Each step a
-//!   counting sort assigns the particles to the slab of their current cell; within a slab they
-//!   are taken in storage order.
+//! * Distribution to the grid runs by slabs of `SLAB` cell planes: slab `k` writes its planes
+//!   `kS .. kS + S` and a private copy of plane `kS + S`, so all slabs run in parallel; the
+//!   copies are then added plane by plane. Each step a counting sort assigns the particles to
+//!   the slab of their current cell; within a slab they are taken in storage order. A node's
+//!   sum is thus formed the same way whether the slab below is on this subdomain or another.
 //!
 //! Chunks, slabs and orders are fixed independently of the number of threads, so results are
 //! bit-identical for any thread count. They differ from the reference loop at round-off level
 //! (the order of the sums that distribute the particles' forces differs).
 
+use super::decomposition::Halo;
 use super::grid_ops::{pack_node_fields, PackInputs, PACKED};
 use super::mapping::{stencil, Stencil};
 use super::self_interaction::SelfInteraction;
@@ -47,10 +49,24 @@ pub struct FastParticles {
     level: Option<SimdLevel>,
     packed: Vec<[f64; PACKED]>,
     dx: Vec<[f64; 3]>,
+    /// Each particle's `F_G` of the step (summed by slab, [`Self::slab_sums`]).
+    gravity: Vec<[f64; 3]>,
     slab_of: Vec<u32>,
     slab_order: Vec<u32>,
     slab_start: Vec<usize>,
+    /// Each slab's private copy of the plane it shares with the next (see `distribute`).
+    tops: Vec<f64>,
+    /// On a slab of a decomposition: each particle's place in the one list of all ranks'
+    /// particles, ascending in storage order (empty on a whole box).
+    keys: Vec<u64>,
 }
+
+/// One slab's part of a distribution: its index, the allocated index where its planes start,
+/// its planes of each target field, and its private copies of the plane above.
+type SlabPiece<'a> = (usize, usize, Vec<&'a mut [f64]>, Vec<&'a mut [f64]>);
+
+/// Doubles per migrating particle: position, velocity, fluid force, id, order key.
+const MIGRANT: usize = 11;
 
 /// Per-chunk sums of the particle phase.
 #[derive(Clone, Copy, Debug, Default)]
@@ -82,6 +98,7 @@ struct ChunkOutputs<'a> {
     /// Index of the chunk's first particle.
     first: usize,
     dx: &'a mut [[f64; 3]],
+    gravity: &'a mut [[f64; 3]],
     v: [&'a mut [f64]; 3],
     fluid_force: [&'a mut [f64]; 3],
 }
@@ -139,6 +156,7 @@ fn advance_chunk(
     let ChunkOutputs {
         first,
         dx,
+        gravity,
         v,
         fluid_force: f,
     } = out;
@@ -174,6 +192,7 @@ fn advance_chunk(
                 v[a][k] = new_v[a];
                 f[a][k] = to_fluid;
                 dx[k][a] = step.dx[a].0[lane];
+                gravity[k][a] = fg[a].0[lane];
                 sums.gravity[a] += fg[a].0[lane];
                 sums.interphase[a] -= to_fluid;
             }
@@ -200,20 +219,25 @@ simd_variants! {
 }
 
 /// One slab's share of [`FastParticles::distribute`]: its particles in order, and the
-/// allocated index `lo` where its piece of the target fields starts.
+/// allocated index `lo` where its piece of the target fields starts. Corners beyond the piece
+/// (`len` values) lie on the plane it shares with the next slab, which it writes to a plane
+/// of its own (`top`, added by the caller afterwards).
 struct SlabSpread<'a, V> {
     grid: &'a Grid,
     particles: &'a Particles,
     order: &'a [u32],
     value: &'a V,
     lo: usize,
+    len: usize,
 }
 
-/// Adds each particle's `value` with the weights of Eq. (18) to the slab's pieces `fields`.
+/// Adds each particle's `value` with the weights of Eq. (18) to the slab's pieces `fields`,
+/// or to `top` for corners on the next slab's first plane.
 #[inline(always)]
 fn spread_slab<const K: usize, V: Fn(usize) -> [f64; K]>(
     s: &SlabSpread<V>,
     fields: &mut [&mut [f64]],
+    top: &mut [&mut [f64]],
 ) {
     for &p in s.order {
         let p = p as usize;
@@ -221,8 +245,14 @@ fn spread_slab<const K: usize, V: Fn(usize) -> [f64; K]>(
         let v = (s.value)(p);
         for c in 0..8 {
             let idx = st.idx[c] - s.lo;
-            for q in 0..K {
-                fields[q][idx] += st.w[c] * v[q];
+            if idx < s.len {
+                for q in 0..K {
+                    fields[q][idx] += st.w[c] * v[q];
+                }
+            } else {
+                for q in 0..K {
+                    top[q][idx - s.len] += st.w[c] * v[q];
+                }
             }
         }
     }
@@ -234,10 +264,11 @@ simd_variants! {
     spread_variants [const K: usize, V: Fn(usize) -> [f64; K]] (
         s: &SlabSpread<V>,
         f: &mut [&mut [f64]],
+        t: &mut [&mut [f64]],
     ) {
-        baseline: spread_slab(s, f),
-        avx2: spread_slab(s, f),
-        avx512: spread_slab(s, f),
+        baseline: spread_slab(s, f, t),
+        avx2: spread_slab(s, f, t),
+        avx512: spread_slab(s, f, t),
     }
 }
 
@@ -245,8 +276,11 @@ impl FastParticles {
     /// Bytes of heap memory held: `(per-node buffers, per-particle buffers)`.
     pub fn heap_bytes(&self) -> (usize, usize) {
         let grid = self.packed.capacity() * std::mem::size_of::<[f64; PACKED]>()
+            + self.tops.capacity() * 8
             + self.slab_start.capacity() * std::mem::size_of::<usize>();
-        let particles = self.dx.capacity() * std::mem::size_of::<[f64; 3]>()
+        let particles = (self.dx.capacity() + self.gravity.capacity())
+            * std::mem::size_of::<[f64; 3]>()
+            + self.keys.capacity() * 8
             + (self.slab_order.capacity() + self.slab_of.capacity()) * std::mem::size_of::<u32>();
         (grid, particles)
     }
@@ -263,32 +297,188 @@ impl FastParticles {
         self.level = Some(level.supported_or_baseline());
     }
 
-    /// Sorts the particles by cell if `time` is a multiple of [`SORT_INTERVAL`].
-    pub fn maybe_sort(&mut self, grid: &Grid, particles: &mut Particles, time: u64) {
-        if time % SORT_INTERVAL != 0 || particles.is_empty() {
+    /// Sorts the particles by cell if `time` is a multiple of [`SORT_INTERVAL`]: a stable sort
+    /// of the cell index, ties in the order of the last sort (the storage order on a whole box;
+    /// on a slab the order keys, which number the particles of all ranks as one list).
+    pub fn maybe_sort(&mut self, grid: &Grid, particles: &mut Particles, time: u64, halo: &Halo) {
+        if time % SORT_INTERVAL != 0 {
             return;
         }
         let n = grid.n();
+        let origin = grid.origin();
         // positions lie in [0, L): truncation is the floor
         let key = |p: usize| {
-            let c: [usize; 3] = std::array::from_fn(|a| (particles.x[a][p] as usize).min(n[a] - 1));
+            let c: [usize; 3] = std::array::from_fn(|a| {
+                ((particles.x[a][p] - origin[a] as f64) as usize).min(n[a] - 1)
+            });
             ((c[2] * n[1] + c[1]) * n[0] + c[0]) as u64
         };
-        // (cell, index) pairs: sorting them is the stable sort by cell
-        let mut keyed: Vec<u64> = (0..particles.len())
-            .map(|p| (key(p) << 32) | p as u64)
+        let before = |p: usize| self.keys.get(p).copied().unwrap_or(p as u64);
+        // (cell, order before) is unique: sorting it is the stable sort by cell
+        let mut keyed: Vec<(u64, u32)> = (0..particles.len())
+            .map(|p| ((key(p) << 32) | before(p), p as u32))
             .collect();
         keyed.sort_unstable();
-        let order: Vec<u32> = keyed.iter().map(|&k| k as u32).collect();
+        let order: Vec<u32> = keyed.iter().map(|&(_, p)| p).collect();
         if order.iter().enumerate().any(|(k, &p)| k as u32 != p) {
             particles.permute(&order);
+        }
+        if let Some(comm) = &halo.comm {
+            // the slabs' cells follow each other in rank order: the particles of the ranks
+            // below come first in the one list
+            let counts = halo.all_gather(&[particles.len() as f64]);
+            let offset: f64 = counts[..comm.rank()].iter().sum();
+            self.keys = (0..particles.len() as u64)
+                .map(|k| offset as u64 + k)
+                .collect();
+        }
+    }
+
+    /// Gives the particles of a slab their order keys: their places in the one list of all
+    /// ranks' particles (ascending in storage order).
+    pub fn set_order_keys(&mut self, keys: Vec<u64>) {
+        debug_assert!(keys.windows(2).all(|w| w[0] < w[1]));
+        self.keys = keys;
+    }
+
+    /// The order keys of a slab's particles (empty on a whole box, where the storage order
+    /// is the order).
+    pub fn order_keys(&self) -> &[u64] {
+        &self.keys
+    }
+
+    /// Sends the particles that left this slab to the neighbour that now holds them and
+    /// merges those that arrived, in order of their keys (so that the storage order stays
+    /// the order of the one list). Nothing to do on a whole box.
+    ///
+    /// # Errors
+    /// If a particle moved beyond a neighbour's slab in one step.
+    pub fn migrate(
+        &mut self,
+        grid: &Grid,
+        particles: &mut Particles,
+        halo: &Halo,
+    ) -> Result<(), String> {
+        let Some(comm) = &halo.comm else {
+            return Ok(());
+        };
+        let (z0, z1) = (
+            grid.origin()[2] as f64,
+            (grid.origin()[2] + grid.n()[2]) as f64,
+        );
+        let (rank, size) = (comm.rank(), comm.size());
+        let below = (rank + size - 1) % size;
+        let above = (rank + 1) % size;
+        let owner = |z: f64| halo.bounds.partition_point(|&b| b as f64 <= z) - 1;
+        let mut to_below = Vec::new();
+        let mut to_above = Vec::new();
+        let mut stay = Vec::with_capacity(particles.len());
+        for p in 0..particles.len() {
+            let z = particles.x[2][p];
+            if (z0..z1).contains(&z) {
+                stay.push(p);
+                continue;
+            }
+            let dest = owner(z);
+            let out = if dest == below {
+                &mut to_below
+            } else if dest == above {
+                &mut to_above
+            } else {
+                return Err(format!(
+                    "particle {} moved from the slab of rank {rank} to that of rank {dest} in one step (the slabs are too thin for its speed)",
+                    particles.id[p]
+                ));
+            };
+            for a in 0..3 {
+                out.push(particles.x[a][p]);
+            }
+            for a in 0..3 {
+                out.push(particles.v[a][p]);
+            }
+            for a in 0..3 {
+                out.push(particles.fluid_force[a][p]);
+            }
+            out.push(particles.id[p] as f64);
+            out.push(self.keys[p] as f64);
+        }
+        let (from_below, from_above) = halo.shift(&to_below, &to_above);
+        if stay.len() == particles.len() && from_below.is_empty() && from_above.is_empty() {
+            return Ok(());
+        }
+        // merge the staying particles (ascending keys) with the arrivals by key
+        let mut arrived: Vec<&[f64]> = from_below
+            .chunks_exact(MIGRANT)
+            .chain(from_above.chunks_exact(MIGRANT))
+            .collect();
+        arrived.sort_unstable_by_key(|m| m[10] as u64);
+        let n = stay.len() + arrived.len();
+        let mut next = Particles::at_rest(&vec![[0.0; 3]; n], grid.global().map(|g| g as f64));
+        let mut keys = Vec::with_capacity(n);
+        let (mut i, mut j) = (0, 0);
+        for k in 0..n {
+            let take_stay = j == arrived.len()
+                || (i < stay.len() && self.keys[stay[i]] < arrived[j][10] as u64);
+            if take_stay {
+                let p = stay[i];
+                for a in 0..3 {
+                    next.x[a][k] = particles.x[a][p];
+                    next.v[a][k] = particles.v[a][p];
+                    next.fluid_force[a][k] = particles.fluid_force[a][p];
+                }
+                next.id[k] = particles.id[p];
+                keys.push(self.keys[p]);
+                i += 1;
+            } else {
+                let m = arrived[j];
+                for a in 0..3 {
+                    next.x[a][k] = m[a];
+                    next.v[a][k] = m[3 + a];
+                    next.fluid_force[a][k] = m[6 + a];
+                }
+                next.id[k] = m[9] as u32;
+                keys.push(m[10] as u64);
+                j += 1;
+            }
+        }
+        *particles = next;
+        self.keys = keys;
+        Ok(())
+    }
+
+    /// Per slab, in slab order: `[Σ F_G (3), Σ I/Δt received by the particles (3), 1 if a
+    /// velocity is not finite]` over its particles in storage order (after [`Self::bucket`]
+    /// at the positions of the step's start). Added in slab order over all ranks, these are
+    /// the step's sums on any decomposition.
+    pub fn slab_sums(&self, particles: &Particles) -> Vec<[f64; 7]> {
+        let slabs = self.slab_start.len() - 1;
+        let (order, starts, fg) = (&self.slab_order, &self.slab_start, &self.gravity);
+        let sum = |k: usize| {
+            let mut acc = [0.0; 7];
+            for &p in &order[starts[k]..starts[k + 1]] {
+                let p = p as usize;
+                for a in 0..3 {
+                    acc[a] += fg[p][a];
+                    acc[3 + a] -= particles.fluid_force[a][p];
+                    if !particles.v[a][p].is_finite() {
+                        acc[6] = 1.0;
+                    }
+                }
+            }
+            acc
+        };
+        if particles.len() < PARALLEL_MIN_SPREADS {
+            (0..slabs).map(sum).collect()
+        } else {
+            (0..slabs).into_par_iter().map(sum).collect()
         }
     }
 
     /// Packs `[u*, ω, D_t u, φ_p]` per allocated node, computing ω and D_t u on the way
     /// ([`pack_node_fields`]); [`Self::advance`] samples from it.
-    pub fn pack(&mut self, grid: &Grid, inputs: &PackInputs) {
+    pub fn pack(&mut self, grid: &Grid, inputs: &PackInputs, halo: &Halo) {
         pack_node_fields(grid, inputs, &mut self.packed);
+        halo.fill_planes(grid, PACKED, &mut [self.packed.as_flattened_mut()]);
     }
 
     /// Samples, advances and stores every particle's new velocity, its displacement (kept here
@@ -302,6 +492,7 @@ impl FastParticles {
     ) -> ParticleSums {
         let n = particles.len();
         self.dx.resize(n, [0.0; 3]);
+        self.gravity.resize(n, [0.0; 3]);
         let packed = &self.packed;
         let volume = inp.model.sphere.volume();
         let level = self.level();
@@ -311,6 +502,7 @@ impl FastParticles {
         let work: Vec<_> = self
             .dx
             .chunks_mut(CHUNK)
+            .zip(self.gravity.chunks_mut(CHUNK))
             .zip(
                 v0.chunks_mut(CHUNK)
                     .zip(v1.chunks_mut(CHUNK))
@@ -325,10 +517,11 @@ impl FastParticles {
             .collect();
         let sums: Vec<ParticleSums> = work
             .into_par_iter()
-            .map(|(c, ((dx, ((v0, v1), v2)), ((f0, f1), f2)))| {
+            .map(|(c, (((dx, gravity), ((v0, v1), v2)), ((f0, f1), f2)))| {
                 let chunk = ChunkOutputs {
                     first: c * CHUNK,
                     dx,
+                    gravity,
                     v: [v0, v1, v2],
                     fluid_force: [f0, f1, f2],
                 };
@@ -375,9 +568,9 @@ impl FastParticles {
     }
 
     /// Assigns the particles to the slabs of their current cells (counting sort, storage order
-    /// kept within a slab). The slab of each particle is found in parallel chunks; the counting
+    /// kept within a slab); [`Self::distribute`] and [`Self::slab_sums`] read it. The slab of each particle is found in parallel chunks; the counting
     /// and placing, integer work in storage order, on the calling thread.
-    fn bucket(&mut self, grid: &Grid, particles: &Particles) {
+    pub fn bucket(&mut self, grid: &Grid, particles: &Particles) {
         let nz = grid.n()[2];
         let slabs = nz.div_ceil(SLAB);
         let origin = grid.origin()[2] as f64;
@@ -416,8 +609,14 @@ impl FastParticles {
     }
 
     /// Adds `value(p)` (K components) with the weights of Eq. (18) at each particle's current
-    /// position to the K fields `targets` (one array each, in the grid's layout; the halo is
-    /// folded by the caller). Even slabs run in parallel, then odd slabs.
+    /// position to the K fields `targets` (one array each, in the grid's layout).
+    ///
+    /// Slab `k` (cell planes `kS .. kS + S`) adds its particles, in storage order, to its own
+    /// planes `kS .. kS + S` and to a private copy of plane `kS + S`, which it shares with the
+    /// next slab; all slabs run at once, then each copy is added onto its plane. The last
+    /// slab's shared plane is the top halo plane, which the caller folds: a node's value is
+    /// therefore the sum over its own slab's particles plus one sum from the slab below,
+    /// whether that slab is on this subdomain or the one below it.
     pub fn distribute<const K: usize>(
         &mut self,
         grid: &Grid,
@@ -425,56 +624,77 @@ impl FastParticles {
         value: impl Fn(usize) -> [f64; K] + Sync,
         targets: [&mut [f64]; K],
     ) {
-        self.bucket(grid, particles);
+        debug_assert_eq!(self.slab_order.len(), particles.len(), "bucket first");
         let level = self.level();
         let plane = grid.plane_len();
         let halo = grid.halo();
+        let nz = grid.n()[2];
         let slabs = self.slab_start.len() - 1;
         let order = &self.slab_order;
         let starts = &self.slab_start;
+        // the private copies of the shared planes: K planes per slab but the last
+        let shared = slabs - 1;
+        self.tops.clear();
+        self.tops.resize(shared * K * plane, 0.0);
+        let mut tops: Vec<&mut [f64]> = self.tops.chunks_mut(plane).collect();
         let mut targets = targets;
-        for parity in 0..2 {
-            // the disjoint plane ranges [kS, kS + S] (allocated planes + halo) of this parity
-            let mut pieces: Vec<(usize, usize, Vec<&mut [f64]>)> = Vec::new();
-            let ranges: Vec<(usize, usize, usize)> = (parity..slabs)
-                .step_by(2)
-                .map(|k| {
-                    let lo = (k * SLAB + halo) * plane;
-                    let hi = ((k * SLAB + SLAB + 1 + halo).min(grid.alloc()[2])) * plane;
-                    (k, lo, hi)
-                })
-                .collect();
-            let mut rest: Vec<&mut [f64]> = targets.iter_mut().map(|t| &mut **t).collect();
-            let mut consumed = 0;
-            for &(k, lo, hi) in &ranges {
-                let mut mine = Vec::with_capacity(K);
-                let mut remaining = Vec::with_capacity(K);
-                for t in rest {
-                    let (_, tail) = t.split_at_mut(lo - consumed);
-                    let (piece, after) = tail.split_at_mut(hi - lo);
-                    mine.push(piece);
-                    remaining.push(after);
-                }
-                rest = remaining;
-                consumed = hi;
-                pieces.push((k, lo, mine));
+        // the disjoint plane ranges [kS, kS + S) (the last slab's up to the top halo plane)
+        let mut pieces: Vec<SlabPiece> = Vec::new();
+        let mut rest: Vec<&mut [f64]> = targets.iter_mut().map(|t| &mut **t).collect();
+        let mut consumed = 0;
+        for k in 0..slabs {
+            let lo = (k * SLAB + halo) * plane;
+            let hi = if k + 1 == slabs {
+                (nz + halo + 1) * plane
+            } else {
+                lo + SLAB * plane
+            };
+            let mut mine = Vec::with_capacity(K);
+            let mut remaining = Vec::with_capacity(K);
+            for t in rest {
+                let (_, tail) = t.split_at_mut(lo - consumed);
+                let (piece, after) = tail.split_at_mut(hi - lo);
+                mine.push(piece);
+                remaining.push(after);
             }
-            let spread = |(k, lo, mut fields): (usize, usize, Vec<&mut [f64]>)| {
+            rest = remaining;
+            consumed = hi;
+            let top: Vec<&mut [f64]> = if k < shared {
+                tops.drain(..K).collect()
+            } else {
+                Vec::new()
+            };
+            pieces.push((k, lo, mine, top));
+        }
+        let spread =
+            |(k, lo, fields, top): &mut (usize, usize, Vec<&mut [f64]>, Vec<&mut [f64]>)| {
                 let slab = SlabSpread {
                     grid,
                     particles,
-                    order: &order[starts[k]..starts[k + 1]],
+                    order: &order[starts[*k]..starts[*k + 1]],
                     value: &value,
-                    lo,
+                    lo: *lo,
+                    len: fields[0].len(),
                 };
                 // SAFETY: as in `advance`
-                unsafe { spread_variants::run(level, &slab, &mut fields) };
+                unsafe { spread_variants::run(level, &slab, fields, top) };
             };
-            if particles.len() < PARALLEL_MIN_SPREADS {
-                pieces.into_iter().for_each(spread);
-            } else {
-                pieces.into_par_iter().for_each(spread);
+        if particles.len() < PARALLEL_MIN_SPREADS {
+            pieces.iter_mut().for_each(spread);
+        } else {
+            pieces.par_iter_mut().for_each(spread);
+        }
+        // each private copy onto the first plane of the next slab
+        let add = |pair: &mut [SlabPiece]| {
+            let (below, above) = pair.split_at_mut(1);
+            for (field, top) in above[0].2.iter_mut().zip(&below[0].3) {
+                for (f, t) in field[..plane].iter_mut().zip(top.iter()) {
+                    *f += *t;
+                }
             }
+        };
+        for k in 0..shared {
+            add(&mut pieces[k..k + 2]);
         }
     }
 }

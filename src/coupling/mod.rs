@@ -2,13 +2,17 @@
 //! grid operators the closures need, the volume fraction and mass source, the self-interaction
 //! correction, and the coupled time step.
 
+pub mod decomposition;
 pub mod fast_particles;
 pub mod fingerprint;
 pub mod grid_ops;
 pub mod mapping;
+#[cfg(feature = "mpi")]
+pub mod mpi_ranks;
 pub mod saved_state;
 pub mod self_interaction;
 pub mod system;
+pub mod thread_ranks;
 pub mod volume_fraction;
 
 pub use self_interaction::SelfInteraction;

@@ -17,12 +17,13 @@
 //! 6. the uniform compensating force (Sec. III, [`Compensation`]; by default recomputed so that
 //!    the total momentum is conserved exactly) and one fluid step with `f`, `F_c` and `f^φ`.
 
+use super::decomposition::{Communicator, Halo};
 use super::fast_particles::{FastParticles, ParticleInputs};
-use super::grid_ops::{for_rows_mut, sum_rows_mut, vorticity_and_acceleration, PackInputs};
-use super::mapping::{fill_halo, fold_halo, stencil};
+use super::grid_ops::{for_rows_mut, plane_sums_rows_mut, vorticity_and_acceleration, PackInputs};
+use super::mapping::stencil;
 use super::self_interaction::SelfInteraction;
 use super::volume_fraction::{deposit_volume_fraction, mass_source, MassSourceInputs};
-use crate::fluid::diagnostics::{source_totals, sum_interior};
+use crate::fluid::diagnostics::{plane_sums, source_plane_sums};
 use crate::fluid::{FluidKernel, FluidLattice, Forcing, Grid, ScalarField, VectorField};
 use crate::memory::PlacedArray;
 use crate::particles::closures::FluidAcceleration;
@@ -30,6 +31,7 @@ use crate::particles::motion::FluidSample;
 use crate::particles::store::wrap;
 use crate::particles::{Integrator, ParticleModel, Particles};
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 use std::time::Instant;
 use thiserror::Error;
 
@@ -92,21 +94,24 @@ impl Default for CouplingOptions {
 #[derive(Debug, Error, PartialEq)]
 pub enum CouplingError {
     /// The particles fill a node completely, so `φ_l = 1 − φ_p ≤ 0`.
-    #[error("particle volume fraction {phi:.4} at node {node:?} leaves no liquid (phi_l <= 0); the suspension is too dense for this grid (lower phi_p or d_p/h)")]
+    #[error("particle volume fraction {phi:.4} at node {} leaves no liquid (phi_l <= 0); the suspension is too dense for this grid (lower phi_p or d_p/h)", node.map_or("of another rank's slab".to_string(), |n| format!("{n:?}")))]
     VolumeFraction {
-        /// Global coordinates of the node.
-        node: [usize; 3],
+        /// Global coordinates of the node (`None` on the ranks whose slabs do not hold it).
+        node: Option<[usize; 3]>,
         /// `φ_p` there.
         phi: f64,
     },
     /// A particle velocity became NaN or infinite.
     #[error("particle {particle} has a non-finite velocity at step {step}")]
     NonFinite {
-        /// Particle index.
+        /// Particle index (on this rank; the first in storage order).
         particle: usize,
         /// Time step.
         step: u64,
     },
+    /// A particle crossed more than one slab of a decomposition in one step.
+    #[error("{0}")]
+    Migration(String),
 }
 
 /// Momentum bookkeeping of the last step (forces, i.e. impulse per Δt = 1).
@@ -132,7 +137,8 @@ pub struct StepBudget {
 #[derive(Clone, Debug)]
 pub(super) struct Work {
     pub(super) grid: Grid,
-    pub(super) pairs: Vec<(usize, usize)>,
+    /// Halo operations (on a slab, with the neighbouring ranks).
+    pub(super) halo: Halo,
     pub(super) rho_star: ScalarField,
     pub(super) rho_minus: ScalarField,
     pub(super) j_minus: VectorField,
@@ -172,6 +178,8 @@ pub struct PhaseTimes {
     pub sources: f64,
     /// The fluid kernel's step and its source totals.
     pub fluid: f64,
+    /// Of all the above, the time spent exchanging with other ranks (zero on one).
+    pub communication: f64,
     /// Steps measured.
     pub steps: u64,
 }
@@ -220,10 +228,36 @@ impl CoupledSystem {
         model: ParticleModel,
         options: CouplingOptions,
     ) -> Self {
+        Self::on_rank(fluid, particles, model, options, None, Vec::new())
+    }
+
+    /// Couples the particles of one rank's slab to its fluid: `fluid` on the slab's grid
+    /// ([`super::decomposition::slab_grid`]), `particles` those of the slab in the order of
+    /// the one list of all ranks' particles, `keys` their places in that list, and `comm` the
+    /// other ranks. With `comm = None` the lattice is the whole box (as [`Self::new`]). Every
+    /// rank steps with the fast kernel, collectively; the results equal those of the whole
+    /// box bit for bit.
+    pub fn on_rank(
+        fluid: FluidLattice,
+        particles: Particles,
+        model: ParticleModel,
+        options: CouplingOptions,
+        comm: Option<Arc<dyn Communicator>>,
+        keys: Vec<u64>,
+    ) -> Self {
         let grid = fluid.grid().clone();
-        let pairs = grid.periodic_halo_pairs();
+        let halo = Halo::new(&grid, comm);
+        let mut fast = FastParticles::default();
+        if halo.comm.is_some() {
+            fast.set_order_keys(keys);
+        }
+        // φ_p at the start, spread as every step spreads it
         let mut phi_p = ScalarField::filled(&grid, 0.0);
-        deposit_volume_fraction(&grid, &pairs, &particles, model.sphere.volume(), &mut phi_p);
+        let volume = model.sphere.volume();
+        fast.bucket(&grid, &particles);
+        fast.distribute(&grid, &particles, |_| [volume], [&mut phi_p.data]);
+        halo.fold(&grid, &mut [&mut phi_p.data]);
+        halo.fill(&grid, &mut [&mut phi_p.data]);
         let zero_v = VectorField::filled(&grid, [0.0; 3]);
         let zero_s = ScalarField::filled(&grid, 0.0);
         let work = Work {
@@ -240,7 +274,7 @@ impl CoupledSystem {
             mass_source: zero_s,
             uniform: [0.0; 3],
             grid,
-            pairs,
+            halo,
         };
         Self {
             fluid,
@@ -251,8 +285,40 @@ impl CoupledSystem {
             budget: StepBudget::default(),
             phase_times: PhaseTimes::default(),
             work,
-            fast: FastParticles::default(),
+            fast,
         }
+    }
+
+    /// The order keys of a slab's particles ([`Self::on_rank`]; empty on a whole box).
+    pub fn order_keys(&self) -> &[u64] {
+        self.fast.order_keys()
+    }
+
+    /// `Σ f(idx)` over the interior nodes of the whole domain, in the plane order of
+    /// [`plane_sums`] (on a slab, collective over all ranks: the same bits on any rank count).
+    pub fn global_sum<const K: usize>(&self, f: impl Fn(usize) -> [f64; K] + Sync) -> [f64; K] {
+        self.work
+            .halo
+            .ordered_total(&plane_sums(self.fluid.grid(), f))
+    }
+
+    /// Every rank's `local`, concatenated in rank order (collective on a slab; `local` itself
+    /// on a whole box).
+    pub fn gather(&self, local: &[f64]) -> Vec<f64> {
+        match &self.work.halo.comm {
+            Some(_) => self.work.halo.all_gather(local),
+            None => local.to_vec(),
+        }
+    }
+
+    /// Doubles this rank has sent to the others (zero on a whole box).
+    pub fn doubles_sent(&self) -> u64 {
+        self.work.halo.doubles_sent()
+    }
+
+    /// The communicator of a slab's rank, if decomposed.
+    pub fn communicator(&self) -> Option<&Arc<dyn Communicator>> {
+        self.work.halo.comm.as_ref()
     }
 
     /// Runs the fast particle path at an instruction-set level (see [`FastParticles::set_level`];
@@ -288,7 +354,7 @@ impl CoupledSystem {
                 .flatten()
                 .map(|f| f.heap_bytes())
                 .sum::<usize>()
-            + w.pairs.capacity() * std::mem::size_of::<(usize, usize)>()
+            + w.halo.heap_bytes()
             + fast_grid;
         let p = &self.particles;
         let per_array = |v: &[PlacedArray; 3]| v.iter().map(|c| c.heap_bytes()).sum::<usize>();
@@ -335,10 +401,14 @@ impl CoupledSystem {
         let fast = kernel.fast_coupling();
         let time = self.fluid.time();
         let mut clock = Instant::now();
+        assert!(
+            fast || self.work.halo.comm.is_none(),
+            "a decomposed system steps with the fast kernel"
+        );
         let pt = &mut self.phase_times;
         if fast {
             self.fast
-                .maybe_sort(&self.work.grid, &mut self.particles, time);
+                .maybe_sort(&self.work.grid, &mut self.particles, time, &self.work.halo);
         }
         pt.sort += lap(&mut clock);
         let w = &mut self.work;
@@ -370,9 +440,10 @@ impl CoupledSystem {
                 }
             });
         }
-        for a in 0..3 {
-            fill_halo(&mut w.u_star.comp[a], &w.pairs);
-        }
+        w.halo.fill(
+            grid,
+            &mut w.u_star.comp.each_mut().map(|c| c.as_mut_slice()),
+        );
 
         // 2. Vorticity and fluid acceleration on the grid (the fast path packs them per node
         // with u* and φ_p as it computes them).
@@ -383,9 +454,9 @@ impl CoupledSystem {
                 acceleration: self.model.options.fluid_acceleration,
                 dt,
                 phi: &w.phi_p,
-                pairs: &w.pairs,
+                pairs: &w.halo.fill_pairs,
             };
-            self.fast.pack(grid, &inputs);
+            self.fast.pack(grid, &inputs, &w.halo);
         } else {
             // without a time derivative and the advective part, D_t u is zero
             let mode = self.model.options.fluid_acceleration;
@@ -405,10 +476,12 @@ impl CoupledSystem {
                 vorticity,
                 accel,
             );
-            for a in 0..3 {
-                fill_halo(&mut vorticity.comp[a], &w.pairs);
-                fill_halo(&mut accel.comp[a], &w.pairs);
-            }
+            w.halo.fill(
+                grid,
+                &mut vorticity.comp.each_mut().map(|c| c.as_mut_slice()),
+            );
+            w.halo
+                .fill(grid, &mut accel.comp.each_mut().map(|c| c.as_mut_slice()));
         }
         pt.grid += lap(&mut clock);
 
@@ -436,14 +509,17 @@ impl CoupledSystem {
                 volume_fraction_terms: vf,
             };
             let sums = self.fast.advance(&inputs, &mut self.particles, dt);
-            if let Some(p) = sums.non_finite {
+            // the step's sums by slab, in slab order over all ranks
+            self.fast.bucket(grid, &self.particles);
+            let total = w.halo.ordered_total(&self.fast.slab_sums(&self.particles));
+            if total[6] != 0.0 {
                 return Err(CouplingError::NonFinite {
-                    particle: p,
+                    particle: sums.non_finite.unwrap_or(usize::MAX),
                     step: time,
                 });
             }
-            budget.gravity = sums.gravity;
-            budget.interphase = sums.interphase;
+            budget.gravity = [total[0], total[1], total[2]];
+            budget.interphase = [total[3], total[4], total[5]];
             pt.particles += lap(&mut clock);
             if two_way {
                 let ff = &self.particles.fluid_force;
@@ -456,6 +532,9 @@ impl CoupledSystem {
                 );
             }
             self.fast.move_particles(&mut self.particles, box_length);
+            self.fast
+                .migrate(grid, &mut self.particles, &w.halo)
+                .map_err(CouplingError::Migration)?;
             pt.particles += lap(&mut clock);
         } else {
             let ReferenceFields { vorticity, accel } = w
@@ -497,9 +576,8 @@ impl CoupledSystem {
                 }
             }
         }
-        for a in 0..3 {
-            fold_halo(&mut w.force.comp[a], &w.pairs);
-        }
+        w.halo
+            .fold(grid, &mut w.force.comp.each_mut().map(|c| c.as_mut_slice()));
 
         // 4.–5. Volume fraction at the new positions, force density, mass source.
         if !fast {
@@ -508,18 +586,25 @@ impl CoupledSystem {
         }
         if fast {
             w.phi_next.data.fill(0.0);
+            self.fast.bucket(grid, &self.particles);
             self.fast
                 .distribute(grid, &self.particles, |_| [volume], [&mut w.phi_next.data]);
-            fold_halo(&mut w.phi_next.data, &w.pairs);
-            fill_halo(&mut w.phi_next.data, &w.pairs);
+            w.halo.fold(grid, &mut [&mut w.phi_next.data]);
+            w.halo.fill(grid, &mut [&mut w.phi_next.data]);
         } else {
-            deposit_volume_fraction(grid, &w.pairs, &self.particles, volume, &mut w.phi_next);
+            deposit_volume_fraction(
+                grid,
+                &w.halo.fill_pairs,
+                &self.particles,
+                volume,
+                &mut w.phi_next,
+            );
         }
         pt.spreading += lap(&mut clock);
         // force density f = F/φ_l (φ_l = 1 without the volume-fraction terms; reading P11),
         // with its sums
         let phi_p = &w.phi_p;
-        let sums = sum_rows_mut(
+        let planes = plane_sums_rows_mut(
             grid,
             w.force.comp.each_mut().map(|c| c.as_mut_slice()),
             |row, first| {
@@ -542,15 +627,16 @@ impl CoupledSystem {
                 acc
             },
         );
+        let sums = w.halo.ordered_total(&planes);
         if sums[6] != 0.0 {
-            let (node, phi) = grid
+            // the flag is global; the node is on one rank
+            let found = grid
                 .interior()
                 .map(|x| (x, w.phi_p.data[grid.interior_index(x[0], x[1], x[2])]))
-                .find(|(_, p)| (1.0 - p).partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater))
-                .expect("a node with phi_l <= 0 was seen");
+                .find(|(_, p)| (1.0 - p).partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater));
             return Err(CouplingError::VolumeFraction {
-                node: grid.global_coordinates(node),
-                phi,
+                node: found.map(|(x, _)| grid.global_coordinates(x)),
+                phi: found.map_or(f64::NAN, |(_, p)| p),
             });
         }
         budget.back_coupling_liquid_weighted = [sums[0], sums[1], sums[2]];
@@ -565,7 +651,7 @@ impl CoupledSystem {
             };
             mass_source(
                 grid,
-                &w.pairs,
+                &w.halo.fill_pairs,
                 &inputs,
                 &mut w.liquid_mean,
                 &mut w.mass_source,
@@ -573,7 +659,7 @@ impl CoupledSystem {
         } else {
             w.mass_source.data.fill(0.0);
         }
-        let nodes = grid.interior_len() as f64;
+        let nodes = grid.global_len() as f64;
         w.uniform = if !two_way {
             [0.0; 3]
         } else {
@@ -586,14 +672,14 @@ impl CoupledSystem {
                 }
                 Compensation::TotalMomentum => {
                     // Σ u f^φ with u = (j⁻ + (f + F_c)/2)/ρ⁻ = A + B F_c
-                    let ab = sum_interior(grid, |i| {
+                    let ab = w.halo.ordered_total(&plane_sums(grid, |i| {
                         let s = w.mass_source.data[i];
                         let rho = w.rho_minus.data[i];
                         let a: [f64; 3] = std::array::from_fn(|c| {
                             (w.j_minus.comp[c][i] + 0.5 * w.force.comp[c][i]) * s / rho
                         });
                         [a[0], a[1], a[2], 0.5 * s / rho]
-                    });
+                    }));
                     std::array::from_fn(|c| {
                         let excess =
                             budget.back_coupling[c] - budget.back_coupling_liquid_weighted[c];
@@ -617,15 +703,18 @@ impl CoupledSystem {
             Forcing::none()
         };
         kernel.step(&mut self.fluid, &forcing);
+        w.halo.exchange_populations(&mut self.fluid);
         if two_way {
             let source = Forcing {
                 force: None,
                 uniform_force: [0.0; 3],
                 mass_source: Some(&w.mass_source),
             };
-            let (dm, dp) = source_totals(grid, &self.fluid.u, &source);
-            budget.mass_source = dm;
-            budget.source_momentum = dp;
+            let t = w
+                .halo
+                .ordered_total(&source_plane_sums(grid, &self.fluid.u, &source));
+            budget.mass_source = t[0];
+            budget.source_momentum = [t[1], t[2], t[3]];
         }
 
         // Keep u* for the next ∂_t u (not formed with a zero fluid acceleration), and the new
@@ -638,6 +727,7 @@ impl CoupledSystem {
         }
         std::mem::swap(&mut w.phi_p, &mut w.phi_next);
         pt.fluid += lap(&mut clock);
+        pt.communication = w.halo.communication_seconds();
         pt.steps += 1;
         self.budget = budget;
         Ok(())

@@ -19,8 +19,23 @@ pub struct Totals {
 
 /// Sums `f(idx)` over the interior nodes of each plane, then the plane sums in order.
 pub fn sum_interior<const K: usize>(grid: &Grid, f: impl Fn(usize) -> [f64; K] + Sync) -> [f64; K] {
+    let mut total = [0.0; K];
+    for plane in plane_sums(grid, f) {
+        for k in 0..K {
+            total[k] += plane[k];
+        }
+    }
+    total
+}
+
+/// The per-plane partial sums of [`sum_interior`] (x fastest, then y), one per interior
+/// z-plane: the sum over the whole domain adds them in plane order, on any decomposition.
+pub fn plane_sums<const K: usize>(
+    grid: &Grid,
+    f: impl Fn(usize) -> [f64; K] + Sync,
+) -> Vec<[f64; K]> {
     let [nx, ny, nz] = grid.n();
-    let per_plane: Vec<[f64; K]> = map_collect(nz, grid.len() >= PARALLEL_MIN_NODES, |z| {
+    map_collect(nz, grid.len() >= PARALLEL_MIN_NODES, |z| {
         let mut acc = [0.0; K];
         for y in 0..ny {
             for x in 0..nx {
@@ -31,14 +46,7 @@ pub fn sum_interior<const K: usize>(grid: &Grid, f: impl Fn(usize) -> [f64; K] +
             }
         }
         acc
-    });
-    let mut total = [0.0; K];
-    for plane in per_plane {
-        for k in 0..K {
-            total[k] += plane[k];
-        }
-    }
-    total
+    })
 }
 
 /// Mass and momentum of the arriving populations (conserved by propagation and, without
@@ -85,13 +93,27 @@ pub fn source_totals(
     u: &VectorField,
     forcing: &super::forcing::Forcing,
 ) -> (f64, [f64; 3]) {
-    let t = sum_interior(grid, |idx| {
+    let mut t = [0.0; 4];
+    for p in source_plane_sums(grid, u, forcing) {
+        for k in 0..4 {
+            t[k] += p[k];
+        }
+    }
+    (t[0], [t[1], t[2], t[3]])
+}
+
+/// The per-plane partial sums `[Σ f^φ, Σ (f + u f^φ)]` of [`source_totals`].
+pub fn source_plane_sums(
+    grid: &Grid,
+    u: &VectorField,
+    forcing: &super::forcing::Forcing,
+) -> Vec<[f64; 4]> {
+    plane_sums(grid, |idx| {
         let f = forcing.force_at(idx);
         let s = forcing.mass_source_at(idx);
         let v = u.at(idx);
         [s, f[0] + v[0] * s, f[1] + v[1] * s, f[2] + v[2] * s]
-    });
-    (t[0], [t[1], t[2], t[3]])
+    })
 }
 
 /// Whether every interior population is finite.

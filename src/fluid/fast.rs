@@ -408,7 +408,8 @@ unsafe fn a_rows<const W: usize, const FMA: bool>(
 /// The B step (swapped → natural) for the interior rows `rows`: every node reads
 /// `N⁻_i(x) = A[x − c_i][ī]` (or the reflected `A[x][i]` at a wall), collides, and writes
 /// `N⁺_i(x)` to `A[x + c_i][i]` (or, at a wall, back to `A[x][ī]`), in chunks of `W` read and
-/// written as contiguous runs. Neighbours in y and z are found with periodic wrapping; in x the
+/// written as contiguous runs. Neighbours in y and z are found with periodic wrapping (in z,
+/// on a slab of a z-decomposition, in the halo planes the neighbouring slabs fill); in x the
 /// one-cell halo of each row holds the periodic images (filled before and folded after each
 /// row, by the task that owns them).
 ///
@@ -429,6 +430,7 @@ unsafe fn b_rows<const W: usize, const FMA: bool>(
     let gy0 = grid.origin()[1] as isize;
     let global_ny = grid.global()[1] as isize;
     let walls = y_boundary == YBoundary::BounceBackWalls;
+    let split_z = grid.splits_z();
     let (ax, plane) = (grid.alloc()[0], grid.plane_len());
     let h = grid.halo();
     for r in rows {
@@ -440,14 +442,19 @@ unsafe fn b_rows<const W: usize, const FMA: bool>(
             y,
             if y + 1 == ny { 0 } else { y + 1 },
         ];
-        let zs = [
-            if z == 0 { nz - 1 } else { z - 1 },
-            z,
-            if z + 1 == nz { 0 } else { z + 1 },
-        ];
-        let start = |dy: i32, dz: i32| {
-            (zs[(1 + dz) as usize] + h) * plane + (ys[(1 + dy) as usize] + h) * ax + h
+        // allocated planes: periodic within a whole box, the halo planes (filled from the
+        // neighbouring slabs) in a slab of a z-decomposition
+        let zs = if split_z {
+            [z + h - 1, z + h, z + h + 1]
+        } else {
+            [
+                if z == 0 { nz - 1 } else { z - 1 } + h,
+                z + h,
+                if z + 1 == nz { 0 } else { z + 1 } + h,
+            ]
         };
+        let start =
+            |dy: i32, dz: i32| zs[(1 + dz) as usize] * plane + (ys[(1 + dy) as usize] + h) * ax + h;
         let gy = gy0 + y as isize;
         let beyond = |dy: i32| walls && !(0..global_ny).contains(&(gy + dy as isize));
         // where each direction is read from and written to: x = 0 of the row, and the x offset

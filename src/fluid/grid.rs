@@ -37,6 +37,38 @@ impl Grid {
         }
     }
 
+    /// The subdomain of a periodic box of `global` nodes that holds the z-planes
+    /// `z0 .. z0 + nz` (a slab of a decomposition along z; x and y stay whole).
+    ///
+    /// # Panics
+    /// If any extent is zero or the slab does not lie in the box.
+    pub fn z_slab(global: [usize; 3], z0: usize, nz: usize) -> Self {
+        assert!(
+            global.iter().all(|&v| v > 0) && nz > 0 && z0 + nz <= global[2],
+            "a slab z0 = {z0}, nz = {nz} of a {global:?} box"
+        );
+        let n = [global[0], global[1], nz];
+        let alloc = [n[0] + 2 * HALO, n[1] + 2 * HALO, n[2] + 2 * HALO];
+        Self {
+            n,
+            halo: HALO,
+            origin: [0, 0, z0],
+            global,
+            alloc,
+        }
+    }
+
+    /// Whether this grid is one slab of a domain decomposed along z (its z-halo planes are
+    /// then filled from the neighbouring slabs, not from itself).
+    pub fn splits_z(&self) -> bool {
+        self.n[2] != self.global[2]
+    }
+
+    /// Number of interior nodes of the whole domain.
+    pub fn global_len(&self) -> usize {
+        self.global.iter().product()
+    }
+
     /// Number of interior nodes along each axis.
     pub fn n(&self) -> [usize; 3] {
         self.n
@@ -135,6 +167,30 @@ impl Grid {
     pub fn interior(&self) -> impl Iterator<Item = [usize; 3]> + '_ {
         let [nx, ny, nz] = self.n;
         (0..nz).flat_map(move |z| (0..ny).flat_map(move |y| (0..nx).map(move |x| [x, y, z])))
+    }
+
+    /// Pairs `(halo index, interior index)` for the halo nodes of the interior z-planes (those
+    /// beyond an x or y face), each with its periodic image in x and y, in storage order: the
+    /// halo that a slab of a z-decomposition fills and folds by itself.
+    pub fn xy_halo_pairs(&self) -> Vec<(usize, usize)> {
+        assert!(
+            self.n[0] == self.global[0] && self.n[1] == self.global[1],
+            "x and y must be whole"
+        );
+        let h = self.halo as isize;
+        let n = [self.n[0] as isize, self.n[1] as isize, self.n[2] as isize];
+        let mut pairs = Vec::new();
+        for z in 0..n[2] {
+            for y in -h..n[1] + h {
+                for x in -h..n[0] + h {
+                    if !((0..n[0]).contains(&x) && (0..n[1]).contains(&y)) {
+                        let src = self.index(x.rem_euclid(n[0]), y.rem_euclid(n[1]), z);
+                        pairs.push((self.index(x, y, z), src));
+                    }
+                }
+            }
+        }
+        pairs
     }
 
     /// For a grid that is the whole periodic domain: pairs `(halo index, interior index)` such

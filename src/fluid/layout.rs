@@ -34,7 +34,8 @@ pub struct RowSource {
 }
 
 /// Where the arriving populations of interior row `(y, z)` are, direction by direction, in
-/// the swapped layout (periodic in x and z, periodic or walls in y).
+/// the swapped layout (periodic in x and z, periodic or walls in y; on a slab of a
+/// z-decomposition the rows beyond its z faces are those of its halo planes).
 pub fn swapped_sources(grid: &Grid, y_boundary: YBoundary, y: usize, z: usize) -> [RowSource; Q] {
     let [_, ny, nz] = grid.n();
     let gy0 = grid.origin()[1] as isize;
@@ -42,7 +43,12 @@ pub fn swapped_sources(grid: &Grid, y_boundary: YBoundary, y: usize, z: usize) -
     std::array::from_fn(|i| {
         let c = C[i];
         let sy = y as isize - c[1] as isize;
-        let sz = (z as isize - c[2] as isize).rem_euclid(nz as isize) as usize;
+        // a slab of a z-decomposition reads its halo planes, a whole box wraps
+        let sz = if grid.splits_z() {
+            z as isize - c[2] as isize
+        } else {
+            (z as isize - c[2] as isize).rem_euclid(nz as isize)
+        };
         let through_wall =
             y_boundary == YBoundary::BounceBackWalls && !(0..global_ny).contains(&(gy0 + sy));
         if through_wall {
@@ -53,7 +59,7 @@ pub fn swapped_sources(grid: &Grid, y_boundary: YBoundary, y: usize, z: usize) -
             }
         } else {
             RowSource {
-                row: grid.interior_index(0, sy.rem_euclid(ny as isize) as usize, sz),
+                row: grid.index(0, sy.rem_euclid(ny as isize), sz),
                 slot: opposite(i),
                 shift: c[0],
             }

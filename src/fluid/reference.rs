@@ -189,6 +189,10 @@ impl FluidKernel for ReferenceKernel {
         });
 
         // Step 7: propagation of N⁺ (periodic images, then pull with bounce-back walls).
+        assert!(
+            !grid.splits_z(),
+            "the reference kernel runs on a whole periodic box (one rank)"
+        );
         fill_periodic_halo(parts.scratch, parts.halo_pairs);
         stream(parts.scratch, parts.pops, grid, parts.y_boundary);
         lattice.advance_time();

@@ -60,7 +60,12 @@ impl FluidLattice {
         y_boundary: YBoundary,
     ) -> Result<Self, SchemeError> {
         params.validate()?;
-        let halo_pairs = grid.periodic_halo_pairs();
+        // a slab of a z-decomposition fills its z-halo planes from its neighbours
+        let halo_pairs = if grid.splits_z() {
+            grid.xy_halo_pairs()
+        } else {
+            grid.periodic_halo_pairs()
+        };
         let mut lattice = Self {
             pops: Populations::zeros(&grid),
             scratch: Populations::unallocated(&grid),

@@ -9,6 +9,7 @@ pub mod cluster;
 pub mod plots;
 pub mod progress;
 pub mod run;
+pub mod trajectories;
 pub mod vtk;
 
 pub use run::{run_case, RunError, RunOptions, RunOutcome, RunSummary};

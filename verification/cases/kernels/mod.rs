@@ -4,6 +4,7 @@
 pub mod coupled;
 pub mod determinism;
 pub mod fluid;
+pub mod ranks;
 
 use crate::cases::setup::{build_system, initial_positions};
 use crate::cases::{derive, CaseInputs, PlacementKind};
@@ -18,6 +19,7 @@ pub fn cases() -> Vec<Case> {
     let mut cases = fluid::cases();
     cases.extend(coupled::cases());
     cases.extend(determinism::cases());
+    cases.extend(ranks::cases());
     cases
 }
 

@@ -1,0 +1,77 @@
+//! `sedlbm trajectories`: steps a case on the ranks of this job and writes what must not
+//! depend on their number (see [`crate::io::trajectories`]).
+
+use crate::cases::file::CaseFile;
+use crate::coupling::decomposition::Communicator;
+use crate::io::trajectories::run_on_ranks;
+use clap::Args;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+
+/// Arguments of `sedlbm trajectories`.
+#[derive(Args, Debug)]
+pub struct TrajectoriesArgs {
+    /// Case file (TOML).
+    file: PathBuf,
+    /// Steps to take.
+    #[arg(long)]
+    steps: u64,
+    /// Steps between two statistics samples.
+    #[arg(long, default_value_t = 10)]
+    every: u64,
+    /// Output folder (rank 0 writes particles.csv, statistics.csv and timing.json).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// The ranks of this job: MPI's world with the `mpi` feature under `mpirun`, else none.
+fn ranks() -> Result<Option<Arc<dyn Communicator>>, String> {
+    #[cfg(feature = "mpi")]
+    {
+        let world = crate::coupling::mpi_ranks::MpiRanks::init()?;
+        if world.size() > 1 {
+            return Ok(Some(Arc::new(world)));
+        }
+        // one rank: the whole box (MPI is finalised when `world` is dropped here)
+        Ok(None)
+    }
+    #[cfg(not(feature = "mpi"))]
+    Ok(None)
+}
+
+/// Runs the command: 0 when written, 1 if a step failed, 2 on bad input.
+pub fn run(args: TrajectoriesArgs) -> ExitCode {
+    let file = match CaseFile::read(&args.file) {
+        Ok(f) => f,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let comm = match ranks() {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    match run_on_ranks(&file, args.steps, args.every, &args.out, comm) {
+        Ok(Some(t)) => {
+            eprintln!(
+                "{} ranks x {} threads: {:.3} ms per step, communication {:.1}% ({:.0} doubles sent per step and rank)",
+                t.ranks,
+                t.threads,
+                t.seconds_per_step * 1e3,
+                100.0 * t.communication_share,
+                t.doubles_sent_per_step
+            );
+            ExitCode::SUCCESS
+        }
+        Ok(None) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
