@@ -2,7 +2,8 @@
 //! with 20 000 particles stepped 500 times by `mpirun -np 1`, `-np 2` and `-np 4`
 //! (oversubscribed on 2 cores, one thread per rank) writes the same particle positions and
 //! velocities and the same statistics, bit for bit (the files are compared as text, every
-//! double written in its shortest exact form).
+//! double written in its shortest exact form); so does a 2-rank run stopped at step 250 and
+//! resumed from its per-rank checkpoints.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -12,7 +13,7 @@ const BIN: &str = env!("CARGO_BIN_EXE_sedlbm");
 /// 48³ nodes (`L/d_p = 192`, `d_p/h = 0.25`), 20 000 random particles.
 const CASE: &str = "[physics]\nre_p = 0.6\nl_over_dp = 192\nparticles = 20000\nseed = 7\n[numerics]\nsteps_per_stokes = 100\nkernel = \"fast\"\n";
 
-fn run(np: usize, case: &Path, out: &Path) {
+fn run(np: usize, case: &Path, out: &Path, extra: &[&str]) {
     let o = Command::new("mpirun")
         .args([
             "--oversubscribe",
@@ -24,8 +25,9 @@ fn run(np: usize, case: &Path, out: &Path) {
         ])
         .arg("trajectories")
         .arg(case)
-        .args(["--steps", "500", "--every", "50", "--out"])
+        .args(["--every", "50", "--out"])
         .arg(out)
+        .args(extra)
         .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
         .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
         .output()
@@ -48,8 +50,22 @@ fn one_two_and_four_ranks_write_the_same_bits() {
     let read =
         |np: usize, f: &str| std::fs::read_to_string(root.join(format!("np{np}")).join(f)).unwrap();
     for np in [1, 2, 4] {
-        run(np, &case, &root.join(format!("np{np}")));
+        run(
+            np,
+            &case,
+            &root.join(format!("np{np}")),
+            &["--steps", "500"],
+        );
     }
+    // 2 ranks stopped at step 250 and resumed from their checkpoints
+    let cut = root.join("cut");
+    run(
+        2,
+        &case,
+        &cut,
+        &["--steps", "250", "--checkpoint-every", "50"],
+    );
+    run(2, &case, &cut, &["--steps", "500", "--resume"]);
     let particles = read(1, "particles.csv");
     assert_eq!(particles.lines().count(), 20_001);
     let stats = read(1, "statistics.csv");
@@ -67,5 +83,14 @@ fn one_two_and_four_ranks_write_the_same_bits() {
         assert_eq!(timing["ranks"], np);
         assert!(timing["doubles_sent_per_step"].as_f64().unwrap() > 0.0);
     }
+    let resumed = |f: &str| std::fs::read_to_string(cut.join(f)).unwrap();
+    assert!(
+        resumed("particles.csv") == particles,
+        "resumed: particles differ"
+    );
+    assert!(
+        resumed("statistics.csv") == stats,
+        "resumed: statistics differ"
+    );
     std::fs::remove_dir_all(&root).unwrap();
 }

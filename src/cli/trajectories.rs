@@ -3,7 +3,7 @@
 
 use crate::cases::file::CaseFile;
 use crate::coupling::decomposition::Communicator;
-use crate::io::trajectories::run_on_ranks;
+use crate::io::trajectories::{run_on_ranks, RanksCheckpoints};
 use clap::Args;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -23,6 +23,12 @@ pub struct TrajectoriesArgs {
     /// Output folder (rank 0 writes particles.csv, statistics.csv and timing.json).
     #[arg(long)]
     out: PathBuf,
+    /// Steps between two checkpoints (one file per rank).
+    #[arg(long)]
+    checkpoint_every: Option<u64>,
+    /// Continue from the newest checkpoint all ranks wrote (on the same rank count).
+    #[arg(long)]
+    resume: bool,
 }
 
 /// The ranks of this job: MPI's world with the `mpi` feature under `mpirun`, else none.
@@ -56,7 +62,11 @@ pub fn run(args: TrajectoriesArgs) -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    match run_on_ranks(&file, args.steps, args.every, &args.out, comm) {
+    let checkpoints = RanksCheckpoints {
+        every: args.checkpoint_every,
+        resume: args.resume,
+    };
+    match run_on_ranks(&file, args.steps, args.every, &args.out, comm, &checkpoints) {
         Ok(Some(t)) => {
             eprintln!(
                 "{} ranks x {} threads: {:.3} ms per step, communication {:.1}% ({:.0} doubles sent per step and rank)",

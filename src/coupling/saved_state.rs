@@ -23,6 +23,8 @@ pub struct SavedState {
 }
 
 const COMPONENTS: [&str; 3] = ["x", "y", "z"];
+/// The array of a slab's order keys (exact as doubles below 2⁵³ particles).
+const ORDER_KEYS: &str = "particle_order_key";
 
 impl CoupledSystem {
     /// The state, copied.
@@ -49,6 +51,12 @@ impl CoupledSystem {
             push(format!("particle_v_{c}"), &p.v[a]);
             push(format!("particle_fluid_force_{c}"), &p.fluid_force[a]);
         }
+        // a slab's particles: their places in the one list of all ranks' particles
+        let keys = self.order_keys();
+        if !keys.is_empty() {
+            let keys: Vec<f64> = keys.iter().map(|&k| k as f64).collect();
+            push(ORDER_KEYS.into(), &keys);
+        }
         SavedState {
             time: self.fluid.time(),
             swapped: self.fluid.layout() == Layout::Swapped,
@@ -58,10 +66,24 @@ impl CoupledSystem {
         }
     }
 
-    /// Restores `state` into a system built from the same case (same grid and particle count).
+    /// Restores `state` into a system built from the same case (same grid and particle count;
+    /// on a slab of a decomposition, the same slab: its particles are the saved ones, however
+    /// many have migrated).
     pub fn restore_state(&mut self, state: &SavedState) -> Result<(), String> {
         let n = self.particles.len();
-        if state.ids.len() != n {
+        let keys = state.arrays.iter().find(|(k, _)| k == ORDER_KEYS);
+        if self.communicator().is_some() != keys.is_some() {
+            return Err(
+                "the saved state is of a whole box and the system a slab of a decomposition, or the other way round"
+                    .into(),
+            );
+        }
+        if let Some((_, keys)) = keys {
+            let box_length = self.fluid.grid().global().map(|g| g as f64);
+            self.particles =
+                crate::particles::Particles::at_rest(&vec![[0.0; 3]; keys.len()], box_length);
+            self.set_order_keys(keys.iter().map(|&k| k as u64).collect());
+        } else if state.ids.len() != n {
             return Err(format!(
                 "the saved state holds {} particles, the case {n}",
                 state.ids.len()

@@ -294,6 +294,11 @@ impl CoupledSystem {
         self.fast.order_keys()
     }
 
+    /// Sets the order keys of a slab's particles (when restoring a saved state).
+    pub(super) fn set_order_keys(&mut self, keys: Vec<u64>) {
+        self.fast.set_order_keys(keys);
+    }
+
     /// `Σ f(idx)` over the interior nodes of the whole domain, in the plane order of
     /// [`plane_sums`] (on a slab, collective over all ranks: the same bits on any rank count).
     pub fn global_sum<const K: usize>(&self, f: impl Fn(usize) -> [f64; K] + Sync) -> [f64; K] {

@@ -19,6 +19,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
+/// The checkpoint accumulator of the statistics rows so far (`[step, 9 values]` each).
+const STATISTICS_ROWS: &str = "trajectory_statistics";
+
 /// Header of `statistics.csv`.
 pub const STATISTICS_HEADER: &str =
     "step,mean_vx,mean_vy,mean_vz,rms_dvx,rms_dvy,rms_dvz,fluid_px,fluid_py,fluid_pz";
@@ -105,48 +108,189 @@ fn local_rows(system: &CoupledSystem, full: bool) -> Vec<f64> {
     out
 }
 
+/// Checkpoints of a run on the ranks (per rank; see [`run_on_ranks`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RanksCheckpoints {
+    /// Steps between two checkpoints (each rank writes its own file).
+    pub every: Option<u64>,
+    /// Continue from the newest step that every rank has a checkpoint of.
+    pub resume: bool,
+}
+
+/// Waits until every rank has come here.
+fn system_barrier(comm: Option<&dyn Communicator>) {
+    if let Some(c) = comm {
+        c.all_gather(&[0.0]);
+    }
+}
+
+/// The checkpoint file of `rank` of `ranks` at `step`.
+fn checkpoint_name(rank: usize, ranks: usize, step: u64) -> String {
+    format!("checkpoint.rank{rank:04}-of-{ranks:04}.step{step:012}.bin")
+}
+
+/// The steps of this rank's checkpoint files in `out`, and the rank counts of any others.
+fn checkpoint_steps(out: &Path, rank: usize, ranks: usize) -> (Vec<u64>, Vec<usize>) {
+    let mine = format!("checkpoint.rank{rank:04}-of-{ranks:04}.step");
+    let mut steps = Vec::new();
+    let mut counts = Vec::new();
+    for entry in std::fs::read_dir(out).into_iter().flatten().flatten() {
+        let name = entry.file_name().to_string_lossy().to_string();
+        if let Some(step) = name
+            .strip_prefix(&mine)
+            .and_then(|r| r.strip_suffix(".bin"))
+            .and_then(|r| r.parse().ok())
+        {
+            steps.push(step);
+        } else if let Some(n) = name
+            .strip_prefix("checkpoint.rank")
+            .and_then(|r| r.get(8..12))
+            .and_then(|r| r.parse().ok())
+        {
+            counts.push(n);
+        }
+    }
+    steps.sort_unstable();
+    counts.sort_unstable();
+    counts.dedup();
+    (steps, counts)
+}
+
 /// Steps `file` for `steps` steps on the ranks of `comm` (`None`: the whole box in this
 /// process) and, on rank 0, writes `particles.csv`, `statistics.csv` (every `every` steps)
-/// and `timing.json` into `out`. Returns rank 0's timing.
+/// and `timing.json` into `out`. With checkpoints, every rank writes its state to its own
+/// file every `checkpoints.every` steps (the files of the step before are removed once all
+/// ranks have written theirs); a resumed run continues from the newest step all ranks have,
+/// on the same rank count, to the same bits as a run without the interruption. Returns rank
+/// 0's timing.
 pub fn run_on_ranks(
     file: &CaseFile,
     steps: u64,
     every: u64,
     out: &Path,
     comm: Option<Arc<dyn Communicator>>,
+    checkpoints: &RanksCheckpoints,
 ) -> Result<Option<RanksTiming>, String> {
     let inputs = file.inputs();
     let case = derive(&inputs).map_err(|e| e.to_string())?;
-    if every == 0 || steps == 0 {
-        return Err("--steps and --every must be positive".into());
+    if every == 0 || steps == 0 || checkpoints.every == Some(0) {
+        return Err("--steps, --every and --checkpoint-every must be positive".into());
     }
     let ranks = comm.as_ref().map_or(1, |c| c.size());
-    let root = comm.as_ref().is_none_or(|c| c.rank() == 0);
+    let rank = comm.as_ref().map_or(0, |c| c.rank());
+    let root = rank == 0;
     if ranks > 1 {
         crate::coupling::decomposition::slab_bounds(case.nodes_per_side, ranks)?;
     }
+    // one rank probes the folder (their probes would share a name)
     if root {
         super::run::check_writable(out).map_err(|e| e.to_string())?;
     }
+    system_barrier(comm.as_deref());
     let positions = initial_positions(&inputs, &case);
     let mut system = build_rank_system(&inputs, &case, &positions, comm.clone());
     let kernel = FastKernel::new();
-    let mut stats = format!("{STATISTICS_HEADER}\n");
+    let case_hash = super::checkpoint::case_hash(&file.physics_fingerprint());
+    let mut rows: Vec<f64> = Vec::new();
+    let (saved, other_counts) = checkpoint_steps(out, rank, ranks);
+    if checkpoints.resume {
+        // the newest step that every rank has
+        let all = system.gather(&[saved.len() as f64]);
+        let lists: Vec<f64> = system.gather(&saved.iter().map(|&s| s as f64).collect::<Vec<_>>());
+        let mut offset = 0;
+        let mut common: Option<Vec<u64>> = None;
+        for &count in &all {
+            let list: Vec<u64> = lists[offset..offset + count as usize]
+                .iter()
+                .map(|&s| s as u64)
+                .collect();
+            offset += count as usize;
+            common = Some(match common {
+                None => list,
+                Some(c) => c.into_iter().filter(|s| list.contains(s)).collect(),
+            });
+        }
+        let Some(&step) = common.unwrap_or_default().last() else {
+            let hint = if other_counts.iter().any(|&n| n != ranks) {
+                format!(
+                    "; it holds checkpoints of {} ranks: resume on that many (mpirun -np N)",
+                    other_counts
+                        .iter()
+                        .map(|n| n.to_string())
+                        .collect::<Vec<_>>()
+                        .join(" or ")
+                )
+            } else {
+                String::new()
+            };
+            return Err(format!(
+                "{} has no checkpoint that all {ranks} ranks wrote{hint}",
+                out.display()
+            ));
+        };
+        let path = out.join(checkpoint_name(rank, ranks, step));
+        let c = super::checkpoint::Checkpoint::read(&path, Some(&case_hash))
+            .map_err(|e| e.to_string())?;
+        system
+            .restore_state(&c.state)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        rows = c
+            .accumulators
+            .iter()
+            .find(|(k, _)| k == STATISTICS_ROWS)
+            .map(|(_, v)| v.clone())
+            .unwrap_or_default();
+    }
+    let write_checkpoint = |system: &CoupledSystem, rows: &[f64]| -> Result<(), String> {
+        let step = system.fluid.time();
+        let path = out.join(checkpoint_name(rank, ranks, step));
+        super::checkpoint::Checkpoint {
+            state: system.save_state(),
+            samples: Vec::new(),
+            accumulators: vec![(STATISTICS_ROWS.to_string(), rows.to_vec())],
+            case_hash: case_hash.clone(),
+            seed: inputs.seed,
+        }
+        .write(&path)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+        // every rank has written this step's file: the older ones may go
+        system.gather(&[0.0]);
+        for old in checkpoint_steps(out, rank, ranks).0 {
+            if old < step {
+                let _ = std::fs::remove_file(out.join(checkpoint_name(rank, ranks, old)));
+            }
+        }
+        Ok(())
+    };
+    let start = system.fluid.time();
+    if start > steps {
+        return Err(format!(
+            "the checkpoint is at step {start}, beyond --steps {steps}"
+        ));
+    }
     let began = Instant::now();
-    for n in 1..=steps {
+    for n in start + 1..=steps {
         system.step(&kernel).map_err(|e| format!("step {n}: {e}"))?;
         if n % every == 0 || n == steps {
-            let rows = system.gather(&local_rows(&system, false));
-            let s = sample(&system, &rows);
-            let line: Vec<String> = s.iter().map(|v| format!("{v:e}")).collect();
-            stats.push_str(&format!("{n},{}\n", line.join(",")));
+            let gathered = system.gather(&local_rows(&system, false));
+            rows.push(n as f64);
+            rows.extend(sample(&system, &gathered));
+        }
+        if checkpoints.every.is_some_and(|k| n % k == 0) {
+            write_checkpoint(&system, &rows)?;
         }
     }
+    let mut stats = format!("{STATISTICS_HEADER}\n");
+    for r in rows.chunks_exact(10) {
+        let line: Vec<String> = r[1..].iter().map(|v| format!("{v:e}")).collect();
+        stats.push_str(&format!("{},{}\n", r[0] as u64, line.join(",")));
+    }
+    let steps = steps - start;
     let wall = began.elapsed().as_secs_f64();
     let pt = system.phase_times;
     // the slowest rank per phase
     let slowest = |x: f64| system.gather(&[x]).into_iter().fold(0.0, f64::max);
-    let per = |x: f64| slowest(x) / steps as f64;
+    let per = |x: f64| slowest(x) / steps.max(1) as f64;
     let phases = PhaseTimes {
         sort: per(pt.sort),
         grid: per(pt.grid),
@@ -157,7 +301,7 @@ pub fn run_on_ranks(
         communication: per(pt.communication),
         steps: pt.steps,
     };
-    let seconds_per_step = slowest(wall) / steps as f64;
+    let seconds_per_step = slowest(wall) / steps.max(1) as f64;
     let sent = slowest(system.doubles_sent() as f64) / steps as f64;
     let rows = system.gather(&local_rows(&system, true));
     if !root {
@@ -192,4 +336,87 @@ pub fn run_on_ranks(
     atomic::write_json(&out.join("timing.json"), &value)
         .map_err(|e| io(out.join("timing.json"), e))?;
     Ok(Some(timing))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::coupling::thread_ranks::ThreadRank;
+
+    fn case() -> CaseFile {
+        let mut c = CaseFile::default();
+        c.physics.re_p = 0.6;
+        c.physics.l_over_dp = 64.0;
+        c.physics.particles = Some(800);
+        c.numerics.steps_per_stokes = 100.0;
+        c
+    }
+
+    /// Runs on `ranks` in-process ranks (1: the whole box) into `out`.
+    fn on_threads(ranks: usize, steps: u64, out: &Path, checkpoints: RanksCheckpoints) {
+        let file = case();
+        if ranks == 1 {
+            run_on_ranks(&file, steps, 10, out, None, &checkpoints).unwrap();
+            return;
+        }
+        std::thread::scope(|s| {
+            for r in ThreadRank::ranks(ranks) {
+                let (file, checkpoints) = (&file, &checkpoints);
+                s.spawn(move || {
+                    run_on_ranks(file, steps, 10, out, Some(Arc::new(r)), checkpoints).unwrap()
+                });
+            }
+        });
+    }
+
+    /// 16³ nodes and 800 particles on 2 and 4 ranks, one of them stopped and resumed from its
+    /// per-rank checkpoints, write the files of the whole box; another rank count is refused.
+    #[test]
+    fn ranks_and_resumed_ranks_write_the_whole_box_files() {
+        let root = std::env::temp_dir().join(format!("sedlbm-ranks-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let none = RanksCheckpoints {
+            every: None,
+            resume: false,
+        };
+        on_threads(1, 60, &root.join("whole"), none.clone());
+        on_threads(4, 60, &root.join("four"), none.clone());
+        let cut = root.join("cut");
+        let every = RanksCheckpoints {
+            every: Some(20),
+            resume: false,
+        };
+        on_threads(2, 40, &cut, every);
+        let resume = RanksCheckpoints {
+            every: Some(20),
+            resume: true,
+        };
+        on_threads(2, 60, &cut, resume.clone());
+        let read = |d: &str, f: &str| std::fs::read_to_string(root.join(d).join(f)).unwrap();
+        for f in ["particles.csv", "statistics.csv"] {
+            assert_eq!(read("four", f), read("whole", f), "{f}");
+            assert_eq!(read("cut", f), read("whole", f), "{f}");
+        }
+        assert_eq!(read("whole", "statistics.csv").lines().count(), 7);
+        // the checkpoints of 2 ranks cannot resume 3
+        let file = case();
+        let errors: Vec<String> = std::thread::scope(|s| {
+            let handles: Vec<_> = ThreadRank::ranks(3)
+                .into_iter()
+                .map(|r| {
+                    let (file, cut, resume) = (&file, &cut, &resume);
+                    s.spawn(move || {
+                        run_on_ranks(file, 80, 10, cut, Some(Arc::new(r)), resume).unwrap_err()
+                    })
+                })
+                .collect();
+            handles.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        assert!(
+            errors[0].contains("checkpoints of 2 ranks"),
+            "{}",
+            errors[0]
+        );
+        std::fs::remove_dir_all(&root).unwrap();
+    }
 }
