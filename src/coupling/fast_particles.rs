@@ -373,6 +373,7 @@ impl FastParticles {
         let mut to_below = Vec::new();
         let mut to_above = Vec::new();
         let mut stay = Vec::with_capacity(particles.len());
+        let mut jumped = None;
         for p in 0..particles.len() {
             let z = particles.x[2][p];
             if (z0..z1).contains(&z) {
@@ -385,10 +386,11 @@ impl FastParticles {
             } else if dest == above {
                 &mut to_above
             } else {
-                return Err(format!(
+                jumped.get_or_insert(format!(
                     "particle {} moved from the slab of rank {rank} to that of rank {dest} in one step (the slabs are too thin for its speed)",
                     particles.id[p]
                 ));
+                continue;
             };
             for a in 0..3 {
                 out.push(particles.x[a][p]);
@@ -403,6 +405,13 @@ impl FastParticles {
             out.push(self.keys[p] as f64);
         }
         let (from_below, from_above) = halo.shift(&to_below, &to_above);
+        // every rank stops if one cannot hand a particle on (the next exchange would wait)
+        let stops = halo.all_gather(&[if jumped.is_some() { 1.0 } else { 0.0 }]);
+        if let Some(r) = stops.iter().position(|&f| f != 0.0) {
+            return Err(jumped.unwrap_or_else(|| {
+                format!("a particle of rank {r}'s slab moved beyond a neighbouring slab in one step (the slabs are too thin for its speed)")
+            }));
+        }
         if stay.len() == particles.len() && from_below.is_empty() && from_above.is_empty() {
             return Ok(());
         }

@@ -117,10 +117,14 @@ pub struct RanksCheckpoints {
     pub resume: bool,
 }
 
-/// Waits until every rank has come here.
-fn system_barrier(comm: Option<&dyn Communicator>) {
-    if let Some(c) = comm {
-        c.all_gather(&[0.0]);
+/// `result` where every rank succeeded; otherwise an error on every rank (collective: a rank
+/// that stopped alone would leave the others waiting in their next exchange).
+fn agree<T>(system: &CoupledSystem, result: Result<T, String>) -> Result<T, String> {
+    let flags = system.gather(&[if result.is_ok() { 0.0 } else { 1.0 }]);
+    match (result, flags.iter().position(|&f| f != 0.0)) {
+        (Err(e), _) => Err(e),
+        (Ok(_), Some(r)) => Err(format!("rank {r} failed (see its message)")),
+        (Ok(v), None) => Ok(v),
     }
 }
 
@@ -182,11 +186,21 @@ pub fn run_on_ranks(
     if ranks > 1 {
         crate::coupling::decomposition::slab_bounds(case.nodes_per_side, ranks)?;
     }
-    // one rank probes the folder (their probes would share a name)
-    if root {
-        super::run::check_writable(out).map_err(|e| e.to_string())?;
+    // one rank probes the folder (their probes would share a name); all stop if it fails
+    let writable = if root {
+        super::run::check_writable(out).map_err(|e| e.to_string())
+    } else {
+        Ok(())
+    };
+    if let Some(c) = &comm {
+        let ok = c.all_gather(&[if writable.is_ok() { 1.0 } else { 0.0 }]);
+        if ok[0] == 0.0 {
+            return Err(writable
+                .err()
+                .unwrap_or_else(|| format!("{} cannot be written (rank 0)", out.display())));
+        }
     }
-    system_barrier(comm.as_deref());
+    writable?;
     let positions = initial_positions(&inputs, &case);
     let mut system = build_rank_system(&inputs, &case, &positions, comm.clone());
     let kernel = FastKernel::new();
@@ -229,11 +243,15 @@ pub fn run_on_ranks(
             ));
         };
         let path = out.join(checkpoint_name(rank, ranks, step));
-        let c = super::checkpoint::Checkpoint::read(&path, Some(&case_hash))
-            .map_err(|e| e.to_string())?;
-        system
-            .restore_state(&c.state)
-            .map_err(|e| format!("{}: {e}", path.display()))?;
+        let restored = super::checkpoint::Checkpoint::read(&path, Some(&case_hash))
+            .map_err(|e| e.to_string())
+            .and_then(|c| {
+                system
+                    .restore_state(&c.state)
+                    .map_err(|e| format!("{}: {e}", path.display()))?;
+                Ok(c)
+            });
+        let c = agree(&system, restored)?;
         rows = c
             .accumulators
             .iter()
@@ -244,7 +262,7 @@ pub fn run_on_ranks(
     let write_checkpoint = |system: &CoupledSystem, rows: &[f64]| -> Result<(), String> {
         let step = system.fluid.time();
         let path = out.join(checkpoint_name(rank, ranks, step));
-        super::checkpoint::Checkpoint {
+        let written = super::checkpoint::Checkpoint {
             state: system.save_state(),
             samples: Vec::new(),
             accumulators: vec![(STATISTICS_ROWS.to_string(), rows.to_vec())],
@@ -252,9 +270,9 @@ pub fn run_on_ranks(
             seed: inputs.seed,
         }
         .write(&path)
-        .map_err(|e| format!("{}: {e}", path.display()))?;
-        // every rank has written this step's file: the older ones may go
-        system.gather(&[0.0]);
+        .map_err(|e| format!("{}: {e}", path.display()));
+        // once every rank has written this step's file, the older ones may go
+        agree(system, written)?;
         for old in checkpoint_steps(out, rank, ranks).0 {
             if old < step {
                 let _ = std::fs::remove_file(out.join(checkpoint_name(rank, ranks, old)));
