@@ -148,6 +148,14 @@ fn a_job_array_of_a_study_reports_what_one_process_reports() {
     // emitting again lists the finished runs, which the tasks then skip
     let again = emit_slurm(&study, &cluster, &opts).unwrap();
     assert!(again.runs.iter().all(|r| r.1 == FolderState::Finished));
+    // an option an #SBATCH line cannot take is refused
+    let spaced = SlurmOptions {
+        time: Some("1 day".into()),
+        ..opts.clone()
+    };
+    let err = emit_slurm(&study, &cluster, &spaced).unwrap_err();
+    assert!(err.contains("--time") && err.contains("#SBATCH"), "{err}");
+
     std::fs::remove_dir_all(&root).unwrap();
 }
 
@@ -186,10 +194,19 @@ fn collect_names_unfinished_runs_and_foreign_folders() {
         err.contains(&format!("{n} of the {n} runs of fig5 have not finished")),
         "{err}"
     );
-    // a folder that is not a study's
+    // the study's folder given as "fig5/." is the study's folder
+    let (code, err) = collect_cli(&out.join("fig5").join("."));
+    assert_eq!(code, Some(1), "{err}");
+    // a folder that is not a study's, and a manifest in a folder of another name
     let (code, err) = collect_cli(&root);
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains(MANIFEST), "{err}");
+    let renamed = out.join("renamed");
+    std::fs::create_dir_all(&renamed).unwrap();
+    std::fs::copy(out.join("fig5").join(MANIFEST), renamed.join(MANIFEST)).unwrap();
+    let (code, err) = collect_cli(&renamed);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("must be named fig5"), "{err}");
     // a run folder of the other preset is refused, by emission as by reproduce
     let paper = sedlbm::studies::study("fig5", Preset::Paper).unwrap();
     let label = &quick.points[0].label;

@@ -14,12 +14,22 @@ pub struct CollectArgs {
     dir: PathBuf,
 }
 
-/// Runs the command: 0 when the report is written, 1 if some run has not finished, 2 if the
-/// folder is not a study's.
+/// Runs the command: 0 when the report is written, 1 if some run has not finished or a folder
+/// cannot be used, 2 if the folder is not a study's.
 pub fn run(args: CollectArgs) -> ExitCode {
-    let rebuilt = Manifest::read(&args.dir).and_then(|m| {
+    let dir = std::fs::canonicalize(&args.dir).unwrap_or_else(|_| args.dir.clone());
+    let rebuilt = Manifest::read(&dir).and_then(|m| {
         let s = Preset::parse(&m.preset).and_then(|p| study(&m.study, p))?;
         m.check(&s)?;
+        // the report goes to the study's folder beside the others: the folder must be it
+        if dir.file_name().and_then(|n| n.to_str()) != Some(s.name) {
+            return Err(format!(
+                "{} holds the manifest of {}, whose folder must be named {}",
+                dir.display(),
+                s.name,
+                s.name
+            ));
+        }
         Ok(s)
     });
     let s = match rebuilt {
@@ -30,8 +40,7 @@ pub fn run(args: CollectArgs) -> ExitCode {
         }
     };
     // the study's folder lies in the output folder beside the folder holding its runs
-    let out = args
-        .dir
+    let out = dir
         .parent()
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from("."));

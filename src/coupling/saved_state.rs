@@ -52,9 +52,9 @@ impl CoupledSystem {
             push(format!("particle_fluid_force_{c}"), &p.fluid_force[a]);
         }
         // a slab's particles: their places in the one list of all ranks' particles
-        let keys = self.order_keys();
-        if !keys.is_empty() {
-            let keys: Vec<f64> = keys.iter().map(|&k| k as f64).collect();
+        // (written on every slab, also one that holds no particle now)
+        if self.communicator().is_some() {
+            let keys: Vec<f64> = self.order_keys().iter().map(|&k| k as f64).collect();
             push(ORDER_KEYS.into(), &keys);
         }
         SavedState {
@@ -79,6 +79,13 @@ impl CoupledSystem {
             );
         }
         if let Some((_, keys)) = keys {
+            if keys.len() != state.ids.len() {
+                return Err(format!(
+                    "the saved state holds {} order keys for {} particles",
+                    keys.len(),
+                    state.ids.len()
+                ));
+            }
             let box_length = self.fluid.grid().global().map(|g| g as f64);
             self.particles =
                 crate::particles::Particles::at_rest(&vec![[0.0; 3]; keys.len()], box_length);

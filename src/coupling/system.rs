@@ -22,7 +22,7 @@ use super::fast_particles::{FastParticles, ParticleInputs};
 use super::grid_ops::{for_rows_mut, plane_sums_rows_mut, vorticity_and_acceleration, PackInputs};
 use super::mapping::stencil;
 use super::self_interaction::SelfInteraction;
-use super::volume_fraction::{deposit_volume_fraction, mass_source, MassSourceInputs};
+use super::volume_fraction::{mass_source, MassSourceInputs};
 use crate::fluid::diagnostics::{plane_sums, source_plane_sums};
 use crate::fluid::{FluidKernel, FluidLattice, Forcing, Grid, ScalarField, VectorField};
 use crate::memory::PlacedArray;
@@ -246,6 +246,11 @@ impl CoupledSystem {
         keys: Vec<u64>,
     ) -> Self {
         let grid = fluid.grid().clone();
+        // the population exchange of a slab knows no walls
+        assert!(
+            comm.is_none() || fluid.y_boundary() == crate::fluid::YBoundary::Periodic,
+            "a decomposed box is periodic in y"
+        );
         let halo = Halo::new(&grid, comm);
         let mut fast = FastParticles::default();
         if halo.comm.is_some() {
@@ -589,22 +594,14 @@ impl CoupledSystem {
             // the reference loop spreads as it goes
             pt.particles += lap(&mut clock);
         }
-        if fast {
-            w.phi_next.data.fill(0.0);
-            self.fast.bucket(grid, &self.particles);
-            self.fast
-                .distribute(grid, &self.particles, |_| [volume], [&mut w.phi_next.data]);
-            w.halo.fold(grid, &mut [&mut w.phi_next.data]);
-            w.halo.fill(grid, &mut [&mut w.phi_next.data]);
-        } else {
-            deposit_volume_fraction(
-                grid,
-                &w.halo.fill_pairs,
-                &self.particles,
-                volume,
-                &mut w.phi_next,
-            );
-        }
+        // φ_p at x^{n+1}, spread in slabs on either path (as at the start, so that ∂_t φ has
+        // no round-off part from two summation orders)
+        w.phi_next.data.fill(0.0);
+        self.fast.bucket(grid, &self.particles);
+        self.fast
+            .distribute(grid, &self.particles, |_| [volume], [&mut w.phi_next.data]);
+        w.halo.fold(grid, &mut [&mut w.phi_next.data]);
+        w.halo.fill(grid, &mut [&mut w.phi_next.data]);
         pt.spreading += lap(&mut clock);
         // force density f = F/φ_l (φ_l = 1 without the volume-fraction terms; reading P11),
         // with its sums

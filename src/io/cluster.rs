@@ -60,6 +60,22 @@ pub fn emit_slurm(study: &Study, out: &Path, opts: &SlurmOptions) -> Result<Emit
     let root_text = root
         .to_str()
         .ok_or_else(|| format!("{}: not a UTF-8 path", root.display()))?;
+    // #SBATCH lines are not shell words: a blank or '%' (a Slurm file pattern) would change them
+    let plain = |what: &str, v: &str| {
+        if v.is_empty() || v.contains(|c: char| c.is_whitespace() || c == '%') {
+            Err(format!(
+                "{what} '{v}' holds a blank or '%', which an #SBATCH line cannot take"
+            ))
+        } else {
+            Ok(())
+        }
+    };
+    plain("the output folder", root_text)?;
+    for (what, v) in [("--time", &opts.time), ("--partition", &opts.partition)] {
+        if let Some(v) = v {
+            plain(what, v)?;
+        }
+    }
     let runs_root = out.join(study.runs_of);
     let mut list = String::new();
     let mut runs = Vec::new();

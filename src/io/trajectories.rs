@@ -180,6 +180,12 @@ pub fn run_on_ranks(
     if every == 0 || steps == 0 || checkpoints.every == Some(0) {
         return Err("--steps, --every and --checkpoint-every must be positive".into());
     }
+    if file.numerics.kernel != "fast" {
+        return Err(format!(
+            "numerics.kernel = \"{}\": a run on ranks steps the fast kernel (set numerics.kernel = \"fast\")",
+            file.numerics.kernel
+        ));
+    }
     let ranks = comm.as_ref().map_or(1, |c| c.size());
     let rank = comm.as_ref().map_or(0, |c| c.rank());
     let root = rank == 0;
@@ -287,17 +293,22 @@ pub fn run_on_ranks(
         ));
     }
     let began = Instant::now();
+    // the last step's sample, when it is not on the sampling grid: written, not checkpointed
+    // (a run continued later samples on the grid only)
+    let mut last = Vec::new();
     for n in start + 1..=steps {
         system.step(&kernel).map_err(|e| format!("step {n}: {e}"))?;
         if n % every == 0 || n == steps {
             let gathered = system.gather(&local_rows(&system, false));
-            rows.push(n as f64);
-            rows.extend(sample(&system, &gathered));
+            let target = if n % every == 0 { &mut rows } else { &mut last };
+            target.push(n as f64);
+            target.extend(sample(&system, &gathered));
         }
         if checkpoints.every.is_some_and(|k| n % k == 0) {
             write_checkpoint(&system, &rows)?;
         }
     }
+    rows.extend(last);
     let mut stats = format!("{STATISTICS_HEADER}\n");
     for r in rows.chunks_exact(10) {
         let line: Vec<String> = r[1..].iter().map(|v| format!("{v:e}")).collect();
@@ -320,7 +331,7 @@ pub fn run_on_ranks(
         steps: pt.steps,
     };
     let seconds_per_step = slowest(wall) / steps.max(1) as f64;
-    let sent = slowest(system.doubles_sent() as f64) / steps as f64;
+    let sent = slowest(system.doubles_sent() as f64) / steps.max(1) as f64;
     let rows = system.gather(&local_rows(&system, true));
     if !root {
         return Ok(None);
@@ -361,34 +372,43 @@ mod tests {
     use super::*;
     use crate::coupling::thread_ranks::ThreadRank;
 
-    fn case() -> CaseFile {
+    fn case(particles: usize) -> CaseFile {
         let mut c = CaseFile::default();
         c.physics.re_p = 0.6;
         c.physics.l_over_dp = 64.0;
-        c.physics.particles = Some(800);
+        c.physics.particles = Some(particles);
         c.numerics.steps_per_stokes = 100.0;
         c
     }
 
-    /// Runs on `ranks` in-process ranks (1: the whole box) into `out`.
-    fn on_threads(ranks: usize, steps: u64, out: &Path, checkpoints: RanksCheckpoints) {
-        let file = case();
+    /// Runs `file` on `ranks` in-process ranks (1: the whole box) into `out`; rank 0's result.
+    fn on_threads(
+        file: &CaseFile,
+        ranks: usize,
+        steps: u64,
+        out: &Path,
+        checkpoints: &RanksCheckpoints,
+    ) -> Result<Option<RanksTiming>, String> {
         if ranks == 1 {
-            run_on_ranks(&file, steps, 10, out, None, &checkpoints).unwrap();
-            return;
+            return run_on_ranks(file, steps, 10, out, None, checkpoints);
         }
         std::thread::scope(|s| {
-            for r in ThreadRank::ranks(ranks) {
-                let (file, checkpoints) = (&file, &checkpoints);
-                s.spawn(move || {
-                    run_on_ranks(file, steps, 10, out, Some(Arc::new(r)), checkpoints).unwrap()
-                });
-            }
-        });
+            let handles: Vec<_> = ThreadRank::ranks(ranks)
+                .into_iter()
+                .map(|r| {
+                    s.spawn(move || {
+                        run_on_ranks(file, steps, 10, out, Some(Arc::new(r)), checkpoints)
+                    })
+                })
+                .collect();
+            let mut results: Vec<_> = handles.into_iter().map(|h| h.join().unwrap()).collect();
+            results.swap_remove(0)
+        })
     }
 
-    /// 16³ nodes and 800 particles on 2 and 4 ranks, one of them stopped and resumed from its
-    /// per-rank checkpoints, write the files of the whole box; another rank count is refused.
+    /// 16³ nodes with 800 particles, and with 6 (slabs without particles), on 2 and 4 ranks,
+    /// stopped off the sampling grid and resumed from the per-rank checkpoints, write the
+    /// files of the whole box; another rank count is refused.
     #[test]
     fn ranks_and_resumed_ranks_write_the_whole_box_files() {
         let root = std::env::temp_dir().join(format!("sedlbm-ranks-{}", std::process::id()));
@@ -397,44 +417,36 @@ mod tests {
             every: None,
             resume: false,
         };
-        on_threads(1, 60, &root.join("whole"), none.clone());
-        on_threads(4, 60, &root.join("four"), none.clone());
-        let cut = root.join("cut");
         let every = RanksCheckpoints {
             every: Some(20),
             resume: false,
         };
-        on_threads(2, 40, &cut, every);
         let resume = RanksCheckpoints {
             every: Some(20),
             resume: true,
         };
-        on_threads(2, 60, &cut, resume.clone());
-        let read = |d: &str, f: &str| std::fs::read_to_string(root.join(d).join(f)).unwrap();
-        for f in ["particles.csv", "statistics.csv"] {
-            assert_eq!(read("four", f), read("whole", f), "{f}");
-            assert_eq!(read("cut", f), read("whole", f), "{f}");
+        for (particles, ranks) in [(800, 2), (6, 4)] {
+            let file = case(particles);
+            let dir = root.join(format!("p{particles}"));
+            on_threads(&file, 1, 60, &dir.join("whole"), &none).unwrap();
+            on_threads(&file, 4, 60, &dir.join("four"), &none).unwrap();
+            // stopped at step 45 (checkpoint at 40, last sample at 45 not on the grid)
+            let cut = dir.join("cut");
+            on_threads(&file, ranks, 45, &cut, &every).unwrap();
+            on_threads(&file, ranks, 60, &cut, &resume).unwrap();
+            let read = |d: &str, f: &str| std::fs::read_to_string(dir.join(d).join(f)).unwrap();
+            for f in ["particles.csv", "statistics.csv"] {
+                assert_eq!(read("four", f), read("whole", f), "{particles}: {f}");
+                assert_eq!(read("cut", f), read("whole", f), "{particles}: {f}");
+            }
+            assert_eq!(read("whole", "statistics.csv").lines().count(), 7);
+            // the checkpoints of this rank count cannot resume 3 ranks
+            let err = on_threads(&file, 3, 80, &cut, &resume).unwrap_err();
+            assert!(
+                err.contains(&format!("checkpoints of {ranks} ranks")),
+                "{err}"
+            );
         }
-        assert_eq!(read("whole", "statistics.csv").lines().count(), 7);
-        // the checkpoints of 2 ranks cannot resume 3
-        let file = case();
-        let errors: Vec<String> = std::thread::scope(|s| {
-            let handles: Vec<_> = ThreadRank::ranks(3)
-                .into_iter()
-                .map(|r| {
-                    let (file, cut, resume) = (&file, &cut, &resume);
-                    s.spawn(move || {
-                        run_on_ranks(file, 80, 10, cut, Some(Arc::new(r)), resume).unwrap_err()
-                    })
-                })
-                .collect();
-            handles.into_iter().map(|h| h.join().unwrap()).collect()
-        });
-        assert!(
-            errors[0].contains("checkpoints of 2 ranks"),
-            "{}",
-            errors[0]
-        );
         std::fs::remove_dir_all(&root).unwrap();
     }
 }
