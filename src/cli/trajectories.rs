@@ -62,6 +62,11 @@ pub fn run(args: TrajectoriesArgs) -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    // every rank reports an error (it may be its own); the rank is named where there are several
+    let who = match &comm {
+        Some(c) => format!("rank {} of {}: ", c.rank(), c.size()),
+        None => String::new(),
+    };
     let checkpoints = RanksCheckpoints {
         every: args.checkpoint_every,
         resume: args.resume,
@@ -80,7 +85,7 @@ pub fn run(args: TrajectoriesArgs) -> ExitCode {
         }
         Ok(None) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            eprintln!("error: {who}{e}");
             ExitCode::from(1)
         }
     }
