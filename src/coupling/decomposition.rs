@@ -161,13 +161,13 @@ impl Halo {
         for f in fields.iter_mut() {
             super::mapping::fill_halo(f, &self.fill_pairs);
         }
-        self.fill_planes(grid, 1, fields);
+        self.fill_planes(grid, 1, fields, Faces::Both);
     }
 
-    /// On a slab, fills the z-halo planes of each of `fields` (`width` values per node, x and
-    /// y halo included) with the neighbours' boundary planes; nothing on a whole box (its
-    /// fill pairs do it).
-    pub fn fill_planes(&self, grid: &Grid, width: usize, fields: &mut [&mut [f64]]) {
+    /// On a slab, fills the z-halo planes (`faces`) of each of `fields` (`width` values per
+    /// node, x and y halo included) with the neighbours' boundary planes; nothing on a whole
+    /// box (its fill pairs do it).
+    pub fn fill_planes(&self, grid: &Grid, width: usize, fields: &mut [&mut [f64]], faces: Faces) {
         if self.comm.is_none() {
             return;
         }
@@ -179,54 +179,47 @@ impl Halo {
                 .flat_map(|f| f[r.clone()].iter().copied())
                 .collect()
         };
-        let (from_below, from_above) = self.shift(&send(&bottom), &send(&top));
+        // the top halo plane holds the bottom plane of the slab above, sent down
+        let up = match faces {
+            Faces::Both => send(&top),
+            Faces::Top => Vec::new(),
+        };
+        let (from_below, from_above) = self.shift(&send(&bottom), &up);
         let len = grid.plane_len() * width;
         for (k, f) in fields.iter_mut().enumerate() {
-            f[below.clone()].copy_from_slice(&from_below[k * len..(k + 1) * len]);
             f[above.clone()].copy_from_slice(&from_above[k * len..(k + 1) * len]);
+            if faces == Faces::Both {
+                f[below.clone()].copy_from_slice(&from_below[k * len..(k + 1) * len]);
+            }
         }
     }
 
-    /// Adds every halo value of each of `fields` onto the interior node it images and clears
-    /// the halo: first the z-halo planes as whole planes (their x and y halo included) onto
-    /// the interior planes they image — on a slab, those of the neighbours — then the x and y
-    /// halo of the interior planes. The same sums in the same order for any decomposition.
+    /// Adds every halo value of each of `fields` (spread by particles) onto the interior node
+    /// it images and clears the halo: first the top z-halo plane as a whole plane (its x and y
+    /// halo included) onto the first plane of the slab above — on a whole box its own first
+    /// plane — then the x and y halo of the interior planes. The same sums in the same order
+    /// for any decomposition. The bottom halo plane receives nothing: a particle's stencil
+    /// starts at its own cell, at or above the slab's first plane.
     pub fn fold(&self, grid: &Grid, fields: &mut [&mut [f64]]) {
-        let [bottom, top, below, above] = plane_ranges(grid);
+        let [bottom, _, below, above] = plane_ranges(grid);
         let plane = grid.plane_len();
-        let (from_below, from_above) = match &self.comm {
-            Some(_) => {
-                let send = |r: &std::ops::Range<usize>| -> Vec<f64> {
-                    fields
-                        .iter()
-                        .flat_map(|f| f[r.clone()].iter().copied())
-                        .collect()
-                };
-                self.shift(&send(&below), &send(&above))
-            }
+        debug_assert!(fields
+            .iter()
+            .all(|f| f[below.clone()].iter().all(|&v| v == 0.0)));
+        let up: Vec<f64> = fields
+            .iter()
+            .flat_map(|f| f[above.clone()].iter().copied())
+            .collect();
+        let from_below = match &self.comm {
+            Some(_) => self.shift(&[], &up).0,
             // a whole box is its own neighbour
-            None => {
-                let take = |r: &std::ops::Range<usize>| -> Vec<f64> {
-                    fields
-                        .iter()
-                        .flat_map(|f| f[r.clone()].iter().copied())
-                        .collect()
-                };
-                (take(&above), take(&below))
-            }
+            None => up,
         };
         for (k, f) in fields.iter_mut().enumerate() {
-            f[below.clone()].fill(0.0);
             f[above.clone()].fill(0.0);
             for (v, add) in f[bottom.clone()]
                 .iter_mut()
                 .zip(&from_below[k * plane..(k + 1) * plane])
-            {
-                *v += *add;
-            }
-            for (v, add) in f[top.clone()]
-                .iter_mut()
-                .zip(&from_above[k * plane..(k + 1) * plane])
             {
                 *v += *add;
             }
@@ -298,6 +291,15 @@ impl Halo {
             scatter(&mut dirs, &down, &top, &from_above);
         }
     }
+}
+
+/// Which z-halo planes [`Halo::fill_planes`] fills.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Faces {
+    /// Both.
+    Both,
+    /// The top one only (all that a particle's stencil reads beyond its slab).
+    Top,
 }
 
 /// Allocated index ranges of the planes: `[first interior, last interior, bottom halo, top

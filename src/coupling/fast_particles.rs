@@ -17,7 +17,7 @@
 //! bit-identical for any thread count. They differ from the reference loop at round-off level
 //! (the order of the sums that distribute the particles' forces differs).
 
-use super::decomposition::Halo;
+use super::decomposition::{Faces, Halo};
 use super::grid_ops::{pack_node_fields, PackInputs, PACKED};
 use super::mapping::{stencil, Stencil};
 use super::self_interaction::SelfInteraction;
@@ -487,7 +487,13 @@ impl FastParticles {
     /// ([`pack_node_fields`]); [`Self::advance`] samples from it.
     pub fn pack(&mut self, grid: &Grid, inputs: &PackInputs, halo: &Halo) {
         pack_node_fields(grid, inputs, &mut self.packed);
-        halo.fill_planes(grid, PACKED, &mut [self.packed.as_flattened_mut()]);
+        // a particle's stencil reads its cell's planes z and z + 1: the top halo plane only
+        halo.fill_planes(
+            grid,
+            PACKED,
+            &mut [self.packed.as_flattened_mut()],
+            Faces::Top,
+        );
     }
 
     /// Samples, advances and stores every particle's new velocity, its displacement (kept here
