@@ -2,8 +2,8 @@
 //! with 20 000 particles stepped 500 times by `mpirun -np 1`, `-np 2` and `-np 4`
 //! (oversubscribed on 2 cores, one thread per rank) writes the same particle positions and
 //! velocities and the same statistics, bit for bit (the files are compared as text, every
-//! double written in its shortest exact form); so does a 2-rank run stopped at step 250 and
-//! resumed from its per-rank checkpoints.
+//! double written in its shortest exact form) and the same state fingerprint; so does a
+//! 2-rank run stopped at step 250 and resumed from its per-rank checkpoints.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -81,6 +81,11 @@ fn one_two_and_four_ranks_write_the_same_bits() {
         );
         let timing: serde_json::Value = serde_json::from_str(&read(np, "timing.json")).unwrap();
         assert_eq!(timing["ranks"], np);
+        let one: serde_json::Value = serde_json::from_str(&read(1, "timing.json")).unwrap();
+        assert_eq!(
+            timing["state_hash"], one["state_hash"],
+            "np {np}: state hash"
+        );
         assert!(timing["doubles_sent_per_step"].as_f64().unwrap() > 0.0);
     }
     let resumed = |f: &str| std::fs::read_to_string(cut.join(f)).unwrap();

@@ -41,39 +41,59 @@ impl Fnv1a {
 }
 
 impl CoupledSystem {
-    /// The fingerprint of the state: time, the populations of the interior nodes (natural
-    /// layout), the lagged force density and mass source, and per particle (in id order) its
-    /// position, velocity and the force it last gave the fluid.
+    /// The fingerprint of the state: time; per interior z-plane in order, a hash of its
+    /// populations (natural layout, direction by direction), lagged force density and mass
+    /// source; then per particle (in id order) its position, velocity and the force it last
+    /// gave the fluid. Formed plane by plane, it is the same for any decomposition (on a slab
+    /// the call is collective: the plane hashes and the particles are gathered).
     pub fn state_hash(&self) -> u64 {
-        let mut h = Fnv1a::default();
-        h.word(self.fluid.time());
         let grid = self.fluid.grid();
         let pops = self.fluid.populations();
-        let interior: Vec<usize> = grid
-            .interior()
-            .map(|x| grid.interior_index(x[0], x[1], x[2]))
+        let [nx, ny, nz] = grid.n();
+        let (force, source) = (self.force_density(), self.mass_source());
+        let planes: Vec<f64> = (0..nz)
+            .map(|z| {
+                let nodes: Vec<usize> = (0..ny)
+                    .flat_map(|y| (0..nx).map(move |x| grid.interior_index(x, y, z)))
+                    .collect();
+                let mut h = Fnv1a::default();
+                for q in 0..crate::lattice::Q {
+                    let dir = pops.dir(q);
+                    for &i in &nodes {
+                        h.f64(dir[i]);
+                    }
+                }
+                for &i in &nodes {
+                    for a in 0..3 {
+                        h.f64(force.comp[a][i]);
+                    }
+                    h.f64(source.data[i]);
+                }
+                // carried as the bits of a double through the gather
+                f64::from_bits(h.finish())
+            })
             .collect();
-        for q in 0..crate::lattice::Q {
-            let dir = pops.dir(q);
-            for &i in &interior {
-                h.f64(dir[i]);
-            }
-        }
-        for &i in &interior {
-            for a in 0..3 {
-                h.f64(self.force_density().comp[a][i]);
-            }
-            h.f64(self.mass_source().data[i]);
-        }
+        let planes = self.gather(&planes);
         let p = &self.particles;
-        let mut by_id: Vec<usize> = (0..p.len()).collect();
-        by_id.sort_unstable_by_key(|&k| p.id[k]);
-        for k in by_id {
-            h.word(p.id[k] as u64);
+        let mut rows = Vec::with_capacity(p.len() * 10);
+        for k in 0..p.len() {
+            rows.push(p.id[k] as f64);
             for a in 0..3 {
-                h.f64(p.x[a][k]);
-                h.f64(p.v[a][k]);
-                h.f64(p.fluid_force[a][k]);
+                rows.extend([p.x[a][k], p.v[a][k], p.fluid_force[a][k]]);
+            }
+        }
+        let rows = self.gather(&rows);
+        let mut by_id: Vec<&[f64]> = rows.chunks_exact(10).collect();
+        by_id.sort_unstable_by_key(|r| r[0] as u32);
+        let mut h = Fnv1a::default();
+        h.word(self.fluid.time());
+        for plane in planes {
+            h.word(plane.to_bits());
+        }
+        for r in by_id {
+            h.word(r[0] as u64);
+            for v in &r[1..] {
+                h.f64(*v);
             }
         }
         h.finish()

@@ -312,6 +312,55 @@ impl CoupledSystem {
             .ordered_total(&plane_sums(self.fluid.grid(), f))
     }
 
+    /// The fluid's mass and momentum over the whole domain ([`crate::fluid::diagnostics::totals`];
+    /// on a slab collective, the same bits on any rank count).
+    pub fn fluid_totals(&self) -> crate::fluid::diagnostics::Totals {
+        use crate::fluid::diagnostics::{totals_from, totals_plane_sums};
+        let t = self
+            .work
+            .halo
+            .ordered_total(&totals_plane_sums(&self.fluid));
+        totals_from(t, self.fluid.grid().global_len())
+    }
+
+    /// Runs `f` with `self.particles` holding every particle of the domain in the order of
+    /// the one list (on a slab they are gathered from all ranks, collectively, and the slab's
+    /// own are put back afterwards; on a whole box these are its particles as stored). For
+    /// statistics, which then see the particles of a whole-box run in its storage order.
+    pub fn with_all_particles<R>(&mut self, f: impl FnOnce(&Self) -> R) -> R {
+        if self.work.halo.comm.is_none() {
+            return f(self);
+        }
+        const ROW: usize = 11;
+        let p = &self.particles;
+        let keys = self.fast.order_keys();
+        let mut local = Vec::with_capacity(p.len() * ROW);
+        for k in 0..p.len() {
+            local.push(keys[k] as f64);
+            local.push(p.id[k] as f64);
+            for arrays in [&p.x, &p.v, &p.fluid_force] {
+                local.extend([0, 1, 2].map(|a| arrays[a][k]));
+            }
+        }
+        let gathered = self.work.halo.all_gather(&local);
+        let mut rows: Vec<&[f64]> = gathered.chunks_exact(ROW).collect();
+        rows.sort_unstable_by_key(|r| r[0] as u64);
+        let box_length = self.fluid.grid().global().map(|g| g as f64);
+        let mut all = Particles::at_rest(&vec![[0.0; 3]; rows.len()], box_length);
+        for (k, r) in rows.iter().enumerate() {
+            all.id[k] = r[1] as u32;
+            for a in 0..3 {
+                all.x[a][k] = r[2 + a];
+                all.v[a][k] = r[5 + a];
+                all.fluid_force[a][k] = r[8 + a];
+            }
+        }
+        let own = std::mem::replace(&mut self.particles, all);
+        let out = f(self);
+        self.particles = own;
+        out
+    }
+
     /// Every rank's `local`, concatenated in rank order (collective on a slab; `local` itself
     /// on a whole box).
     pub fn gather(&self, local: &[f64]) -> Vec<f64> {

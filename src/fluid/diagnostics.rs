@@ -53,8 +53,19 @@ pub fn plane_sums<const K: usize>(
 /// sources, by the collision). The mass is `ρ₀·(interior nodes) + Σ deviations`; use
 /// [`mass_deviation`] for budgets, where the large constant would only add round-off.
 pub fn totals(lattice: &FluidLattice) -> Totals {
+    let mut t = [0.0; 4];
+    for plane in totals_plane_sums(lattice) {
+        for k in 0..4 {
+            t[k] += plane[k];
+        }
+    }
+    totals_from(t, lattice.grid().interior_len())
+}
+
+/// The per-plane partial sums `[Σ N_i − ρ₀-part, Σ c_i N_i]` of [`totals`].
+pub fn totals_plane_sums(lattice: &FluidLattice) -> Vec<[f64; 4]> {
     let pops = lattice.populations();
-    let t = sum_interior(lattice.grid(), |idx| {
+    plane_sums(lattice.grid(), |idx| {
         let mut v = [0.0; 4];
         for i in 0..Q {
             let n = pops.dir(i)[idx];
@@ -64,9 +75,13 @@ pub fn totals(lattice: &FluidLattice) -> Totals {
             }
         }
         v
-    });
+    })
+}
+
+/// [`Totals`] from the summed `[Σ deviations, Σ c_i N_i]` of `nodes` interior nodes.
+pub fn totals_from(t: [f64; 4], nodes: usize) -> Totals {
     Totals {
-        mass: RHO0 * lattice.grid().interior_len() as f64 + t[0],
+        mass: RHO0 * nodes as f64 + t[0],
         momentum: [t[1], t[2], t[3]],
     }
 }

@@ -37,7 +37,8 @@ const TIMESERIES: &str = "timeseries.csv";
 pub const STABILITY_CHECK_EVERY: u64 = 10;
 /// Accumulator name of the window start (in steps) the accumulators were summed for.
 const WINDOW_START: &str = "window_start_step";
-const CSV_HEADER: &str = "t_over_tau_s,v_par_over_vt,v_perp_over_vt,dv_par_over_vt,dv_perp_over_vt,fluid_momentum,particle_momentum,mass";
+/// Header of `timeseries.csv`.
+pub const CSV_HEADER: &str = "t_over_tau_s,v_par_over_vt,v_perp_over_vt,dv_par_over_vt,dv_perp_over_vt,fluid_momentum,particle_momentum,mass";
 
 /// Why a run did not complete.
 #[derive(Debug, Error)]
@@ -134,7 +135,8 @@ pub fn resolved_toml(file: &CaseFile, case: &LatticeCase) -> String {
     )
 }
 
-fn csv_line(s: &Snapshot, steps_per_stokes: f64, v_t: f64) -> String {
+/// One line of `timeseries.csv`.
+pub fn csv_line(s: &Snapshot, steps_per_stokes: f64, v_t: f64) -> String {
     format!(
         "{},{},{},{},{},{},{},{}",
         s.step as f64 / steps_per_stokes,

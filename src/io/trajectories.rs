@@ -3,9 +3,10 @@
 //! the particles' final positions and velocities, and sampled statistics — and the time each
 //! phase took, communication included (issue #7, items 3 and 4).
 //!
-//! The statistics are formed on rank 0 from the particles of all ranks gathered in the order
-//! of the one list of all particles, and the fluid momentum from per-plane sums added in plane
-//! order, so that they too are the same bits on any rank count.
+//! `statistics.csv` has the columns of `sedlbm run`'s `timeseries.csv` (the zero-volume-flux
+//! frame). They are formed from the particles of all ranks gathered in the order of the one
+//! list of all particles, and the fluid sums from per-plane sums added in plane order, so
+//! that they too are the same bits on any rank count.
 
 use super::atomic;
 use crate::cases::setup::{build_rank_system, initial_positions};
@@ -13,18 +14,12 @@ use crate::cases::{derive, file::CaseFile};
 use crate::coupling::decomposition::Communicator;
 use crate::coupling::{CoupledSystem, PhaseTimes};
 use crate::fluid::FastKernel;
-use crate::lattice::{C, Q};
+use crate::io::run::{csv_line, CSV_HEADER};
+use crate::statistics::{snapshot, Snapshot};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
-
-/// The checkpoint accumulator of the statistics rows so far (`[step, 9 values]` each).
-const STATISTICS_ROWS: &str = "trajectory_statistics";
-
-/// Header of `statistics.csv`.
-pub const STATISTICS_HEADER: &str =
-    "step,mean_vx,mean_vy,mean_vz,rms_dvx,rms_dvy,rms_dvz,fluid_px,fluid_py,fluid_pz";
 
 /// Wall-clock figures of a run on some ranks (each phase the largest over the ranks).
 #[derive(Clone, Debug, Serialize)]
@@ -47,65 +42,30 @@ pub struct RanksTiming {
     pub communication_share: f64,
     /// Doubles each rank sent per step through the communicator, largest rank.
     pub doubles_sent_per_step: f64,
+    /// The fingerprint of the final state ([`CoupledSystem::state_hash`], the same on any
+    /// rank count).
+    pub state_hash: String,
 }
 
-/// The sample of one step: mean velocity and rms fluctuation of the particles, fluid momentum.
-fn sample(system: &CoupledSystem, order_and_v: &[f64]) -> [f64; 9] {
-    // [key, vx, vy, vz] per particle of every rank, put in the one list's order
-    let mut rows: Vec<&[f64]> = order_and_v.chunks_exact(4).collect();
-    rows.sort_unstable_by_key(|r| r[0] as u64);
-    let n = rows.len().max(1) as f64;
-    let mut mean = [0.0; 3];
-    for r in &rows {
-        for a in 0..3 {
-            mean[a] += r[1 + a];
-        }
-    }
-    let mean = mean.map(|m| m / n);
-    let mut var = [0.0; 3];
-    for r in &rows {
-        for a in 0..3 {
-            var[a] += (r[1 + a] - mean[a]).powi(2);
-        }
-    }
-    let pops = system.fluid.populations();
-    let p = system.global_sum(|idx| {
-        let mut m = [0.0; 3];
-        for i in 0..Q {
-            for a in 0..3 {
-                m[a] += C[i][a] as f64 * pops.dir(i)[idx];
-            }
-        }
-        m
-    });
-    [
-        mean[0],
-        mean[1],
-        mean[2],
-        (var[0] / n).sqrt(),
-        (var[1] / n).sqrt(),
-        (var[2] / n).sqrt(),
-        p[0],
-        p[1],
-        p[2],
-    ]
+/// The sample of one step, as `sedlbm run` takes it ([`snapshot`]: zero-volume-flux frame,
+/// from the particles of all ranks in the one order).
+fn sample(system: &mut CoupledSystem) -> Snapshot {
+    system.with_all_particles(snapshot)
 }
 
-/// `[key, vx, vy, vz]` (or `[key, id, x, y, z, vx, vy, vz]` with `full`) of this rank's
-/// particles; the key is the place in the one list (the storage index on a whole box).
-fn local_rows(system: &CoupledSystem, full: bool) -> Vec<f64> {
+/// `particles.csv`: id, position and velocity of every particle (of all ranks), in id order.
+fn particles_csv(system: &CoupledSystem) -> String {
     let p = &system.particles;
-    let keys = system.order_keys();
-    let mut out = Vec::with_capacity(p.len() * 8);
-    for k in 0..p.len() {
-        out.push(keys.get(k).map_or(k as f64, |&key| key as f64));
-        if full {
-            out.push(p.id[k] as f64);
-            out.extend([0, 1, 2].map(|a| p.x[a][k]));
-        }
-        out.extend([0, 1, 2].map(|a| p.v[a][k]));
+    let mut order: Vec<usize> = (0..p.len()).collect();
+    order.sort_unstable_by_key(|&k| p.id[k]);
+    let mut text = String::from("id,x,y,z,vx,vy,vz\n");
+    for k in order {
+        text.push_str(&format!(
+            "{},{:e},{:e},{:e},{:e},{:e},{:e}\n",
+            p.id[k], p.x[0][k], p.x[1][k], p.x[2][k], p.v[0][k], p.v[1][k], p.v[2][k]
+        ));
     }
-    out
+    text
 }
 
 /// Checkpoints of a run on the ranks (per rank; see [`run_on_ranks`]).
@@ -211,7 +171,7 @@ pub fn run_on_ranks(
     let mut system = build_rank_system(&inputs, &case, &positions, comm.clone());
     let kernel = FastKernel::new();
     let case_hash = super::checkpoint::case_hash(&file.physics_fingerprint());
-    let mut rows: Vec<f64> = Vec::new();
+    let mut samples: Vec<Snapshot> = Vec::new();
     let (saved, other_counts) = checkpoint_steps(out, rank, ranks);
     if checkpoints.resume {
         // the newest step that every rank has
@@ -258,20 +218,15 @@ pub fn run_on_ranks(
                 Ok(c)
             });
         let c = agree(&system, restored)?;
-        rows = c
-            .accumulators
-            .iter()
-            .find(|(k, _)| k == STATISTICS_ROWS)
-            .map(|(_, v)| v.clone())
-            .unwrap_or_default();
+        samples = c.samples;
     }
-    let write_checkpoint = |system: &CoupledSystem, rows: &[f64]| -> Result<(), String> {
+    let write_checkpoint = |system: &CoupledSystem, samples: &[Snapshot]| -> Result<(), String> {
         let step = system.fluid.time();
         let path = out.join(checkpoint_name(rank, ranks, step));
         let written = super::checkpoint::Checkpoint {
             state: system.save_state(),
-            samples: Vec::new(),
-            accumulators: vec![(STATISTICS_ROWS.to_string(), rows.to_vec())],
+            samples: samples.to_vec(),
+            accumulators: Vec::new(),
             case_hash: case_hash.clone(),
             seed: inputs.seed,
         }
@@ -295,24 +250,27 @@ pub fn run_on_ranks(
     let began = Instant::now();
     // the last step's sample, when it is not on the sampling grid: written, not checkpointed
     // (a run continued later samples on the grid only)
-    let mut last = Vec::new();
+    let mut last = None;
     for n in start + 1..=steps {
         system.step(&kernel).map_err(|e| format!("step {n}: {e}"))?;
         if n % every == 0 || n == steps {
-            let gathered = system.gather(&local_rows(&system, false));
-            let target = if n % every == 0 { &mut rows } else { &mut last };
-            target.push(n as f64);
-            target.extend(sample(&system, &gathered));
+            let snap = sample(&mut system);
+            if n % every == 0 {
+                samples.push(snap);
+            } else {
+                last = Some(snap);
+            }
         }
         if checkpoints.every.is_some_and(|k| n % k == 0) {
-            write_checkpoint(&system, &rows)?;
+            write_checkpoint(&system, &samples)?;
         }
     }
-    rows.extend(last);
-    let mut stats = format!("{STATISTICS_HEADER}\n");
-    for r in rows.chunks_exact(10) {
-        let line: Vec<String> = r[1..].iter().map(|v| format!("{v:e}")).collect();
-        stats.push_str(&format!("{},{}\n", r[0] as u64, line.join(",")));
+    samples.extend(last);
+    // the columns of `sedlbm run`'s timeseries.csv
+    let mut stats = format!("{CSV_HEADER}\n");
+    for snap in &samples {
+        stats.push_str(&csv_line(snap, file.numerics.steps_per_stokes, case.v_t));
+        stats.push('\n');
     }
     let steps = steps - start;
     let wall = began.elapsed().as_secs_f64();
@@ -332,18 +290,10 @@ pub fn run_on_ranks(
     };
     let seconds_per_step = slowest(wall) / steps.max(1) as f64;
     let sent = slowest(system.doubles_sent() as f64) / steps.max(1) as f64;
-    let rows = system.gather(&local_rows(&system, true));
+    let text = system.with_all_particles(particles_csv);
+    let state_hash = format!("{:016x}", system.state_hash());
     if !root {
         return Ok(None);
-    }
-    let mut all: Vec<&[f64]> = rows.chunks_exact(8).collect();
-    all.sort_unstable_by_key(|r| r[1] as u64);
-    let mut text = String::from("id,x,y,z,vx,vy,vz\n");
-    for r in all {
-        text.push_str(&format!(
-            "{},{:e},{:e},{:e},{:e},{:e},{:e}\n",
-            r[1] as u64, r[2], r[3], r[4], r[5], r[6], r[7]
-        ));
     }
     let io = |p: PathBuf, e: std::io::Error| format!("{}: {e}", p.display());
     atomic::write(&out.join("particles.csv"), text.as_bytes())
@@ -360,6 +310,7 @@ pub fn run_on_ranks(
         communication_share: phases.communication / seconds_per_step.max(1e-300),
         phases,
         doubles_sent_per_step: sent,
+        state_hash,
     };
     let value = serde_json::to_value(&timing).expect("serialises");
     atomic::write_json(&out.join("timing.json"), &value)

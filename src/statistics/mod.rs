@@ -13,7 +13,7 @@ pub mod window;
 
 use crate::cases::setup::GRAVITY_DIRECTION;
 use crate::coupling::CoupledSystem;
-use crate::fluid::diagnostics::{sum_interior, totals};
+
 use serde::{Deserialize, Serialize};
 
 /// One sample of the suspension.
@@ -45,7 +45,8 @@ pub fn zero_volume_flux_frame(system: &CoupledSystem) -> [f64; 3] {
     let grid = system.fluid.grid();
     let phi = system.volume_fraction();
     let u = &system.fluid_velocity_now();
-    let fluid = sum_interior(grid, |i| {
+    // over the whole domain (on a slab, collectively)
+    let fluid = system.global_sum(|i| {
         let phi_l = 1.0 - phi.data[i];
         [
             phi_l * u.comp[0][i],
@@ -54,7 +55,7 @@ pub fn zero_volume_flux_frame(system: &CoupledSystem) -> [f64; 3] {
         ]
     });
     let vp = system.model.sphere.volume();
-    let volume = grid.interior_len() as f64;
+    let volume = grid.global_len() as f64;
     std::array::from_fn(|a| (vp * system.particles.v[a].iter().sum::<f64>() + fluid[a]) / volume)
 }
 
@@ -110,7 +111,7 @@ pub fn snapshot_of(system: &CoupledSystem, v: &FrameVelocities) -> Snapshot {
         .sum::<f64>()
         / (2.0 * n))
         .sqrt();
-    let t = totals(&system.fluid);
+    let t = system.fluid_totals();
     let mp = system.model.sphere.mass();
     Snapshot {
         step: system.fluid.time(),

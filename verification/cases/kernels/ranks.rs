@@ -1,8 +1,9 @@
 //! `determinism/ranks/{2,4}`: the case of issue #7 — 48³ nodes, 20 000 particles, 500 steps —
 //! run on 2 and on 4 ranks (slabs along z, ranks as threads of this process talking through
 //! [`ThreadRank`] channels, the same calls the MPI communicator makes) ends in the same
-//! particle positions, velocities and fluid forces, and the same fluid velocity at every
-//! node, as the run on the whole box: every double is compared, and none may differ.
+//! particle positions, velocities and fluid forces, the same fluid velocity at every node and
+//! the same state fingerprint (populations, lagged force and mass source of every node) as the
+//! run on the whole box: every double is compared, and none may differ.
 //!
 //! Why the bits can agree: the fluid step is local to a node once the halo planes hold the
 //! neighbours' populations; a particle's closures read only the packed fields at its 8
@@ -49,8 +50,11 @@ pub struct EndState {
     pub particles: Vec<(u32, [f64; 9])>,
     /// Node velocities.
     pub u: Vec<f64>,
+    /// The state fingerprint (populations, lagged force and mass source per plane, particles).
+    pub hash: u64,
 }
 
+/// What this rank holds at the end (the hash is collective: every rank computes it).
 fn local_state(s: &CoupledSystem) -> EndState {
     let p = &s.particles;
     let particles = (0..p.len())
@@ -69,7 +73,11 @@ fn local_state(s: &CoupledSystem) -> EndState {
         .interior()
         .flat_map(|[x, y, z]| s.fluid.u.at(grid.interior_index(x, y, z)))
         .collect();
-    EndState { particles, u }
+    EndState {
+        particles,
+        u,
+        hash: s.state_hash(),
+    }
 }
 
 /// The end state after `steps` fast-kernel steps of `case` on `ranks` ranks (1: the whole box).
@@ -109,7 +117,11 @@ pub fn run_on_ranks(
         .flat_map(|p| p.particles.drain(..))
         .collect();
     particles.sort_by_key(|p| p.0);
-    EndState { particles, u }
+    EndState {
+        particles,
+        u,
+        hash: parts[0].hash,
+    }
 }
 
 /// How many doubles of `b` differ from `a` in their bits (a missing particle counts 9).
@@ -121,6 +133,8 @@ pub fn differing(a: &EndState, b: &EndState) -> usize {
             .count()
     };
     let mut n = bits(&a.u, &b.u) + 3 * a.u.len().abs_diff(b.u.len());
+    // the populations, the lagged force and the mass source, through the fingerprint
+    n += usize::from(a.hash != b.hash);
     n += 9 * a.particles.len().abs_diff(b.particles.len());
     for (p, q) in a.particles.iter().zip(&b.particles) {
         n += if p.0 == q.0 { bits(&p.1, &q.1) } else { 9 };
@@ -144,7 +158,7 @@ pub fn cases() -> Vec<Case> {
                 let split = run_on_ranks(&inputs, &case, ranks, STEPS);
                 Row::within(
                     id.clone(),
-                    &format!("doubles differing from 1 rank after {STEPS} steps, 48^3 nodes, {PARTICLES} particles (x, V, force; u at every node)"),
+                    &format!("doubles differing from 1 rank after {STEPS} steps, 48^3 nodes, {PARTICLES} particles (x, V, force; u at every node; +1 if the state hash differs)"),
                     differing(&whole, &split) as f64,
                     0.0,
                     0.0,
