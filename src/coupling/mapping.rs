@@ -7,7 +7,9 @@
 //!
 //! Corners on the far side of the box lie in the halo: interpolation reads periodic images
 //! there (fill the halo first), distribution writes there and [`fold_halo`] adds the halo
-//! back onto the interior nodes it images (the same pairs a decomposed domain would exchange).
+//! back onto the interior nodes it images. The coupled step folds through
+//! [`super::decomposition::Halo::fold`] (the z planes whole, then these pairs for x and y),
+//! the same on a whole box and on a slab of a decomposition.
 
 use crate::fluid::{Grid, ScalarField, VectorField};
 

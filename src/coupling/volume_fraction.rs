@@ -1,27 +1,13 @@
 //! The particle volume fraction on the grid and the mass source of Eq. (7).
 
 use super::grid_ops::{for_rows_mut, gradient_at};
-use super::mapping::{fill_halo, fold_halo, stencil};
+use super::mapping::fill_halo;
 use crate::fluid::{Grid, ScalarField, VectorField};
-use crate::particles::Particles;
 
-/// Deposits the particle volume `V_p` with the weights of Eq. (18) and divides by the node
-/// volume `V_l = h³ = 1`: `φ_p(x_j) = Σ_p w_j(x_p) V_p / V_l` (Sec. II.B). On return the
-/// interior holds the field and the halo its periodic images.
-pub fn deposit_volume_fraction(
-    grid: &Grid,
-    pairs: &[(usize, usize)],
-    particles: &Particles,
-    volume: f64,
-    out: &mut ScalarField,
-) {
-    out.data.fill(0.0);
-    for p in 0..particles.len() {
-        stencil(grid, particles.position(p)).spread_scalar(out, volume);
-    }
-    fold_halo(&mut out.data, pairs);
-    fill_halo(&mut out.data, pairs);
-}
+// φ_p itself, `φ_p(x_j) = Σ_p w_j(x_p) V_p / V_l` with the weights of Eq. (18) and
+// `V_l = h³ = 1` (Sec. II.B), is spread by both paths of the coupled step with
+// `FastParticles::distribute` and folded by `Halo::fold` (one summation order on any
+// decomposition).
 
 /// What Eq. (7) is evaluated from over one step.
 pub struct MassSourceInputs<'a> {
@@ -82,10 +68,14 @@ pub fn mass_source(
 mod tests {
     use super::*;
 
+    /// φ_p as the coupled step spreads it (slabs, then the fold) holds exactly the volume
+    /// spread, with particles against the periodic seam in z.
     #[test]
     fn deposited_volume_is_conserved() {
+        use crate::coupling::decomposition::Halo;
+        use crate::coupling::fast_particles::FastParticles;
+        use crate::particles::Particles;
         let grid = Grid::periodic_box([6, 6, 6]);
-        let pairs = grid.periodic_halo_pairs();
         let pos: Vec<[f64; 3]> = (0..50)
             .map(|p| {
                 let t = p as f64;
@@ -94,7 +84,12 @@ mod tests {
             .collect();
         let particles = Particles::at_rest(&pos, [6.0; 3]);
         let mut phi = ScalarField::filled(&grid, 0.0);
-        deposit_volume_fraction(&grid, &pairs, &particles, 0.01, &mut phi);
+        let mut fast = FastParticles::default();
+        fast.bucket(&grid, &particles);
+        fast.distribute(&grid, &particles, |_| [0.01], [&mut phi.data]);
+        let halo = Halo::new(&grid, None);
+        halo.fold(&grid, &mut [&mut phi.data]);
+        halo.fill(&grid, &mut [&mut phi.data]);
         let total: f64 = grid
             .interior()
             .map(|[x, y, z]| phi.data[grid.interior_index(x, y, z)])

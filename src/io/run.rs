@@ -198,8 +198,7 @@ pub fn check_stability(system: &CoupledSystem, limit: f64) -> Result<(), String>
 fn velocities_csv(system: &CoupledSystem, v_t: f64) -> String {
     let v = frame_velocities(system);
     let p = &system.particles;
-    let mut order: Vec<usize> = (0..p.len()).collect();
-    order.sort_unstable_by_key(|&k| p.id[k]);
+    let order = p.id_order();
     let mut s = String::from("id,x,y,z,v_par_over_vt,v_x_over_vt,v_y_over_vt\n");
     for k in order {
         s.push_str(&format!(

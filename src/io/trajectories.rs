@@ -56,8 +56,7 @@ fn sample(system: &mut CoupledSystem) -> Snapshot {
 /// `particles.csv`: id, position and velocity of every particle (of all ranks), in id order.
 fn particles_csv(system: &CoupledSystem) -> String {
     let p = &system.particles;
-    let mut order: Vec<usize> = (0..p.len()).collect();
-    order.sort_unstable_by_key(|&k| p.id[k]);
+    let order = p.id_order();
     let mut text = String::from("id,x,y,z,vx,vy,vz\n");
     for k in order {
         text.push_str(&format!(

@@ -58,6 +58,13 @@ impl Particles {
         self.id = order.iter().map(|&i| self.id[i as usize]).collect();
     }
 
+    /// The storage indices of the particles in order of their ids.
+    pub fn id_order(&self) -> Vec<usize> {
+        let mut order: Vec<usize> = (0..self.len()).collect();
+        order.sort_unstable_by_key(|&k| self.id[k]);
+        order
+    }
+
     /// Number of particles.
     pub fn len(&self) -> usize {
         self.x[0].len()
