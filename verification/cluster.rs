@@ -56,6 +56,7 @@ fn tiny_study() -> Study {
         changes: vec!["tiny".into()],
         runs_of: "fig5",
         fits: vec![FitKind::RichardsonZaki("v_par_over_v1")],
+        settings: Vec::new(),
     }
 }
 

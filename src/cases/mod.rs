@@ -14,6 +14,7 @@
 
 pub mod file;
 pub mod reference;
+pub mod settings;
 pub mod setup;
 
 use crate::coupling::CouplingOptions;

@@ -37,7 +37,7 @@ pub const KEYS: &[KeyDoc] = &[
     KeyDoc { key: "physics.closures.hindrance", values: "\"table_i\" | \"text_as_printed\" | \"none\"", doc: "g(phi) = (1-phi)^-2.65 (Table I), the text's (1-phi)^2.65, or 1" },
     KeyDoc { key: "physics.closures.lift", values: "\"saffman_mei\" | \"saffman_mei_as_printed\" | \"off\"", doc: "Saffman-Mei lift with e^(-0.1 Re) (Mei 1992), Table I's e^(+0.1 Re), or none" },
     KeyDoc { key: "physics.closures.added_mass", values: ">= 0", doc: "effective added-mass coefficient C_m (Table I as printed: 0.25; a sphere: 0.5)" },
-    KeyDoc { key: "physics.closures.stress_gradient_gravity", values: "\"domain_average\" | \"local\" | \"dropped\"", doc: "phi in the gravity part of F_S (Eqs. B2-B5: domain average)" },
+    KeyDoc { key: "physics.closures.stress_gradient_gravity", values: "\"dropped\" | \"domain_average\" | \"local\"", doc: "gravity part of F_S: dropped (B4 counts the compensating force twice; n = 4.65), or Eq. (B5) as printed with the domain-average or local phi (n = 3.65)" },
     KeyDoc { key: "physics.closures.gravity_mixture", values: "\"local\" | \"domain_average\"", doc: "phi of the mixture density in F_G (App. B: local)" },
     KeyDoc { key: "physics.closures.fluid_acceleration", values: "\"material\" | \"local\" | \"zero\"", doc: "D_t u in F_S and F_A: material derivative, its local part, or zero" },
     KeyDoc { key: "numerics.steps_per_stokes", values: ">= 1", doc: "time steps per Stokes time tau_s = r_p/V_t (1000 in the paper); sets V_t and nu in lattice units" },

@@ -1,6 +1,7 @@
 //! `sedlbm collect`: writes a study's report from run folders that ran elsewhere (the tasks of
 //! the job array `sedlbm reproduce --emit-slurm` writes).
 
+use crate::cases::settings::Setting;
 use crate::io::campaign::{collect, Manifest};
 use crate::studies::{study, Preset};
 use clap::Args;
@@ -19,7 +20,14 @@ pub struct CollectArgs {
 pub fn run(args: CollectArgs) -> ExitCode {
     let dir = std::fs::canonicalize(&args.dir).unwrap_or_else(|_| args.dir.clone());
     let rebuilt = Manifest::read(&dir).and_then(|m| {
-        let s = Preset::parse(&m.preset).and_then(|p| study(&m.study, p))?;
+        let settings = m
+            .settings
+            .iter()
+            .map(|t| Setting::parse(t))
+            .collect::<Result<Vec<_>, _>>()?;
+        let s = Preset::parse(&m.preset)
+            .and_then(|p| study(&m.study, p))?
+            .with_settings(&settings)?;
         m.check(&s)?;
         // the report goes to the study's folder beside the others: the folder must be it
         if dir.file_name().and_then(|n| n.to_str()) != Some(s.name) {

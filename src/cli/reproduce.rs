@@ -1,5 +1,6 @@
 //! `sedlbm reproduce`: runs one of the paper's studies and writes its report.
 
+use crate::cases::settings::Setting;
 use crate::io::campaign::{reproduce, FolderState, StudyOutcome};
 use crate::io::cluster::{emit_slurm, Emitted, SlurmOptions};
 use crate::studies::{study, Preset, StudyEntry, STUDIES};
@@ -25,6 +26,11 @@ pub struct ReproduceArgs {
     /// List the studies.
     #[arg(long)]
     list: bool,
+    /// Set a case-file key for every run of the study, e.g.
+    /// `--set physics.closures.stress_gradient_gravity=domain_average` (repeatable; the keys
+    /// are those of `sedlbm case`). A key the study varies between its runs is refused.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    settings: Vec<String>,
     /// Run nothing: write one case file per run and a Slurm job-array script
     /// (OUT/STUDY/slurm/array.sh) that runs them; `sedlbm collect OUT/STUDY` then writes the
     /// report.
@@ -89,7 +95,13 @@ pub fn run(args: ReproduceArgs) -> ExitCode {
         return ExitCode::SUCCESS;
     }
     let name = args.study.clone().expect("clap requires a study");
-    let s = match Preset::parse(&args.preset).and_then(|p| study(&name, p)) {
+    let settings: Result<Vec<Setting>, String> =
+        args.settings.iter().map(|t| Setting::parse(t)).collect();
+    let s = match settings.and_then(|settings| {
+        Preset::parse(&args.preset)
+            .and_then(|p| study(&name, p))?
+            .with_settings(&settings)
+    }) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("error: {e}");

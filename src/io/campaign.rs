@@ -8,6 +8,7 @@ use super::plots;
 use super::progress::{LogMode, Progress};
 use super::run::{run_case, RunOptions, RunOutcome};
 use crate::studies::fit_report::{fit_report, significant, Eq20Summary, FitReport, PointResult};
+use crate::studies::prediction::predicted_exponent;
 use crate::studies::{quantity, ratio, FitKind, Point, Study};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
@@ -235,6 +236,10 @@ pub struct Manifest {
     pub runs_of: String,
     /// The labels of its runs (their folders under `RUNS_OF/runs/`).
     pub runs: Vec<String>,
+    /// The `--set KEY=VALUE` settings applied to every run (none in a manifest written before
+    /// they existed).
+    #[serde(default)]
+    pub settings: Vec<String>,
 }
 
 impl Manifest {
@@ -245,6 +250,7 @@ impl Manifest {
             preset: study.preset.name().to_string(),
             runs_of: study.runs_of.to_string(),
             runs: study.points.iter().map(|p| p.label.clone()).collect(),
+            settings: study.settings.iter().map(|s| s.text.clone()).collect(),
         }
     }
 
@@ -443,6 +449,7 @@ fn write_report(
     let summary = json!({
         "study": study.name, "preset": study.preset.name(), "title": study.title,
         "wall_s": wall_s, "quick_preset_changes": study.changes, "points": points,
+        "settings": study.settings.iter().map(|s| s.text.clone()).collect::<Vec<_>>(),
         "fits": fit_json,
     });
     let mut files = Vec::new();
@@ -458,6 +465,13 @@ fn write_report(
         study.preset.name(),
         wall_s
     );
+    if !study.settings.is_empty() {
+        md.push_str("Set for every run (`--set`): ");
+        let texts: Vec<String> = study.settings.iter().map(|s| format!("`{}`", s.text)).collect();
+        md.push_str(&texts.join(", "));
+        md.push_str(".\n\n");
+    }
+    md.push_str(&readings_line(study));
     md.push_str("Each run's folder `runs/LABEL/` holds its time series, plots (`timeseries.png`, `histogram.png`, `correlation.png`), VTK output if any, and `summary.json`.\n\n");
     if !study.changes.is_empty() {
         md.push_str(&format!(
@@ -546,6 +560,31 @@ fn write_report(
     Ok(files)
 }
 
+/// The readings of the buoyancy, hindrance and compensation the study's runs use, with the
+/// exponent each set of them predicts (a line per distinct set; `verification/README.md` S4).
+fn readings_line(study: &Study) -> String {
+    let mut seen: Vec<(String, String)> = Vec::new();
+    for p in study.points.iter().filter(|p| !p.single) {
+        let pr = predicted_exponent(&p.case);
+        let n = match pr.unsteady {
+            None => format!(
+                "predicted n = {:.3} in the zero-volume-flux frame, {:.3} relative to the mean fluid velocity",
+                pr.zero_volume_flux, pr.mean_fluid
+            ),
+            Some(why) => format!("no steady state: {why}"),
+        };
+        if !seen.iter().any(|s| s.0 == pr.readings) {
+            seen.push((pr.readings, n));
+        }
+    }
+    let mut md = String::from("Readings of the runs (the exponent they predict for a uniform suspension in steady Stokes settling, verification/README.md S4):\n\n");
+    for (r, n) in seen {
+        md.push_str(&format!("* {r}: {n}\n"));
+    }
+    md.push('\n');
+    md
+}
+
 fn finite(v: f64) -> Option<f64> {
     v.is_finite().then_some(v)
 }
@@ -620,6 +659,7 @@ mod tests {
             changes: vec!["tiny".into()],
             runs_of: "fig5",
             fits: vec![FitKind::RichardsonZaki("v_par_over_v1")],
+            settings: Vec::new(),
         };
         let out = std::env::temp_dir().join(format!("sedlbm-study-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&out);
@@ -663,5 +703,47 @@ mod tests {
         reproduce(&study, &out, 1, &never, &quiet).unwrap();
         assert_eq!(stamp("a"), before, "a finished run was recomputed");
         std::fs::remove_dir_all(&out).unwrap();
+    }
+
+    /// `--set`: the settings reach every run, the manifest carries them, and the study that
+    /// `sedlbm collect` rebuilds from it has the same runs; a key the study varies is refused.
+    #[test]
+    fn a_manifest_carries_the_settings_and_collect_rebuilds_them() {
+        use crate::cases::settings::Setting;
+        use crate::particles::closures::StressGradientGravity;
+        let text = "physics.closures.stress_gradient_gravity=domain_average";
+        let fig13 = || crate::studies::study("fig13", Preset::Quick).unwrap();
+        let s = fig13()
+            .with_settings(&[Setting::parse(text).unwrap()])
+            .unwrap();
+        assert!(s.points.iter().all(|p| p.case.physics.closures.stress_gradient_gravity
+            == StressGradientGravity::DomainAverage));
+        let m = Manifest::of(&s);
+        assert_eq!(m.settings, [text]);
+        let back: Manifest = serde_json::from_str(&serde_json::to_string(&m).unwrap()).unwrap();
+        let settings: Vec<Setting> = back
+            .settings
+            .iter()
+            .map(|t| Setting::parse(t).unwrap())
+            .collect();
+        let rebuilt = crate::studies::study(&back.study, Preset::parse(&back.preset).unwrap())
+            .unwrap()
+            .with_settings(&settings)
+            .unwrap();
+        back.check(&rebuilt).unwrap();
+        assert!(back.check(&fig13()).is_err(), "the settings are part of the manifest");
+        let old: Manifest = serde_json::from_str(
+            r#"{"study":"fig13","preset":"quick","runs_of":"fig13","runs":[]}"#,
+        )
+        .unwrap();
+        assert!(old.settings.is_empty());
+        let e = fig13()
+            .with_settings(&[Setting::parse("physics.phi=0.01").unwrap()])
+            .unwrap_err();
+        assert!(e.contains("varies physics.phi"), "{e}");
+        let e = fig13()
+            .with_settings(&[Setting::parse("physics.closures.lift=sideways").unwrap()])
+            .unwrap_err();
+        assert!(e.contains("unknown variant"), "{e}");
     }
 }

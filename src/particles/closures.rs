@@ -73,19 +73,27 @@ pub enum LiftModel {
     Off,
 }
 
-/// Which volume fraction the gravity term of the stress-gradient force `F_S` uses
-/// (Table I: `F_S = ρ_l V_p D_t u + φ_p (ρ_p − ρ_l) V_p g`).
+/// The gravity term of the stress-gradient force `F_S` (Table I, Eq. B5:
+/// `F_S = ρ_l V_p D_t u + φ_p (ρ_p − ρ_l) V_p g`).
+///
+/// Reading P6 (`verification/README.md`, derivation B1–B4): in the periodic box the volume
+/// average of `−∇p + ∇·τ` vanishes (p and u are periodic), and the fluid's mean momentum
+/// balance is the compensating force `F_B` against the particles' reaction, which (B3) leaves
+/// out. The mixture-density buoyancy of `F_G = (ρ_p − ρ̄)V_p g` is then the mean of the stress
+/// force, and (B4)–(B5)'s `φ_p(ρ_p − ρ_l)g` counts `F_B` a second time: it cancels that
+/// buoyancy and moves the hindered-settling exponent from Richardson–Zaki's 4.65 to 3.65.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum StressGradientGravity {
-    /// The domain-average φ: the term comes from `F_B = −φ_{p,d}(ρ_p − ρ_l) g` of Eq. (B2)
-    /// substituted into (B3)–(B5).
-    #[default]
+    /// Eq. (B5) as printed, with the domain-average φ of `F_B = −φ_{p,d}(ρ_p − ρ_l) g`
+    /// (Eq. B2) substituted into (B3)–(B5).
     DomainAverage,
-    /// The local φ at the particle (Table I's symbol read as the local value).
+    /// Eq. (B5) as printed with the local φ at the particle (Table I's symbol read as the
+    /// local value).
     Local,
-    /// Dropped: then only the mixture-density buoyancy of F_G remains (the Di Felice-consistent
-    /// convention of validation note D4(ii)).
+    /// Dropped (the default): `F_S = ρ_l V_p D_t u`, and the mixture-density buoyancy of
+    /// `F_G` is the whole buoyancy (validation note D4(ii), n = 4.65).
+    #[default]
     Dropped,
 }
 
@@ -116,7 +124,7 @@ pub enum FluidAcceleration {
     Zero,
 }
 
-/// All closure choices; `Default` is the paper's reading.
+/// All closure choices; `Default` is the reading of `verification/README.md` (P1–P8).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ClosureOptions {
@@ -148,7 +156,7 @@ impl Default for ClosureOptions {
             hindrance: Hindrance::TableI,
             lift: LiftModel::SaffmanMei,
             added_mass: 0.25,
-            stress_gradient_gravity: StressGradientGravity::DomainAverage,
+            stress_gradient_gravity: StressGradientGravity::Dropped,
             gravity_mixture: MixtureDensity::Local,
             fluid_acceleration: FluidAcceleration::Material,
         }

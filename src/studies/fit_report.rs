@@ -9,6 +9,7 @@ use super::eq20::SATURATION_FACTOR;
 use super::eq20::{closed_form, separations, PowerLaw};
 use super::fits::{eq20_global, power_law, richardson_zaki, segre_saturation, Fit, SetPoint};
 use super::{product, ratio, FitKind, Preset, Study};
+use super::prediction::predicted_exponent;
 use crate::statistics::series::MIN_BLOCKS;
 use serde_json::{json, Value};
 
@@ -137,7 +138,9 @@ pub fn fit_report(study: &Study, points: &[PointResult], eq20: &Eq20Summary) -> 
     }
     for kind in &study.fits {
         match *kind {
-            FitKind::RichardsonZaki(q) => richardson_zaki_groups(points, q, &mut md, &mut js),
+            FitKind::RichardsonZaki(q) => {
+                richardson_zaki_groups(study, points, q, &mut md, &mut js)
+            }
             FitKind::Eq20ClosedForm => {
                 eq20_closed_form(points, study.preset, eq20, &mut md, &mut js)
             }
@@ -153,22 +156,53 @@ pub fn fit_report(study: &Study, points: &[PointResult], eq20: &Eq20Summary) -> 
     }
 }
 
-/// `q = k (1 − φ)^n` per group, with each run's actual φ.
-fn richardson_zaki_groups(points: &[PointResult], q: &str, md: &mut String, js: &mut Vec<Value>) {
-    md.push_str(&format!("\n## Fit: {q} = k (1 - phi)^n\n\nWeighted by the standard errors, with each run's actual phi. The paper's line is n = 4.65; the implemented equations predict n = 3.65 in this frame (verification/README.md, S4).\n\n| group | k | n | reduced chi^2 |\n|---|---|---|---|\n"));
+/// `q = k (1 − φ)^n` per group, with each run's actual φ, beside the exponent the group's
+/// readings predict ([`predicted_exponent`]).
+fn richardson_zaki_groups(
+    study: &Study,
+    points: &[PointResult],
+    q: &str,
+    md: &mut String,
+    js: &mut Vec<Value>,
+) {
+    md.push_str(&format!("\n## Fit: {q} = k (1 - phi)^n\n\nWeighted by the standard errors, with each run's actual phi. The paper's line is n = 4.65. `predicted` is what the group's readings predict for a statistically uniform suspension in steady Stokes settling (verification/README.md, S4 and B1-B4): in the zero-volume-flux frame of these velocities, and relative to the mean fluid velocity (the frame Sec. III describes).\n\n| group | k | n | reduced chi^2 | predicted n | predicted n, mean-fluid frame | readings |\n|---|---|---|---|---|---|---|\n"));
     for first in groups(points, q) {
         let g = &first.group;
+        let prediction = study
+            .points
+            .iter()
+            .find(|p| &p.group == g && !p.single)
+            .map(|p| predicted_exponent(&p.case));
+        let (pred, pred_fluid, readings) = match &prediction {
+            Some(p) => (
+                match p.unsteady {
+                    None => format!("{:.3}", p.zero_volume_flux),
+                    Some(_) => "no steady state".to_string(),
+                },
+                match p.unsteady {
+                    None => format!("{:.3}", p.mean_fluid),
+                    Some(why) => format!("- ({why})"),
+                },
+                p.readings.clone(),
+            ),
+            None => ("-".into(), "-".into(), "-".into()),
+        };
+        let pred_json = prediction.as_ref().map(|p| {
+            json!({"n": p.zero_volume_flux, "n_mean_fluid": p.mean_fluid, "steady": p.unsteady.is_none(), "unsteady_because": p.unsteady, "readings": p.readings})
+        });
         match richardson_zaki(&weighted(points, q, g, |p| p.phi_actual)) {
             Ok(f) => {
                 md.push_str(&format!(
-                    "| {g} | {} | {} | {:.2} |\n",
+                    "| {g} | {} | {} | {:.2} | {pred} | {pred_fluid} | {readings} |\n",
                     pm(&f, 0),
                     pm(&f, 1),
                     f.reduced_chi2
                 ));
-                js.push(json!({"fit": "richardson_zaki", "quantity": q, "group": g, "k": f.params[0], "k_stderr": f.stderr[0], "n": f.params[1], "n_stderr": f.stderr[1], "reduced_chi2": f.reduced_chi2}));
+                js.push(json!({"fit": "richardson_zaki", "quantity": q, "group": g, "k": f.params[0], "k_stderr": f.stderr[0], "n": f.params[1], "n_stderr": f.stderr[1], "reduced_chi2": f.reduced_chi2, "predicted": pred_json}));
             }
-            Err(e) => md.push_str(&format!("| {g} | - | - | {e} |\n")),
+            Err(e) => md.push_str(&format!(
+                "| {g} | - | - | {e} | {pred} | {pred_fluid} | {readings} |\n"
+            )),
         }
     }
 }

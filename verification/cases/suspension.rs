@@ -27,7 +27,9 @@
 //! same runs and count.
 
 use crate::io::campaign::{reproduce, StudyOutcome};
-use crate::studies::{study, Preset};
+use crate::cases::settings::Setting;
+use crate::studies::prediction::{predicted_exponent, ExponentPrediction};
+use crate::studies::{study, Preset, Study};
 use crate::verification::{Case, Row, Suite};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -78,12 +80,22 @@ fn campaign(
     jobs: usize,
     stop: &(dyn Fn() -> Option<i32> + Sync),
 ) -> Result<Value, String> {
+    campaign_of(&study(name, preset)?, out, jobs, stop)
+}
+
+/// Runs the study `s` as a campaign in `out` and returns its `summary.json`, or why not.
+fn campaign_of(
+    s: &Study,
+    out: &Path,
+    jobs: usize,
+    stop: &(dyn Fn() -> Option<i32> + Sync),
+) -> Result<Value, String> {
     if let Some(signal) = stop() {
         return Err(format!("interrupted by signal {signal} before it started"));
     }
-    let s = study(name, preset)?;
+    let name = s.name;
     let log = |line: &str| eprintln!("{line}");
-    match reproduce(&s, out, jobs, stop, &log)? {
+    match reproduce(s, out, jobs, stop, &log)? {
         StudyOutcome::Completed { .. } => {}
         StudyOutcome::Interrupted { signal } => {
             return Err(format!("interrupted by signal {signal}; the runs resume"))
@@ -167,62 +179,121 @@ fn rows_of(
     }
 }
 
-fn fcc_ids() -> Vec<String> {
-    let mut ids: Vec<String> = ["on", "off"]
-        .iter()
-        .flat_map(|vf| {
-            [
-                format!("suspension/fcc/vf={vf}/n"),
-                format!("suspension/fcc/vf={vf}/n_stderr"),
-            ]
-        })
-        .collect();
-    ids.push(FCC_DIFFERENCE.to_string());
-    ids
+/// One set of readings the FCC exponent rows run (`fig13 --preset quick` with these
+/// `--set` values), and the groups of fig13 (`vf=on`, `vf=off`) it needs.
+struct FccVariant {
+    /// `physics.closures.stress_gradient_gravity`.
+    gravity: &'static str,
+    /// `physics.compensation`.
+    compensation: &'static str,
+    /// The fig13 groups it runs.
+    groups: &'static [&'static str],
 }
 
-/// The row of `n(vf on) − n(vf off)`.
-const FCC_DIFFERENCE: &str = "suspension/fcc/n_on_minus_off";
+/// Every reading of F_S's gravity term with the compensations that have a steady state with
+/// the volume-fraction terms on (`total_momentum`, `paper`) and, for the default reading, all
+/// three compensations both ways (the combinations without a steady state are reported).
+const FCC_VARIANTS: &[FccVariant] = &[
+    FccVariant { gravity: "dropped", compensation: "total_momentum", groups: &["vf=on", "vf=off"] },
+    FccVariant { gravity: "dropped", compensation: "weight", groups: &["vf=on", "vf=off"] },
+    FccVariant { gravity: "dropped", compensation: "paper", groups: &["vf=on", "vf=off"] },
+    FccVariant { gravity: "domain_average", compensation: "total_momentum", groups: &["vf=on", "vf=off"] },
+    FccVariant { gravity: "domain_average", compensation: "paper", groups: &["vf=on"] },
+    FccVariant { gravity: "local", compensation: "total_momentum", groups: &["vf=on", "vf=off"] },
+    FccVariant { gravity: "local", compensation: "paper", groups: &["vf=on"] },
+];
 
-/// The FCC exponent rows from a fig13 summary: each set's n against S4, and the difference
-/// the volume-fraction terms make, which S4 predicts to be zero (they change how the fluid
-/// carries the reaction, not the slip; with particles on a lattice f^φ = 0), against three
-/// standard errors of the difference (the two fits are of independent runs).
-pub fn fcc_rows(summary: &Value) -> Vec<Row> {
-    let (on, se_on) = fitted_n(summary, "vf=on");
-    let (off, se_off) = fitted_n(summary, "vf=off");
-    let difference = Row::within(
-        FCC_DIFFERENCE,
-        "n(vf on) - n(vf off), FCC (pred. S4: 0, tol 3 sigma)",
-        on - off,
-        0.0,
-        3.0 * se_on.hypot(se_off),
-    )
-    .with_kernel(KERNEL);
-    let mut rows: Vec<Row> = ["on", "off"]
+impl FccVariant {
+    fn id(&self) -> String {
+        format!("suspension/fcc/{}/{}", self.gravity, self.compensation)
+    }
+
+    /// The fig13 quick study with this variant's readings, restricted to its groups.
+    fn study(&self) -> Result<Study, String> {
+        let settings = [
+            format!("physics.closures.stress_gradient_gravity={}", self.gravity),
+            format!("physics.compensation={}", self.compensation),
+        ]
         .iter()
-        .flat_map(|vf| {
-            let (n, se) = fitted_n(summary, &format!("vf={vf}"));
-            [
-                Row::within(
-                    format!("suspension/fcc/vf={vf}/n"),
-                    "RZ exponent n, FCC (pred. S4)",
-                    n,
-                    PREDICTED_N,
-                    0.1,
-                ),
-                Row::at_most(
-                    format!("suspension/fcc/vf={vf}/n_stderr"),
-                    "standard error of n",
-                    se,
-                    0.1,
-                ),
-            ]
-        })
-        .map(|r| r.with_kernel(KERNEL))
-        .collect();
-    rows.push(difference);
-    rows
+        .map(|t| Setting::parse(t))
+        .collect::<Result<Vec<_>, _>>()?;
+        let mut s = study("fig13", Preset::Quick)?.with_settings(&settings)?;
+        s.points.retain(|p| self.groups.contains(&p.group.as_str()));
+        Ok(s)
+    }
+
+    fn ids(&self) -> Vec<String> {
+        let mut ids: Vec<String> = self
+            .groups
+            .iter()
+            .flat_map(|g| [format!("{}/{g}/n", self.id()), format!("{}/{g}/n_stderr", self.id())])
+            .collect();
+        if self.groups.len() == 2 {
+            ids.push(format!("{}/n_on_minus_off", self.id()));
+        }
+        ids
+    }
+}
+
+fn fcc_ids() -> Vec<String> {
+    FCC_VARIANTS.iter().flat_map(FccVariant::ids).collect()
+}
+
+/// The FCC exponent rows of one variant from its fig13 summary (`study` gives the readings).
+/// Each group's n is checked against what its readings predict (S4 and B1–B4) within 0.1 —
+/// the precision the issue asks for, a tenth of the distance between the two buoyancy
+/// readings — where they predict a steady state, and reported where they do not (the box
+/// then accelerates as a whole). `n_on_minus_off`: what the volume-fraction terms add to n
+/// (Fig. 13's question); with the exact total-momentum compensation S4 predicts 0 (they change
+/// how the fluid carries the reaction, not the slip; with particles on a lattice f^φ = 0),
+/// checked within three standard errors of the difference (the fits are of independent runs);
+/// reported for the other compensations.
+fn fcc_rows(variant: &FccVariant, s: &Study, summary: &Value) -> Vec<Row> {
+    let mut rows = Vec::new();
+    let mut fits = Vec::new();
+    for g in variant.groups {
+        let (n, se) = fitted_n(summary, g);
+        let prediction = s
+            .points
+            .iter()
+            .find(|p| p.group == *g)
+            .map(|p| predicted_exponent(&p.case));
+        let id = format!("{}/{g}/n", variant.id());
+        rows.push(match prediction {
+            Some(ExponentPrediction { zero_volume_flux, unsteady: None, .. }) => Row::within(
+                id,
+                "RZ exponent n, FCC (pred. S4)",
+                n,
+                zero_volume_flux,
+                0.1,
+            ),
+            // no steady state: the steady prediction is only a reference
+            Some(p) => Row::report(id, "RZ exponent n, FCC (no steady state)", n, p.zero_volume_flux),
+            None => Row::at_least(id, "RZ exponent n, FCC: no run", f64::NAN, 0.0),
+        });
+        rows.push(Row::at_most(
+            format!("{}/{g}/n_stderr", variant.id()),
+            "standard error of n",
+            se,
+            0.1,
+        ));
+        fits.push((n, se));
+    }
+    if let [(on, se_on), (off, se_off)] = fits[..] {
+        let id = format!("{}/n_on_minus_off", variant.id());
+        rows.push(if variant.compensation == "total_momentum" {
+            Row::within(
+                id,
+                "n(vf on) - n(vf off), FCC (pred. S4: 0, tol 3 sigma)",
+                on - off,
+                0.0,
+                3.0 * se_on.hypot(se_off),
+            )
+        } else {
+            Row::report(id, "n(vf on) - n(vf off), FCC", on - off, 0.0)
+        });
+    }
+    rows.into_iter().map(|r| r.with_kernel(KERNEL)).collect()
 }
 
 fn rz_ids() -> Vec<String> {
@@ -331,17 +402,30 @@ pub fn segre_rows(summary: &Value) -> Vec<Row> {
 pub fn cases() -> Vec<Case> {
     vec![
         Case::new("suspension/fcc", fcc_ids(), Suite::Quick, |_| {
-            // the campaign runs once per process (on the fast path whatever `--kernel` says)
-            static SUMMARY: OnceLock<Result<Value, String>> = OnceLock::new();
-            let summary = SUMMARY.get_or_init(|| {
+            // the campaigns run once per process (on the fast path whatever `--kernel` says)
+            static ROWS: OnceLock<Vec<Row>> = OnceLock::new();
+            ROWS.get_or_init(|| {
                 let out =
                     std::env::temp_dir().join(format!("sedlbm-verify-fcc-{}", std::process::id()));
                 let _ = std::fs::remove_dir_all(&out);
-                let summary = campaign("fig13", Preset::Quick, &out, 2, &*runs_folder().stop);
+                let stop = runs_folder().stop;
+                let rows = FCC_VARIANTS
+                    .iter()
+                    .flat_map(|v| {
+                        let dir = out.join(format!("{}_{}", v.gravity, v.compensation));
+                        let run = v.study().and_then(|s| {
+                            campaign_of(&s, &dir, 2, &*stop).map(|summary| (s, summary))
+                        });
+                        match run {
+                            Ok((s, summary)) => fcc_rows(v, &s, &summary),
+                            Err(e) => rows_of(Err(&e), "fcc", &v.ids(), |_| Vec::new()),
+                        }
+                    })
+                    .collect();
                 let _ = std::fs::remove_dir_all(&out);
-                summary
-            });
-            rows_of(summary.as_ref(), "fcc", &fcc_ids(), fcc_rows)
+                rows
+            })
+            .clone()
         }),
         Case::new("suspension/rz", rz_ids(), Suite::Full, |_| {
             let f = runs_folder();
@@ -359,6 +443,7 @@ pub fn cases() -> Vec<Case> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::verification::Check;
 
     /// The rows read the right points of a summary: a fig5/fig6-shaped summary with the
     /// predicted values passes, one with the wrong exponent fails where it should.
@@ -432,20 +517,49 @@ mod tests {
         assert!(segre.iter().all(|r| r.pass), "{segre:?}");
         let missing = rz_rows(&serde_json::json!({"points": []}));
         assert!(missing.iter().all(|r| !r.pass && r.measured.is_nan()));
+        // FCC rows: each group against its readings' prediction (4.65 for the default), the
+        // difference with the exact compensation against 0 within 3 sigma
+        let tm = &FCC_VARIANTS[0];
+        let s = tm.study().unwrap();
         let fits = serde_json::json!({"fits": [
-            {"fit": "richardson_zaki", "quantity": "v_par_over_vt", "group": "vf=on", "n": 3.70, "n_stderr": 0.02},
-            {"fit": "richardson_zaki", "quantity": "v_par_over_v1", "group": "vf=off", "n": 3.65, "n_stderr": 0.01},
-            {"fit": "richardson_zaki", "quantity": "v_par_over_vt", "group": "vf=off", "n": 4.65, "n_stderr": 0.2},
+            {"fit": "richardson_zaki", "quantity": "v_par_over_vt", "group": "vf=on", "n": 4.70, "n_stderr": 0.02},
+            {"fit": "richardson_zaki", "quantity": "v_par_over_v1", "group": "vf=off", "n": 4.65, "n_stderr": 0.01},
+            {"fit": "richardson_zaki", "quantity": "v_par_over_vt", "group": "vf=off", "n": 5.65, "n_stderr": 0.2},
         ]});
-        let fcc = fcc_rows(&fits);
+        let fcc = fcc_rows(tm, &s, &fits);
         let pass: Vec<bool> = fcc.iter().map(|r| r.pass).collect();
         // the difference −0.95 lies beyond 3 × 0.201
         assert_eq!(pass, [true, true, false, false, false]);
         assert!((fcc[4].measured + 0.95).abs() < 1e-12 && (fcc[4].tolerance - 0.603).abs() < 1e-3);
+        assert_eq!(fcc[0].expected, 4.65);
         let close = serde_json::json!({"fits": [
-            {"fit": "richardson_zaki", "quantity": "v_par_over_vt", "group": "vf=on", "n": 3.66, "n_stderr": 0.01},
-            {"fit": "richardson_zaki", "quantity": "v_par_over_vt", "group": "vf=off", "n": 3.65, "n_stderr": 0.01},
+            {"fit": "richardson_zaki", "quantity": "v_par_over_vt", "group": "vf=on", "n": 4.66, "n_stderr": 0.01},
+            {"fit": "richardson_zaki", "quantity": "v_par_over_vt", "group": "vf=off", "n": 4.65, "n_stderr": 0.01},
         ]});
-        assert!(fcc_rows(&close)[4].pass);
+        assert!(fcc_rows(tm, &s, &close)[4].pass);
+        // F_S's gravity part as printed predicts 3.65, and 4.65 fails it
+        let printed = FCC_VARIANTS.iter().find(|v| v.gravity == "domain_average").unwrap();
+        let rows = fcc_rows(printed, &printed.study().unwrap(), &close);
+        assert_eq!(rows[0].expected, 3.65);
+        assert!(!rows[0].pass && !rows[2].pass);
+        // without a steady state (weight, vf on; paper, vf off) the exponent is reported
+        for v in FCC_VARIANTS.iter().filter(|v| v.compensation != "total_momentum") {
+            let rows = fcc_rows(v, &v.study().unwrap(), &close);
+            let kinds: Vec<_> = rows.iter().map(|r| r.check).collect();
+            let unsteady = |g: &str| {
+                (v.compensation == "weight" && g == "vf=on")
+                    || (v.compensation == "paper" && g == "vf=off")
+            };
+            for (k, g) in v.groups.iter().enumerate() {
+                assert_eq!(kinds[2 * k] == Check::Report, unsteady(g), "{} {g}", v.id());
+            }
+            if v.groups.len() == 2 {
+                assert_eq!(kinds[4], Check::Report);
+            }
+        }
+        let ids = fcc_ids();
+        let mut unique = ids.clone();
+        unique.dedup();
+        assert_eq!(unique.len(), ids.len());
     }
 }
