@@ -20,6 +20,7 @@ use crate::provenance::Build;
 use crate::statistics::window::{
     CorrelationAccumulator, CorrelationSummary, HistogramAccumulator, WindowStatistics, HISTOGRAMS,
 };
+use crate::statistics::microstructure::microstructure_csv;
 use crate::statistics::{frame_velocities, snapshot, snapshot_of, Snapshot};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -32,6 +33,10 @@ use thiserror::Error;
 /// Name of the resolved case inside a run folder.
 pub const RESOLVED_CASE: &str = "case.resolved.toml";
 const TIMESERIES: &str = "timeseries.csv";
+/// The final positions' structure factor and sub-box number variance (issue #17 item 5).
+pub const MICROSTRUCTURE: &str = "microstructure.csv";
+/// The final positions' pair distributions (isotropic, horizontal, vertical; lattice units).
+pub const PAIR_DISTRIBUTION: &str = "pair_distribution.csv";
 /// Steps between the stability checks of the fluid and the particles (see the run loop;
 /// reading C4 of `verification/README.md`).
 pub const STABILITY_CHECK_EVERY: u64 = 10;
@@ -570,6 +575,21 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
     let vel_path = out.join("velocities.csv");
     atomic::write(&vel_path, velocities_csv(&system, vt).as_bytes())
         .map_err(output_error(&vel_path))?;
+    // microstructure of the final positions (issue #17 item 5), in the particles' id order
+    let positions: Vec<[f64; 3]> = {
+        let p = &system.particles;
+        p.id_order()
+            .into_iter()
+            .map(|k| [p.x[0][k], p.x[1][k], p.x[2][k]])
+            .collect()
+    };
+    if positions.len() >= 2 {
+        let (micro, pairs) = microstructure_csv(&positions, summary.lattice.nodes_per_side as f64);
+        for (name, text) in [(MICROSTRUCTURE, micro), (PAIR_DISTRIBUTION, pairs)] {
+            let path = out.join(name);
+            atomic::write(&path, text.as_bytes()).map_err(output_error(&path))?;
+        }
+    }
     match plots::plot_run(out) {
         Ok(files) => progress.event("plots", &format!("{} files", files.len())),
         Err(e) => progress.event("warning", &format!("plots not made: {e}")),

@@ -7,6 +7,7 @@
 //! two horizontal components.
 
 pub mod correlation;
+pub mod microstructure;
 pub mod series;
 pub mod slice;
 pub mod window;

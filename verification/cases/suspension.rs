@@ -3,18 +3,20 @@
 //! the statistics of `sedlbm reproduce` campaigns, computed by the same code, on the fast path
 //! (the default of every case; `kernels/*` proves it equal to the reference).
 //!
-//! * `suspension/fcc/vf={on|off}/n` (quick suite): the Richardson–Zaki-like fit
-//!   `V/V_t = k (1 − φ)^n` over the ordered (FCC) suspensions of `fig13 --preset quick`
-//!   (φ = 0.005, 0.02, 0.05, with and without the volume-fraction terms), against the
-//!   n = 3.65 that the implemented equations predict (`verification/README.md`, S4), within
-//!   0.1: the precision the issue asks for, a tenth of the distance to the 4.65 of
-//!   mixture-density buoyancy alone. `.../n_stderr`: the fit's standard error, at most 0.1.
-//!   `suspension/fcc/n_on_minus_off`: what the volume-fraction terms add to n (Fig. 13's
-//!   question), against S4's prediction 0 within three standard errors of the difference.
+//! * `suspension/fcc/{gravity}/{compensation}/vf={on|off}/n` (quick suite): the
+//!   Richardson–Zaki-like fit `V/V_t = k (1 − φ)^n` over the ordered (FCC) suspensions of
+//!   `fig13 --preset quick` (φ = 0.005, 0.02, 0.05, with and without the volume-fraction
+//!   terms), once per reading of F_S's gravity term and compensation (issue #18), against the
+//!   n those readings predict (`verification/README.md`, S4 and B1–B4), within 0.1: the
+//!   precision the issue asks for, a tenth of the distance between the two buoyancy readings.
+//!   `.../n_stderr`: the fit's standard error, at most 0.1. `.../n_on_minus_off`: what the
+//!   volume-fraction terms add to n (Fig. 13's question), against S4's prediction 0 within
+//!   three standard errors of the difference with the exact compensation, reported otherwise.
 //! * `suspension/rz/re={Re}/phi={φ}` (full suite): ⟨V_par⟩ over the single-particle velocity
 //!   V_1 (S3) in the paper-size runs of `fig5 --preset paper`, within 1% of `(1 − φ)^4.65`,
-//!   as the paper reports for Fig. 5. S4 predicts `(1 − φ)^3.65`, 1.0% above it at φ = 0.01;
-//!   `.../s4` checks that prediction within three standard errors of the point.
+//!   as the paper reports for Fig. 5. S4 predicts `(1 − φ)^4.65` with the default readings
+//!   (`(1 − φ)^3.65` with Eq. B5 as printed, 1.0% above it at φ = 0.01); `.../s4` checks the
+//!   prediction within three standard errors of the point.
 //! * `suspension/segre/phi={φ}/{par|perp}` (full suite): ΔV_par/⟨V_par⟩ and ΔV_perp/⟨V_par⟩ at
 //!   Re_p = 0.05 in the same runs within 20% of `3φ^{1/3}` and `φ^{1/3}` (Fig. 6a), and
 //!   `.../anisotropy/{lower|upper}`: their ratio between 2 and 4.
@@ -41,8 +43,12 @@ const KERNEL: &str = "fast";
 const RZ_RE: [f64; 2] = [0.05, 0.33];
 /// `φ` of the Fig. 5 and Fig. 6a checks.
 const PHIS: [f64; 3] = [0.001, 0.005, 0.01];
-/// The exponent S4 predicts.
-const PREDICTED_N: f64 = 3.65;
+/// The exponent S4 predicts for fig5's paper runs (their readings; 4.65 with the defaults).
+fn predicted_n() -> f64 {
+    study("fig5", Preset::Paper).map_or(f64::NAN, |s| {
+        predicted_exponent(&s.points[0].case).zero_volume_flux
+    })
+}
 /// Richardson–Zaki's exponent as the paper uses it.
 const RZ_N: f64 = 4.65;
 
@@ -308,10 +314,11 @@ fn rz_ids() -> Vec<String> {
 }
 
 /// The Richardson–Zaki rows from a fig5 summary: ⟨V_par⟩/V_1 within 1% of `(1 − φ)^4.65`, as
-/// the paper states for Fig. 5; and (`.../s4`) against S4's `(1 − φ)^3.65` within three of
-/// the point's standard errors (V_1's included, S3). The two lines lie 1.0% apart at
-/// φ = 0.01, so the paper's 1% cannot tell them apart; the standard error of a paper-size run
-/// can.
+/// the paper states for Fig. 5; and (`.../s4`) against S4's `(1 − φ)^n` (n = 4.65 with the
+/// default readings) within three of
+/// the point's standard errors (V_1's included, S3). The two buoyancy readings' lines lie
+/// 1.0% apart at φ = 0.01, so the paper's 1% cannot tell them apart; the standard error of a
+/// paper-size run can.
 pub fn rz_rows(summary: &Value) -> Vec<Row> {
     let paper = RZ_RE.iter().flat_map(|&re| {
         PHIS.map(|phi| {
@@ -325,6 +332,7 @@ pub fn rz_rows(summary: &Value) -> Vec<Row> {
             )
         })
     });
+    let n = predicted_n();
     let s4 = RZ_RE.iter().flat_map(|&re| {
         PHIS.map(|phi| {
             let (value, stderr) = point_estimate(summary, "v_par_over_v1", re, phi);
@@ -337,9 +345,9 @@ pub fn rz_rows(summary: &Value) -> Vec<Row> {
             };
             Row::within(
                 format!("suspension/rz/re={re}/phi={phi}/s4"),
-                "<V_par>/V_1 vs (1-phi)^3.65 (pred. S4, tol 3 sigma)",
+                "<V_par>/V_1 vs (1-phi)^n, n of S4 (tol 3 sigma)",
                 value,
-                (1.0 - phi).powf(PREDICTED_N),
+                (1.0 - phi).powf(n),
                 3.0 * stderr,
             )
         })
@@ -470,24 +478,26 @@ mod tests {
         // (1 − φ)^4.2 lies within 1% of the 4.65 line; the S4 rows need standard errors
         assert!(rz[..6].iter().all(|r| r.pass), "{rz:?}");
         assert!(rz[6..].iter().all(|r| !r.pass && r.id.ends_with("/s4")));
-        // values on the 4.65 line with standard errors of 0.1%: S4's rows fail them where the
-        // lines lie more than 0.3% apart (φ = 0.005: 0.5%, φ = 0.01: 1.0%)
+        // S4 predicts 4.65 with the default readings (B1–B4); values on Eq. (B5)'s 3.65 line
+        // with standard errors of 0.1%: S4's rows fail them where the lines lie more than 0.3%
+        // apart (φ = 0.005: 0.5%, φ = 0.01: 1.0%)
+        assert!((predicted_n() - 4.65).abs() < 1e-12);
         let paper = serde_json::json!({"points": PHIS.map(|phi| serde_json::json!(
             {"quantity": "v_par_over_v1", "re_p": 0.05, "phi": phi,
-             "value": (1.0 - phi).powf(4.65), "stderr": 0.001, "stderr_converged": true}
+             "value": (1.0 - phi).powf(3.65), "stderr": 0.001, "stderr_converged": true}
         ))});
         let pass: Vec<bool> = rz_rows(&paper)[6..9].iter().map(|r| r.pass).collect();
         assert_eq!(pass, [true, false, false]);
         let on_s4 = serde_json::json!({"points": PHIS.map(|phi| serde_json::json!(
             {"quantity": "v_par_over_v1", "re_p": 0.05, "phi": phi,
-             "value": (1.0 - phi).powf(3.65) + 0.002, "stderr": 0.001, "stderr_converged": true}
+             "value": (1.0 - phi).powf(4.65) + 0.002, "stderr": 0.001, "stderr_converged": true}
         ))});
         let pass: Vec<bool> = rz_rows(&on_s4)[6..9].iter().map(|r| r.pass).collect();
         assert_eq!(pass, [true, true, true]);
         // the same points with standard errors that are only lower bounds decide nothing
         let lower_bounds = serde_json::json!({"points": PHIS.map(|phi| serde_json::json!(
             {"quantity": "v_par_over_v1", "re_p": 0.05, "phi": phi,
-             "value": (1.0 - phi).powf(3.65) + 0.002, "stderr": 0.001,
+             "value": (1.0 - phi).powf(4.65) + 0.002, "stderr": 0.001,
              "stderr_converged": phi != 0.005}
         ))});
         let pass: Vec<bool> = rz_rows(&lower_bounds)[6..9]
@@ -498,10 +508,11 @@ mod tests {
         // nor do those of a summary that does not say (written before the flag existed)
         let unflagged = serde_json::json!({"points": PHIS.map(|phi| serde_json::json!(
             {"quantity": "v_par_over_v1", "re_p": 0.05, "phi": phi,
-             "value": (1.0 - phi).powf(3.65), "stderr": 0.001}
+             "value": (1.0 - phi).powf(4.65), "stderr": 0.001}
         ))});
         assert!(rz_rows(&unflagged)[6..9].iter().all(|r| !r.pass));
-        // the S4 prediction (1 − φ)^3.65 lies (1 − φ)^−1 − 1 above 4.65's: 1.01% at φ = 0.01
+        // Eq. (B5)'s (1 − φ)^3.65 lies (1 − φ)^−1 − 1 above 4.65's: 1.01% at φ = 0.01, just
+        // outside the paper's 1%
         let s4 = serde_json::json!({"points": [
             {"quantity": "v_par_over_v1", "re_p": 0.05, "phi": 0.005, "value": 0.995f64.powf(3.65)},
             {"quantity": "v_par_over_v1", "re_p": 0.05, "phi": 0.01, "value": 0.99f64.powf(3.65)},
