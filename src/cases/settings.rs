@@ -80,8 +80,8 @@ impl Setting {
         };
         table.insert(last.to_string(), value);
         let text = toml::to_string(&root).map_err(|e| format!("--set {}: {e}", self.text))?;
-        let changed = CaseFile::parse(&text, &format!("--set {}", self.text))
-            .map_err(|e| e.to_string())?;
+        let changed =
+            CaseFile::parse(&text, &format!("--set {}", self.text)).map_err(|e| e.to_string())?;
         crate::cases::derive(&changed.inputs()).map_err(|e| format!("--set {}: {e}", self.text))?;
         Ok(changed)
     }
@@ -143,7 +143,10 @@ mod tests {
         );
         // refused: unknown key (with a suggestion), unknown value, out of range, no '='
         let e = Setting::parse("physics.closures.stress_gradient=dropped").unwrap_err();
-        assert!(e.contains("unknown key") && e.contains("stress_gradient_gravity"), "{e}");
+        assert!(
+            e.contains("unknown key") && e.contains("stress_gradient_gravity"),
+            "{e}"
+        );
         let e = Setting::parse("physics.closures.lift=of")
             .unwrap()
             .apply(&base)

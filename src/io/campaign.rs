@@ -467,7 +467,11 @@ fn write_report(
     );
     if !study.settings.is_empty() {
         md.push_str("Set for every run (`--set`): ");
-        let texts: Vec<String> = study.settings.iter().map(|s| format!("`{}`", s.text)).collect();
+        let texts: Vec<String> = study
+            .settings
+            .iter()
+            .map(|s| format!("`{}`", s.text))
+            .collect();
         md.push_str(&texts.join(", "));
         md.push_str(".\n\n");
     }
@@ -716,8 +720,11 @@ mod tests {
         let s = fig13()
             .with_settings(&[Setting::parse(text).unwrap()])
             .unwrap();
-        assert!(s.points.iter().all(|p| p.case.physics.closures.stress_gradient_gravity
-            == StressGradientGravity::DomainAverage));
+        assert!(s
+            .points
+            .iter()
+            .all(|p| p.case.physics.closures.stress_gradient_gravity
+                == StressGradientGravity::DomainAverage));
         let m = Manifest::of(&s);
         assert_eq!(m.settings, [text]);
         let back: Manifest = serde_json::from_str(&serde_json::to_string(&m).unwrap()).unwrap();
@@ -731,7 +738,10 @@ mod tests {
             .with_settings(&settings)
             .unwrap();
         back.check(&rebuilt).unwrap();
-        assert!(back.check(&fig13()).is_err(), "the settings are part of the manifest");
+        assert!(
+            back.check(&fig13()).is_err(),
+            "the settings are part of the manifest"
+        );
         let old: Manifest = serde_json::from_str(
             r#"{"study":"fig13","preset":"quick","runs_of":"fig13","runs":[]}"#,
         )

@@ -17,10 +17,10 @@ use crate::cases::{derive, LatticeCase};
 use crate::coupling::CoupledSystem;
 use crate::fluid::kernel_by_name;
 use crate::provenance::Build;
+use crate::statistics::microstructure::microstructure_csv;
 use crate::statistics::window::{
     CorrelationAccumulator, CorrelationSummary, HistogramAccumulator, WindowStatistics, HISTOGRAMS,
 };
-use crate::statistics::microstructure::microstructure_csv;
 use crate::statistics::{frame_velocities, snapshot, snapshot_of, Snapshot};
 use rayon::prelude::*;
 use serde::Serialize;

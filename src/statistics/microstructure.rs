@@ -66,7 +66,8 @@ pub fn pair_distribution(
     let dr = r_max / bins as f64;
     let reach = r_max.max(0.5 * slab);
     let cells = ((box_len / reach).floor() as usize).max(1);
-    let cell_of = |x: f64| ((x.rem_euclid(box_len) / box_len * cells as f64) as usize).min(cells - 1);
+    let cell_of =
+        |x: f64| ((x.rem_euclid(box_len) / box_len * cells as f64) as usize).min(cells - 1);
     let mut members: Vec<Vec<usize>> = vec![Vec::new(); cells * cells * cells];
     for (j, x) in positions.iter().enumerate() {
         members[(cell_of(x[2]) * cells + cell_of(x[1])) * cells + cell_of(x[0])].push(j);
@@ -75,7 +76,11 @@ pub fn pair_distribution(
     let half = 0.5 * slab;
     let image = |d: f64| d - box_len * (d / box_len).round();
     // with fewer than three cells per side every pair is visited through every cell
-    let offsets: Vec<isize> = if cells >= 3 { vec![-1, 0, 1] } else { (0..cells as isize).collect() };
+    let offsets: Vec<isize> = if cells >= 3 {
+        vec![-1, 0, 1]
+    } else {
+        (0..cells as isize).collect()
+    };
     for (i, xi) in positions.iter().enumerate() {
         let c = [cell_of(xi[0]), cell_of(xi[1]), cell_of(xi[2])];
         for &oz in &offsets {
@@ -94,7 +99,11 @@ pub fn pair_distribution(
                             continue;
                         }
                         let xj = &positions[j];
-                        let d = [image(xj[0] - xi[0]), image(xj[1] - xi[1]), image(xj[2] - xi[2])];
+                        let d = [
+                            image(xj[0] - xi[0]),
+                            image(xj[1] - xi[1]),
+                            image(xj[2] - xi[2]),
+                        ];
                         let rh = d[0].hypot(d[1]);
                         let r = rh.hypot(d[2]);
                         let bin = |v: f64| ((v / dr) as usize).min(bins);
@@ -213,7 +222,13 @@ mod tests {
         }
         // simple cubic, spacing 1, 20³ points
         let lattice: Vec<[f64; 3]> = (0..8000)
-            .map(|i| [(i % 20) as f64 + 0.5, ((i / 20) % 20) as f64 + 0.5, (i / 400) as f64 + 0.5])
+            .map(|i| {
+                [
+                    (i % 20) as f64 + 0.5,
+                    ((i / 20) % 20) as f64 + 0.5,
+                    (i / 400) as f64 + 0.5,
+                ]
+            })
             .collect();
         for axis in 0..3 {
             assert!(structure_factor(&lattice, l, axis, 1) < 1e-20);
@@ -246,7 +261,10 @@ mod tests {
         for b in 0..30 {
             let (a, e) = (b as f64 * 0.1, (b + 1) as f64 * 0.1);
             let ideal = 8000.0 * density * 4.0 / 3.0 * PI * (e.powi(3) - a.powi(3));
-            assert!((g.isotropic[b] - brute[b] as f64 / ideal).abs() < 1e-12, "bin {b}");
+            assert!(
+                (g.isotropic[b] - brute[b] as f64 / ideal).abs() < 1e-12,
+                "bin {b}"
+            );
         }
     }
 }

@@ -500,7 +500,6 @@ pub fn study(name: &str, preset: Preset) -> Result<Study, String> {
     })
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -8,8 +8,8 @@
 use super::eq20::SATURATION_FACTOR;
 use super::eq20::{closed_form, separations, PowerLaw};
 use super::fits::{eq20_global, power_law, richardson_zaki, segre_saturation, Fit, SetPoint};
-use super::{product, ratio, FitKind, Preset, Study};
 use super::prediction::predicted_exponent;
+use super::{product, ratio, FitKind, Preset, Study};
 use crate::statistics::series::MIN_BLOCKS;
 use serde_json::{json, Value};
 

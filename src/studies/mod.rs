@@ -202,4 +202,3 @@ pub fn product((a, sa): (f64, f64), (b, sb): (f64, f64)) -> (f64, f64) {
 fn relative_in_quadrature((a, sa): (f64, f64), (b, sb): (f64, f64)) -> f64 {
     ((sa / a).powi(2) + (sb / b).powi(2)).sqrt()
 }
-

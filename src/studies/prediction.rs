@@ -40,8 +40,7 @@ fn drag_log_slope(re: f64, law: DragLaw) -> f64 {
     let f = |r: f64| drag_correction(r, law).ln();
     let (lo, hi) = (re * (-e).exp(), re * e.exp());
     // a branch boundary (Re = 0.5 or 1000) inside the difference: take the side the particle is on
-    if (law == DragLaw::PaperPiecewise && lo < 0.5 && hi >= 0.5) || (lo <= 1000.0 && hi > 1000.0)
-    {
+    if (law == DragLaw::PaperPiecewise && lo < 0.5 && hi >= 0.5) || (lo <= 1000.0 && hi > 1000.0) {
         return (f(re * (2.0 * e).exp()) - f(re)) / (2.0 * e);
     }
     (f(hi) - f(lo)) / (2.0 * e)
@@ -130,7 +129,10 @@ mod tests {
             let p = with(&[&format!("{sg}={reading}")]);
             assert!((p.zero_volume_flux - zvf).abs() < 1e-12, "{p:?}");
             assert!((p.mean_fluid - (zvf - 1.0)).abs() < 1e-12);
-            assert!(p.unsteady.is_none() && p.readings.contains(reading), "{p:?}");
+            assert!(
+                p.unsteady.is_none() && p.readings.contains(reading),
+                "{p:?}"
+            );
         }
         let steady = |s: &[&str]| with(s).unsteady.is_none();
         assert!(steady(&["physics.compensation=paper"]));
@@ -167,6 +169,11 @@ mod tests {
         let s = 0.687 * a / (1.0 + a);
         assert!((p.mean_fluid - 3.65 / (1.0 + s)).abs() < 1e-6, "{p:?}");
         assert!((drag_log_slope(0.05, DragLaw::PaperPiecewise)).abs() < 1e-12);
-        assert!((drag_log_slope(0.5, DragLaw::PaperPiecewise) - 0.687 * 0.15 * 0.5f64.powf(0.687) / (1.0 + 0.15 * 0.5f64.powf(0.687))).abs() < 1e-4);
+        assert!(
+            (drag_log_slope(0.5, DragLaw::PaperPiecewise)
+                - 0.687 * 0.15 * 0.5f64.powf(0.687) / (1.0 + 0.15 * 0.5f64.powf(0.687)))
+            .abs()
+                < 1e-4
+        );
     }
 }

@@ -28,8 +28,8 @@
 //! runs of `sedlbm reproduce fig5 --preset paper --out DIR` (made on a cluster, say) are the
 //! same runs and count.
 
-use crate::io::campaign::{reproduce, StudyOutcome};
 use crate::cases::settings::Setting;
+use crate::io::campaign::{reproduce, StudyOutcome};
 use crate::studies::prediction::{predicted_exponent, ExponentPrediction};
 use crate::studies::{study, Preset, Study};
 use crate::verification::{Case, Row, Suite};
@@ -200,13 +200,41 @@ struct FccVariant {
 /// the volume-fraction terms on (`total_momentum`, `paper`) and, for the default reading, all
 /// three compensations both ways (the combinations without a steady state are reported).
 const FCC_VARIANTS: &[FccVariant] = &[
-    FccVariant { gravity: "dropped", compensation: "total_momentum", groups: &["vf=on", "vf=off"] },
-    FccVariant { gravity: "dropped", compensation: "weight", groups: &["vf=on", "vf=off"] },
-    FccVariant { gravity: "dropped", compensation: "paper", groups: &["vf=on", "vf=off"] },
-    FccVariant { gravity: "domain_average", compensation: "total_momentum", groups: &["vf=on", "vf=off"] },
-    FccVariant { gravity: "domain_average", compensation: "paper", groups: &["vf=on"] },
-    FccVariant { gravity: "local", compensation: "total_momentum", groups: &["vf=on", "vf=off"] },
-    FccVariant { gravity: "local", compensation: "paper", groups: &["vf=on"] },
+    FccVariant {
+        gravity: "dropped",
+        compensation: "total_momentum",
+        groups: &["vf=on", "vf=off"],
+    },
+    FccVariant {
+        gravity: "dropped",
+        compensation: "weight",
+        groups: &["vf=on", "vf=off"],
+    },
+    FccVariant {
+        gravity: "dropped",
+        compensation: "paper",
+        groups: &["vf=on", "vf=off"],
+    },
+    FccVariant {
+        gravity: "domain_average",
+        compensation: "total_momentum",
+        groups: &["vf=on", "vf=off"],
+    },
+    FccVariant {
+        gravity: "domain_average",
+        compensation: "paper",
+        groups: &["vf=on"],
+    },
+    FccVariant {
+        gravity: "local",
+        compensation: "total_momentum",
+        groups: &["vf=on", "vf=off"],
+    },
+    FccVariant {
+        gravity: "local",
+        compensation: "paper",
+        groups: &["vf=on"],
+    },
 ];
 
 impl FccVariant {
@@ -232,7 +260,12 @@ impl FccVariant {
         let mut ids: Vec<String> = self
             .groups
             .iter()
-            .flat_map(|g| [format!("{}/{g}/n", self.id()), format!("{}/{g}/n_stderr", self.id())])
+            .flat_map(|g| {
+                [
+                    format!("{}/{g}/n", self.id()),
+                    format!("{}/{g}/n_stderr", self.id()),
+                ]
+            })
             .collect();
         if self.groups.len() == 2 {
             ids.push(format!("{}/n_on_minus_off", self.id()));
@@ -266,7 +299,11 @@ fn fcc_rows(variant: &FccVariant, s: &Study, summary: &Value) -> Vec<Row> {
             .map(|p| predicted_exponent(&p.case));
         let id = format!("{}/{g}/n", variant.id());
         rows.push(match prediction {
-            Some(ExponentPrediction { zero_volume_flux, unsteady: None, .. }) => Row::within(
+            Some(ExponentPrediction {
+                zero_volume_flux,
+                unsteady: None,
+                ..
+            }) => Row::within(
                 id,
                 "RZ exponent n, FCC (pred. S4)",
                 n,
@@ -274,7 +311,12 @@ fn fcc_rows(variant: &FccVariant, s: &Study, summary: &Value) -> Vec<Row> {
                 0.1,
             ),
             // no steady state: the steady prediction is only a reference
-            Some(p) => Row::report(id, "RZ exponent n, FCC (no steady state)", n, p.zero_volume_flux),
+            Some(p) => Row::report(
+                id,
+                "RZ exponent n, FCC (no steady state)",
+                n,
+                p.zero_volume_flux,
+            ),
             None => Row::at_least(id, "RZ exponent n, FCC: no run", f64::NAN, 0.0),
         });
         rows.push(Row::at_most(
@@ -549,12 +591,18 @@ mod tests {
         ]});
         assert!(fcc_rows(tm, &s, &close)[4].pass);
         // F_S's gravity part as printed predicts 3.65, and 4.65 fails it
-        let printed = FCC_VARIANTS.iter().find(|v| v.gravity == "domain_average").unwrap();
+        let printed = FCC_VARIANTS
+            .iter()
+            .find(|v| v.gravity == "domain_average")
+            .unwrap();
         let rows = fcc_rows(printed, &printed.study().unwrap(), &close);
         assert_eq!(rows[0].expected, 3.65);
         assert!(!rows[0].pass && !rows[2].pass);
         // without a steady state (weight, vf on; paper, vf off) the exponent is reported
-        for v in FCC_VARIANTS.iter().filter(|v| v.compensation != "total_momentum") {
+        for v in FCC_VARIANTS
+            .iter()
+            .filter(|v| v.compensation != "total_momentum")
+        {
             let rows = fcc_rows(v, &v.study().unwrap(), &close);
             let kinds: Vec<_> = rows.iter().map(|r| r.check).collect();
             let unsteady = |g: &str| {
