@@ -5,6 +5,7 @@
 use super::{eq20, FitKind, Point, Preset, Reference, Study, StudyEntry};
 use crate::cases::file::CaseFile;
 
+/// The studies available.
 pub const STUDIES: &[StudyEntry] = &[
     StudyEntry {
         name: "fig3",

@@ -160,8 +160,6 @@ pub struct StudyEntry {
     pub fits: &'static [FitKind],
 }
 
-/// The studies available.
-
 /// `(value, standard error)` of a quantity in a run's `summary.json`.
 pub fn quantity(summary: &Value, name: &str) -> Option<(f64, f64)> {
     let w = &summary["window"];
