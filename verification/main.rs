@@ -35,6 +35,7 @@ const FAMILIES: &[&str] = &[
     "determinism/",
     "statistics/",
     "suspension/",
+    "particles/lift/",
 ];
 
 /// Runs the quick cases whose name starts with `prefix` and fails with the table if any row fails.
@@ -167,4 +168,9 @@ fn statistics() {
 #[test]
 fn suspension() {
     assert_family_passes(FAMILIES[20]);
+}
+
+#[test]
+fn particle_lift() {
+    assert_family_passes(FAMILIES[21]);
 }

@@ -3,6 +3,7 @@
 pub mod caflisch_luke;
 pub mod closures;
 pub mod hasimoto;
+pub mod lift_pair;
 pub mod mapping;
 pub mod momentum;
 pub mod one_way;
@@ -23,6 +24,7 @@ pub fn cases() -> Vec<Case> {
     cases.extend(hasimoto::cases());
     cases.extend(self_correction::cases());
     cases.extend(caflisch_luke::cases());
+    cases.extend(lift_pair::cases());
     cases
 }
 

@@ -1,0 +1,216 @@
+//! `particles/lift/...` (issue #17): what the lift does to one particle and to a pair on this
+//! lattice, at the paper's Re_p = 0.05 and d_p/h = 0.25 (20 steps per τ_s, as the quick-box
+//! runs of `results/fig6a-variants-quick`).
+//!
+//! Physics: in Stokes flow two equal spheres settling side by side keep their separation
+//! (reversibility and symmetry), and at Re_p = 0.05 the inertial correction (Vasseur & Cox
+//! 1977) is of relative order Re_p times a function of the separation over the Oseen length
+//! ν/V_t = 20 d_p, well below 1e-3 V_t at a few diameters. A single particle in quiescent fluid
+//! settles straight down. The Saffman lift of Table I, fed the grid vorticity, sees instead
+//!
+//! * the vorticity of its own spread force wherever it is not on a symmetry point of the cell
+//!   (`.../self/x=...`: the horizontal drift of one particle started off a node), and
+//! * the vorticity of a neighbour's regularised Stokeslet, `|ω| ≈ 3 d V_t/(8 s²)` at
+//!   separation s, which the closure turns into `F_L/F_D ≈ 0.171 √Re_s` with
+//!   `Re_s = d²|ω|/ν = (3/8) Re_p (d/s)²` (≈ 0.6% at the mean separation 3.7 d_p), directed
+//!   away from the neighbour for a particle that falls faster than the fluid
+//!   (`.../pair/s=...`: the rate of change of the pair's horizontal separation).
+//!
+//! Saffman's result needs the shear to be uniform over the Saffman length `√(ν/|ω|)`, here
+//! `d/√Re_s ≈ 27 d_p`, while a neighbour's shear varies over the separation. The rows report
+//! the drifts with the lift on; with the lift off they must vanish (the lattice and the
+//! coupling alone do not push particles sideways), which is checked.
+
+use super::system;
+use crate::cases::CaseInputs;
+use crate::fluid::FluidKernel;
+use crate::particles::closures::LiftModel;
+use crate::verification::{Case, Row, Suite};
+
+const RE: f64 = 0.05;
+const DP_OVER_H: f64 = 0.25;
+const STEPS_PER_STOKES: f64 = 20.0;
+/// Box edge in nodes.
+const L: usize = 16;
+/// Steps before the drift is measured (the pair's near field forms in s²/ν ≈ 130 steps).
+const SETTLE: u64 = 400;
+/// Steps over which it is measured (100 τ_s).
+const MEASURE: u64 = 2000;
+/// Bound on a lone particle's horizontal drift with the lift off, in V_t (by symmetry of
+/// the stencil along y and the absence of any horizontal force, only round-off and the
+/// transient of the start remain).
+const NO_LIFT_BOUND: f64 = 1e-5;
+
+fn inputs(particles: usize, lift: LiftModel, re: f64) -> CaseInputs {
+    let mut i = CaseInputs {
+        re_p: re,
+        dp_over_h: DP_OVER_H,
+        l_over_dp: L as f64 / DP_OVER_H,
+        steps_per_stokes: STEPS_PER_STOKES,
+        particles: Some(particles),
+        phi: 0.0,
+        ..CaseInputs::paper_base()
+    };
+    i.closures.lift = lift;
+    i
+}
+
+/// Mean horizontal velocity (x) of particle 0, or the rate of change of the x-separation of
+/// particles 1 and 0, over `MEASURE` steps after `SETTLE`, in V_t.
+fn drift(kernel: &dyn FluidKernel, positions: &[[f64; 3]], lift: LiftModel, re: f64) -> f64 {
+    let (case, mut s) = system(&inputs(positions.len(), lift, re), positions);
+    let measure = |s: &crate::coupling::CoupledSystem| {
+        let x = &s.particles.x[0];
+        // the particles are stored by id here (no sort has run)
+        let k = |id: u32| s.particles.id.iter().position(|&i| i == id).expect("id");
+        if positions.len() == 1 {
+            x[k(0)]
+        } else {
+            x[k(1)] - x[k(0)]
+        }
+    };
+    for _ in 0..SETTLE {
+        s.step(kernel).expect("valid step");
+    }
+    let a = measure(&s);
+    for _ in 0..MEASURE {
+        s.step(kernel).expect("valid step");
+    }
+    (measure(&s) - a) / MEASURE as f64 / case.v_t
+}
+
+/// Offsets in the cell for the single particle (node at 0, cell centre at 0.5).
+const SELF_X: [f64; 2] = [0.25, 0.375];
+/// Separations of the pair in h (symmetric about a cell centre: both on nodes at integer s).
+const PAIR_S: [f64; 2] = [1.0, 2.0];
+/// Reynolds numbers of the scan at s = 1 h (a factor 4 apart).
+const SCAN_RE: [f64; 3] = [0.0125, 0.05, 0.2];
+/// The orders in Re_p expected for the two parts of the pair's separation rate at s ≪ ν/V_t:
+/// the resolved inertial interaction is a regular O(Re) correction of Stokes flow (as the
+/// Vasseur–Cox wall migration `v/U = (3/32) Re_a`), the closure's lift `∝ √Re_s ∝ Re^{1/2}`.
+const ORDERS: [(&str, f64); 2] = [("lift_off", 1.0), ("lift_part", 0.5)];
+/// Tolerance on those orders (the scan's rates carry the transient of the start and the
+/// finite separation change over the measurement).
+const ORDER_TOL: f64 = 0.15;
+
+fn ids() -> Vec<String> {
+    let mut v = Vec::new();
+    for x in SELF_X {
+        v.push(format!("particles/lift/self/x={x}/lift_on"));
+        v.push(format!("particles/lift/self/x={x}/lift_off"));
+    }
+    for s in PAIR_S {
+        v.push(format!("particles/lift/pair/s={s}/lift_on"));
+        v.push(format!("particles/lift/pair/s={s}/lift_off"));
+        v.push(format!("particles/lift/pair/s={s}/lift_part"));
+        v.push(format!("particles/lift/pair/s={s}/closure_estimate"));
+    }
+    for (part, _) in ORDERS {
+        v.push(format!("particles/lift/pair/re_scan/{part}/order"));
+    }
+    v
+}
+
+fn rows(kernel: &dyn FluidKernel) -> Vec<Row> {
+    let c = L as f64 / 2.0;
+    let z = L as f64 - 0.5;
+    let mut rows = Vec::new();
+    for x in SELF_X {
+        let at = [[c + x, c, z]];
+        let id = format!("particles/lift/self/x={x}");
+        rows.push(Row::report(
+            format!("{id}/lift_on"),
+            "horizontal drift of one particle off a node, lift on (V_t; physics: 0)",
+            drift(kernel, &at, LiftModel::SaffmanMei, RE),
+            0.0,
+        ));
+        let off = drift(kernel, &at, LiftModel::Off, RE);
+        rows.push(Row::at_most(
+            format!("{id}/lift_off"),
+            "|horizontal drift|, lift off (V_t)",
+            off.abs(),
+            NO_LIFT_BOUND,
+        ));
+    }
+    for s in PAIR_S {
+        let at = [[c + 0.5 - s / 2.0, c, z], [c + 0.5 + s / 2.0, c, z]];
+        let id = format!("particles/lift/pair/s={s}");
+        rows.push(Row::report(
+            format!("{id}/lift_on"),
+            "d(separation)/dt of a side-by-side pair, lift on (V_t; physics: ~0)",
+            drift(kernel, &at, LiftModel::SaffmanMei, RE),
+            0.0,
+        ));
+        let on = rows.last().map_or(f64::NAN, |r| r.measured);
+        let off = drift(kernel, &at, LiftModel::Off, RE);
+        rows.push(Row::report(
+            format!("{id}/lift_off"),
+            "d(separation)/dt, lift off: the resolved inertial (Oseen) interaction (V_t)",
+            off,
+            0.0,
+        ));
+        rows.push(Row::report(
+            format!("{id}/lift_part"),
+            "d(separation)/dt, lift on minus lift off (V_t)",
+            on - off,
+            0.0,
+        ));
+        // the closure with an unregularised neighbour Stokeslet: 2 × 0.171 √Re_s (both move)
+        let sd = s / DP_OVER_H;
+        let re_s = 3.0 / 8.0 * RE / (sd * sd);
+        rows.push(Row::report(
+            format!("{id}/closure_estimate"),
+            "2 x 0.171 sqrt(Re_s), Re_s = (3/8) Re_p (d/s)^2 (point Stokeslet)",
+            2.0 * 0.171 * re_s.sqrt(),
+            0.0,
+        ));
+    }
+    // the scan in Re_p at s = 1 h: observed orders of the two parts
+    let at = [[c, c, z], [c + 1.0, c, z]];
+    let rates: Vec<(f64, f64)> = SCAN_RE
+        .iter()
+        .map(|&re| {
+            let on = drift(kernel, &at, LiftModel::SaffmanMei, re);
+            let off = drift(kernel, &at, LiftModel::Off, re);
+            (off, on - off)
+        })
+        .collect();
+    for (k, (part, expected)) in ORDERS.iter().enumerate() {
+        let v: Vec<f64> = rates
+            .iter()
+            .map(|r| if k == 0 { r.0 } else { r.1 })
+            .collect();
+        // least-squares slope of ln(rate) against ln(Re) (NaN unless every rate is positive)
+        let x: Vec<f64> = SCAN_RE.iter().map(|r| r.ln()).collect();
+        let y: Vec<f64> = v
+            .iter()
+            .map(|r| if *r > 0.0 { r.ln() } else { f64::NAN })
+            .collect();
+        let (mx, my) = (x.iter().sum::<f64>() / 3.0, y.iter().sum::<f64>() / 3.0);
+        let slope = x
+            .iter()
+            .zip(&y)
+            .map(|(a, b)| (a - mx) * (b - my))
+            .sum::<f64>()
+            / x.iter().map(|a| (a - mx).powi(2)).sum::<f64>();
+        rows.push(Row::within(
+            format!("particles/lift/pair/re_scan/{part}/order"),
+            &format!(
+                "order in Re_p of d(separation)/dt, s = 1 h, Re_p = 0.0125-0.2 ({})",
+                v.iter()
+                    .map(|r| format!("{r:.2e}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+            slope,
+            *expected,
+            ORDER_TOL,
+        ));
+    }
+    rows
+}
+
+/// The case (quick suite: about 10 s).
+pub fn cases() -> Vec<Case> {
+    vec![Case::new("particles/lift", ids(), Suite::Quick, rows)]
+}
