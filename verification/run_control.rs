@@ -123,6 +123,9 @@ fn interrupted_and_resumed_runs_end_bit_identical() {
         "velocities.csv",
         "correlation.csv",
         "histogram.csv",
+        "microstructure_series.csv",
+        "microstructure.csv",
+        "pair_distribution.csv",
         "fluid.pvd",
         "vtk/particles_000006000.vtp",
     ] {

@@ -17,7 +17,7 @@ use crate::cases::{derive, LatticeCase};
 use crate::coupling::CoupledSystem;
 use crate::fluid::kernel_by_name;
 use crate::provenance::Build;
-use crate::statistics::microstructure::microstructure_csv;
+use crate::statistics::microstructure::{microstructure_csv, series_header, series_line};
 use crate::statistics::window::{
     CorrelationAccumulator, CorrelationSummary, HistogramAccumulator, WindowStatistics, HISTOGRAMS,
 };
@@ -35,6 +35,8 @@ pub const RESOLVED_CASE: &str = "case.resolved.toml";
 const TIMESERIES: &str = "timeseries.csv";
 /// The final positions' structure factor and sub-box number variance (issue #17 item 5).
 pub const MICROSTRUCTURE: &str = "microstructure.csv";
+/// `S(2π/L)` and the sub-box number variance at every sample (issue #17 item 5).
+pub const MICROSTRUCTURE_SERIES: &str = "microstructure_series.csv";
 /// The final positions' pair distributions (isotropic, horizontal, vertical; lattice units).
 pub const PAIR_DISTRIBUTION: &str = "pair_distribution.csv";
 /// Steps between the stability checks of the fluid and the particles (see the run loop;
@@ -218,6 +220,37 @@ fn velocities_csv(system: &CoupledSystem, v_t: f64) -> String {
         ));
     }
     s
+}
+
+/// The particle positions in id order (the order every position statistic sums in).
+fn positions_by_id(system: &CoupledSystem) -> Vec<[f64; 3]> {
+    let p = &system.particles;
+    p.id_order()
+        .into_iter()
+        .map(|k| [p.x[0][k], p.x[1][k], p.x[2][k]])
+        .collect()
+}
+
+/// The microstructure series as the checkpoint at `step` knows it: the lines of an earlier
+/// process up to that time (later ones are redone), or only the header.
+fn series_up_to(path: &Path, header: &str, t_max: f64) -> String {
+    let mut text = format!("{header}\n");
+    if let Ok(old) = std::fs::read_to_string(path) {
+        if old.lines().next() == Some(header) {
+            let fields = header.split(',').count();
+            for line in old.lines().skip(1) {
+                // a line cut by a kill has fewer fields (and lies after the checkpoint anyway)
+                let whole = line.split(',').count() == fields
+                    && line.split(',').all(|v| v.parse::<f64>().is_ok());
+                let t = line.split(',').next().and_then(|t| t.parse::<f64>().ok());
+                if whole && t.is_some_and(|t| t <= t_max) {
+                    text.push_str(line);
+                    text.push('\n');
+                }
+            }
+        }
+    }
+    text
 }
 
 /// The time-averaged correlation of δV_∥ as CSV.
@@ -420,6 +453,22 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
             .open(&csv_path)
             .map_err(output_error(&csv_path))?,
     );
+    // the microstructure series (runs of two or more particles)
+    let box_len = case.nodes_per_side as f64;
+    let mut micro = if system.particles.len() >= 2 {
+        let path = out.join(MICROSTRUCTURE_SERIES);
+        let header = series_header(system.particles.len());
+        let t_max = if resume { start_step as f64 / s } else { -1.0 };
+        let text = series_up_to(&path, &header, t_max);
+        atomic::write(&path, text.as_bytes()).map_err(output_error(&path))?;
+        let file = OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .map_err(output_error(&path))?;
+        Some((BufWriter::new(file), path))
+    } else {
+        None
+    };
     let mut outputs = VtkOutputs::new(
         out,
         file.run.output_every_stokes.map(|e| interval(e, s)),
@@ -498,6 +547,11 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
             writeln!(csv, "{}", csv_line(&snap, s, vt)).map_err(output_error(&csv_path))?;
             csv.flush().map_err(output_error(&csv_path))?;
             samples.push(snap);
+            if let Some((w, path)) = &mut micro {
+                let line = series_line(n as f64 / s, &positions_by_id(&system), box_len);
+                writeln!(w, "{line}").map_err(output_error(path))?;
+                w.flush().map_err(output_error(path))?;
+            }
             if n >= window_start {
                 correlation.add(&system, &velocities);
                 histograms.add(&velocities, vt);
@@ -576,13 +630,8 @@ pub fn run_case(file: &CaseFile, out: &Path, opts: RunOptions) -> Result<RunOutc
     atomic::write(&vel_path, velocities_csv(&system, vt).as_bytes())
         .map_err(output_error(&vel_path))?;
     // microstructure of the final positions (issue #17 item 5), in the particles' id order
-    let positions: Vec<[f64; 3]> = {
-        let p = &system.particles;
-        p.id_order()
-            .into_iter()
-            .map(|k| [p.x[0][k], p.x[1][k], p.x[2][k]])
-            .collect()
-    };
+    drop(micro);
+    let positions = positions_by_id(&system);
     if positions.len() >= 2 {
         let (micro, pairs) = microstructure_csv(&positions, summary.lattice.nodes_per_side as f64);
         for (name, text) in [(MICROSTRUCTURE, micro), (PAIR_DISTRIBUTION, pairs)] {

@@ -143,6 +143,43 @@ pub fn pair_distribution(
 /// Sub-box subdivisions reported (edges `L/q`).
 pub const SUBDIVISIONS: [usize; 5] = [2, 4, 5, 10, 25];
 
+/// The subdivisions reported for `n` particles: those with at least two particles per
+/// sub-box on average.
+pub fn subdivisions(n: usize) -> Vec<usize> {
+    SUBDIVISIONS
+        .into_iter()
+        .filter(|&q| n as f64 / (q * q * q) as f64 >= 2.0)
+        .collect()
+}
+
+/// Header of the microstructure time series of `n` particles (`microstructure_series.csv`):
+/// time, `S(2π/L)` along x, y, z, and the number variance over Poisson per subdivision.
+pub fn series_header(n: usize) -> String {
+    let mut h = String::from("t_over_tau_s,s_k1_x,s_k1_y,s_k1_z");
+    for q in subdivisions(n) {
+        h.push_str(&format!(",number_variance_over_poisson_q{q}"));
+    }
+    h
+}
+
+/// One line of that series at time `t` (in τ_s).
+pub fn series_line(t: f64, positions: &[[f64; 3]], box_len: f64) -> String {
+    let mut line = format!("{t}");
+    for axis in 0..3 {
+        line.push_str(&format!(
+            ",{}",
+            structure_factor(positions, box_len, axis, 1)
+        ));
+    }
+    for q in subdivisions(positions.len()) {
+        line.push_str(&format!(
+            ",{}",
+            number_variance_ratio(positions, box_len, q)
+        ));
+    }
+    line
+}
+
 /// The microstructure of one set of positions as CSV text: `S(k)` at `m = 1, 2` along x, y, z;
 /// the number variance over Poisson for each subdivision with at least two particles per
 /// sub-box on average; and the pair distributions out to `min(L/2, 5 separations)` with a slab
@@ -158,13 +195,11 @@ pub fn microstructure_csv(positions: &[[f64; 3]], box_len: f64) -> (String, Stri
             ));
         }
     }
-    for q in SUBDIVISIONS {
-        if n as f64 / (q * q * q) as f64 >= 2.0 {
-            summary.push_str(&format!(
-                "number_variance_over_poisson_q{q},{}\n",
-                number_variance_ratio(positions, box_len, q)
-            ));
-        }
+    for q in subdivisions(n) {
+        summary.push_str(&format!(
+            "number_variance_over_poisson_q{q},{}\n",
+            number_variance_ratio(positions, box_len, q)
+        ));
     }
     let separation = box_len / (n as f64).cbrt();
     let r_max = (0.5 * box_len).min(5.0 * separation);
