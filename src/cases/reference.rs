@@ -40,6 +40,7 @@ pub const KEYS: &[KeyDoc] = &[
     KeyDoc { key: "physics.closures.stress_gradient_gravity", values: "\"dropped\" | \"domain_average\" | \"local\"", doc: "gravity part of F_S: dropped (B4 counts the compensating force twice; n = 4.65), or Eq. (B5) as printed with the domain-average or local phi (n = 3.65)" },
     KeyDoc { key: "physics.closures.gravity_mixture", values: "\"local\" | \"domain_average\"", doc: "phi of the mixture density in F_G (App. B: local)" },
     KeyDoc { key: "physics.closures.fluid_acceleration", values: "\"material\" | \"local\" | \"zero\"", doc: "D_t u in F_S and F_A: material derivative, its local part, or zero" },
+    KeyDoc { key: "physics.closures.lift_vorticity", values: "\"grid\" | \"oseen_filtered\"", doc: "vorticity the lift samples: the grid's (the paper), or Gaussian-filtered at the Oseen length nu/V_t (issue #17; whole boxes only)" },
     KeyDoc { key: "numerics.steps_per_stokes", values: ">= 1", doc: "time steps per Stokes time tau_s = r_p/V_t (1000 in the paper); sets V_t and nu in lattice units" },
     KeyDoc { key: "numerics.kernel", values: "\"fast\" | \"reference\"", doc: "fluid kernel: the fast path or the explicit reference (equal to round-off)" },
     KeyDoc { key: "numerics.threads", values: "integer >= 1, optional", doc: "worker threads (default: all cores; --threads overrides); results do not depend on it" },

@@ -4,8 +4,10 @@
 
 use super::{CaseInputs, LatticeCase, PlacementKind};
 use crate::coupling::decomposition::{slab_grid, Communicator};
+use crate::coupling::filtered_vorticity::VorticityFilter;
 use crate::coupling::{CoupledSystem, SelfInteraction};
 use crate::fluid::{FluidLattice, SchemeParams, YBoundary};
+use crate::particles::closures::{LiftModel, LiftVorticity};
 use crate::particles::store::{place, Particles, Placement};
 use crate::particles::{ParticleModel, SpherePhysics};
 use std::sync::Arc;
@@ -86,6 +88,16 @@ pub fn build_rank_system(
     if inputs.coupling.self_correction {
         // calibrated for a particle settling along gravity (−z) at V_t
         system.self_interaction = Some(SelfInteraction::calibrate(&params, n, case.v_t, 1.0));
+    }
+    if inputs.closures.lift_vorticity == LiftVorticity::OseenFiltered
+        && inputs.closures.lift != LiftModel::Off
+    {
+        assert!(
+            size == 1,
+            "lift_vorticity = \"oseen_filtered\" filters over the whole box: it runs on one rank only"
+        );
+        // the Oseen length ν/V_t, in lattice units
+        system.vorticity_filter = Some(VorticityFilter::new([n; 3], case.nu / case.v_t));
     }
     system
 }

@@ -496,6 +496,25 @@ impl FastParticles {
         );
     }
 
+    /// Replaces the vorticity of the packed node values by `omega` (interior nodes), the halo
+    /// as copies of the interior nodes it images (`pairs`: a whole box).
+    pub fn overwrite_vorticity(
+        &mut self,
+        grid: &Grid,
+        omega: &crate::fluid::VectorField,
+        pairs: &[(usize, usize)],
+    ) {
+        for x in grid.interior() {
+            let i = grid.interior_index(x[0], x[1], x[2]);
+            for a in 0..3 {
+                self.packed[i][3 + a] = omega.comp[a][i];
+            }
+        }
+        for &(dst, src) in pairs {
+            self.packed[dst] = self.packed[src];
+        }
+    }
+
     /// Samples, advances and stores every particle's new velocity, its displacement (kept here
     /// until the positions are updated) and the force it gives the fluid; positions are not yet
     /// moved. Returns the sums of the step.

@@ -4,6 +4,7 @@
 
 pub mod decomposition;
 pub mod fast_particles;
+pub mod filtered_vorticity;
 pub mod fingerprint;
 pub mod grid_ops;
 pub mod mapping;

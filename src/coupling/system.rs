@@ -19,6 +19,7 @@
 
 use super::decomposition::{Communicator, Halo};
 use super::fast_particles::{FastParticles, ParticleInputs};
+use super::filtered_vorticity::VorticityFilter;
 use super::grid_ops::{for_rows_mut, plane_sums_rows_mut, vorticity_and_acceleration, PackInputs};
 use super::mapping::stencil;
 use super::self_interaction::SelfInteraction;
@@ -218,6 +219,8 @@ pub struct CoupledSystem {
     pub phase_times: PhaseTimes,
     pub(super) work: Work,
     fast: FastParticles,
+    /// The filter of the lift's vorticity (`lift_vorticity = "oseen_filtered"`; whole boxes).
+    pub vorticity_filter: Option<VorticityFilter>,
 }
 
 impl CoupledSystem {
@@ -291,6 +294,7 @@ impl CoupledSystem {
             phase_times: PhaseTimes::default(),
             work,
             fast,
+            vorticity_filter: None,
         }
     }
 
@@ -541,6 +545,21 @@ impl CoupledSystem {
             );
             w.halo
                 .fill(grid, &mut accel.comp.each_mut().map(|c| c.as_mut_slice()));
+        }
+        // the lift's vorticity filtered at the Oseen length, where asked for
+        if let Some(filter) = &self.vorticity_filter {
+            let mut omega = VectorField::filled(grid, [0.0; 3]);
+            filter.vorticity(grid, &w.u_star, &mut omega);
+            if fast {
+                self.fast
+                    .overwrite_vorticity(grid, &omega, &w.halo.fill_pairs);
+            } else if let Some(r) = &mut w.reference_fields {
+                r.vorticity = omega;
+                w.halo.fill(
+                    grid,
+                    &mut r.vorticity.comp.each_mut().map(|c| c.as_mut_slice()),
+                );
+            }
         }
         pt.grid += lap(&mut clock);
 

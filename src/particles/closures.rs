@@ -97,6 +97,20 @@ pub enum StressGradientGravity {
     Dropped,
 }
 
+/// Which vorticity the lift samples (issue #17; the paper: the grid's).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum LiftVorticity {
+    /// The vorticity of u* by central differences at the nodes, interpolated with Eq. (17)
+    /// (reading P8; the paper).
+    #[default]
+    Grid,
+    /// The same after a Gaussian filter of width ν/V_t, the Oseen length
+    /// (`coupling::filtered_vorticity`): the lift of a shear that is coherent over that length,
+    /// not of the neighbours' grid-scale disturbances (not in the paper; whole boxes only).
+    OseenFiltered,
+}
+
 /// Which volume fraction the mixture density of `F_G = (ρ_p − ρ̄) V_p g` uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -146,6 +160,8 @@ pub struct ClosureOptions {
     pub gravity_mixture: MixtureDensity,
     /// Fluid acceleration in `F_S` and `F_A`.
     pub fluid_acceleration: FluidAcceleration,
+    /// The vorticity the lift samples.
+    pub lift_vorticity: LiftVorticity,
 }
 
 impl Default for ClosureOptions {
@@ -159,6 +175,7 @@ impl Default for ClosureOptions {
             stress_gradient_gravity: StressGradientGravity::Dropped,
             gravity_mixture: MixtureDensity::Local,
             fluid_acceleration: FluidAcceleration::Material,
+            lift_vorticity: LiftVorticity::Grid,
         }
     }
 }

@@ -24,7 +24,7 @@
 use super::system;
 use crate::cases::CaseInputs;
 use crate::fluid::FluidKernel;
-use crate::particles::closures::LiftModel;
+use crate::particles::closures::{LiftModel, LiftVorticity};
 use crate::verification::{Case, Row, Suite};
 
 const RE: f64 = 0.05;
@@ -41,7 +41,18 @@ const MEASURE: u64 = 2000;
 /// transient of the start remain).
 const NO_LIFT_BOUND: f64 = 1e-5;
 
-fn inputs(particles: usize, lift: LiftModel, re: f64) -> CaseInputs {
+/// How the lift is applied in a measurement.
+#[derive(Clone, Copy, PartialEq)]
+enum Lift {
+    /// Off.
+    Off,
+    /// Table I on the grid vorticity (the paper).
+    Grid,
+    /// Table I on the vorticity filtered at the Oseen length.
+    OseenFiltered,
+}
+
+fn inputs(particles: usize, lift: Lift, re: f64) -> CaseInputs {
     let mut i = CaseInputs {
         re_p: re,
         dp_over_h: DP_OVER_H,
@@ -51,13 +62,20 @@ fn inputs(particles: usize, lift: LiftModel, re: f64) -> CaseInputs {
         phi: 0.0,
         ..CaseInputs::paper_base()
     };
-    i.closures.lift = lift;
+    i.closures.lift = if lift == Lift::Off {
+        LiftModel::Off
+    } else {
+        LiftModel::SaffmanMei
+    };
+    if lift == Lift::OseenFiltered {
+        i.closures.lift_vorticity = LiftVorticity::OseenFiltered;
+    }
     i
 }
 
 /// Mean horizontal velocity (x) of particle 0, or the rate of change of the x-separation of
 /// particles 1 and 0, over `MEASURE` steps after `SETTLE`, in V_t.
-fn drift(kernel: &dyn FluidKernel, positions: &[[f64; 3]], lift: LiftModel, re: f64) -> f64 {
+fn drift(kernel: &dyn FluidKernel, positions: &[[f64; 3]], lift: Lift, re: f64) -> f64 {
     let (case, mut s) = system(&inputs(positions.len(), lift, re), positions);
     let measure = |s: &crate::coupling::CoupledSystem| {
         let x = &s.particles.x[0];
@@ -83,6 +101,10 @@ fn drift(kernel: &dyn FluidKernel, positions: &[[f64; 3]], lift: LiftModel, re: 
 const SELF_X: [f64; 2] = [0.25, 0.375];
 /// Separations of the pair in h (symmetric about a cell centre: both on nodes at integer s).
 const PAIR_S: [f64; 2] = [1.0, 2.0];
+/// The share of the neighbour-induced lift that the Oseen-length filter may leave: a pair has no
+/// shear coherent over ν/V_t = 5 h (its flow is the two regularised Stokeslets), so nearly
+/// all of it must go.
+const FILTERED_BOUND: f64 = 0.1;
 /// Reynolds numbers of the scan at s = 1 h (a factor 4 apart).
 const SCAN_RE: [f64; 3] = [0.0125, 0.05, 0.2];
 /// The orders in Re_p expected for the two parts of the pair's separation rate at s ≪ ν/V_t:
@@ -103,6 +125,7 @@ fn ids() -> Vec<String> {
         v.push(format!("particles/lift/pair/s={s}/lift_on"));
         v.push(format!("particles/lift/pair/s={s}/lift_off"));
         v.push(format!("particles/lift/pair/s={s}/lift_part"));
+        v.push(format!("particles/lift/pair/s={s}/oseen_filtered_part"));
         v.push(format!("particles/lift/pair/s={s}/closure_estimate"));
     }
     for (part, _) in ORDERS {
@@ -121,10 +144,10 @@ fn rows(kernel: &dyn FluidKernel) -> Vec<Row> {
         rows.push(Row::report(
             format!("{id}/lift_on"),
             "horizontal drift of one particle off a node, lift on (V_t; physics: 0)",
-            drift(kernel, &at, LiftModel::SaffmanMei, RE),
+            drift(kernel, &at, Lift::Grid, RE),
             0.0,
         ));
-        let off = drift(kernel, &at, LiftModel::Off, RE);
+        let off = drift(kernel, &at, Lift::Off, RE);
         rows.push(Row::at_most(
             format!("{id}/lift_off"),
             "|horizontal drift|, lift off (V_t)",
@@ -138,11 +161,11 @@ fn rows(kernel: &dyn FluidKernel) -> Vec<Row> {
         rows.push(Row::report(
             format!("{id}/lift_on"),
             "d(separation)/dt of a side-by-side pair, lift on (V_t; physics: ~0)",
-            drift(kernel, &at, LiftModel::SaffmanMei, RE),
+            drift(kernel, &at, Lift::Grid, RE),
             0.0,
         ));
         let on = rows.last().map_or(f64::NAN, |r| r.measured);
-        let off = drift(kernel, &at, LiftModel::Off, RE);
+        let off = drift(kernel, &at, Lift::Off, RE);
         rows.push(Row::report(
             format!("{id}/lift_off"),
             "d(separation)/dt, lift off: the resolved inertial (Oseen) interaction (V_t)",
@@ -154,6 +177,14 @@ fn rows(kernel: &dyn FluidKernel) -> Vec<Row> {
             "d(separation)/dt, lift on minus lift off (V_t)",
             on - off,
             0.0,
+        ));
+        // the lift of the vorticity filtered at the Oseen length: what is left of the part
+        let filtered = drift(kernel, &at, Lift::OseenFiltered, RE) - off;
+        rows.push(Row::at_most(
+            format!("{id}/oseen_filtered_part"),
+            "|lift part| with the vorticity filtered at nu/V_t, over the grid vorticity's",
+            (filtered / (on - off)).abs(),
+            FILTERED_BOUND,
         ));
         // the closure with an unregularised neighbour Stokeslet: 2 × 0.171 √Re_s (both move)
         let sd = s / DP_OVER_H;
@@ -170,8 +201,8 @@ fn rows(kernel: &dyn FluidKernel) -> Vec<Row> {
     let rates: Vec<(f64, f64)> = SCAN_RE
         .iter()
         .map(|&re| {
-            let on = drift(kernel, &at, LiftModel::SaffmanMei, re);
-            let off = drift(kernel, &at, LiftModel::Off, re);
+            let on = drift(kernel, &at, Lift::Grid, re);
+            let off = drift(kernel, &at, Lift::Off, re);
             (off, on - off)
         })
         .collect();
