@@ -4,6 +4,9 @@
 
 use super::{eq20, FitKind, Point, Preset, Reference, Study, StudyEntry};
 use crate::cases::file::CaseFile;
+use crate::particles::closures::{
+    FluidAcceleration, LiftModel, LiftVorticity, StressGradientGravity,
+};
 
 /// The studies available.
 pub const STUDIES: &[StudyEntry] = &[
@@ -89,6 +92,13 @@ pub const STUDIES: &[StudyEntry] = &[
         name: "fig14",
         what: "xi and the amplitudes versus Re_p with and without the volume-fraction terms",
         runs_of: "fig14",
+        fits: &[],
+    },
+    // issue #17: what sets the Fig. 6a amplitudes in these equations
+    StudyEntry {
+        name: "fig6a-variants",
+        what: "Fig. 6a's point (Re_p = 0.05, phi_p = 0.01) with one reading or parameter changed per run (lift, buoyancy, forces, coupling, grid, box), each normalised by its own single particle (issue #17)",
+        runs_of: "fig6a-variants",
         fits: &[],
     },
 ];
@@ -464,6 +474,87 @@ pub fn study(name: &str, preset: Preset) -> Result<Study, String> {
                 vec![("v_par_over_vt", Some(richardson_zaki as Reference))],
                 points,
                 vec!["phi_p in {0.005, 0.02, 0.05}, 50 Stokes times"],
+            )
+        }
+        "fig6a-variants" => {
+            // one change per run from the defaults; the homogenisation takes ~1000 τ_s, so the
+            // quick preset runs 3000 τ_s averaged from 1000 (the paper preset: the paper's)
+            let mut base6 = base(preset);
+            if quick {
+                base6.run.duration_stokes = 3000.0;
+                base6.run.average_from_stokes = Some(1000.0);
+                base6.run.sample_every_stokes = 5.0;
+                base6.run.checkpoint_every_stokes = 250.0;
+            }
+            let l_box = base6.physics.l_over_dp;
+            let variants: Vec<(&str, Box<dyn Fn(&mut CaseFile)>)> = vec![
+                ("default", Box::new(|_| {})),
+                (
+                    "lift_off",
+                    Box::new(|c| c.physics.closures.lift = LiftModel::Off),
+                ),
+                (
+                    "lift_oseen_filtered",
+                    Box::new(|c| c.physics.closures.lift_vorticity = LiftVorticity::OseenFiltered),
+                ),
+                (
+                    "fs_gravity_as_printed",
+                    Box::new(|c| {
+                        c.physics.closures.stress_gradient_gravity =
+                            StressGradientGravity::DomainAverage
+                    }),
+                ),
+                // F_A and the D_t u part of F_S need the fluid acceleration: without it both vanish
+                (
+                    "added_mass_and_stress_gradient_off",
+                    Box::new(|c| c.physics.closures.fluid_acceleration = FluidAcceleration::Zero),
+                ),
+                (
+                    "vf_terms_off",
+                    Box::new(|c| c.physics.volume_fraction_terms = false),
+                ),
+                (
+                    "self_correction_on",
+                    Box::new(|c| c.physics.self_correction = true),
+                ),
+                (
+                    "compensation_paper",
+                    Box::new(|c| c.physics.compensation = crate::coupling::Compensation::Paper),
+                ),
+                ("dp_h_0.1", Box::new(|c| c.physics.dp_over_h = 0.1)),
+                (
+                    "box_half",
+                    Box::new(move |c| c.physics.l_over_dp = 0.5 * l_box),
+                ),
+                (
+                    "box_double",
+                    Box::new(move |c| c.physics.l_over_dp = 2.0 * l_box),
+                ),
+            ];
+            let mut points = Vec::new();
+            for (k, (label, change)) in variants.iter().enumerate() {
+                let mut c = base6.clone();
+                change(&mut c);
+                let mut one = c.clone();
+                one.physics.particles = Some(1);
+                one.run.duration_stokes = 200.0;
+                one.run.average_from_stokes = Some(100.0);
+                one.run.sample_every_stokes = 1.0;
+                points.push(point(label.to_string(), label.to_string(), k as f64, c));
+                points.push(Point {
+                    single: true,
+                    ..point(format!("{label}_single"), label.to_string(), k as f64, one)
+                });
+            }
+            let mut q = amplitudes();
+            q.push(("v_par_over_v1", Some(richardson_zaki as Reference)));
+            q.push(("xi_over_separation", Some(xi_experiment as Reference)));
+            (
+                "Fig. 6a's point with one change per run (issue #17)",
+                "variant",
+                q,
+                points,
+                vec!["3000 Stokes times averaged from 1000, sampled every 5: the homogenisation the issue reports takes ~1000"],
             )
         }
         other => {
