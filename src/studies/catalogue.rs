@@ -8,6 +8,9 @@ use crate::particles::closures::{
     FluidAcceleration, LiftModel, LiftVorticity, StressGradientGravity,
 };
 
+/// One change to a case (a variant of `fig6a-variants`).
+type Change = Box<dyn Fn(&mut CaseFile)>;
+
 /// The studies available.
 pub const STUDIES: &[StudyEntry] = &[
     StudyEntry {
@@ -487,7 +490,7 @@ pub fn study(name: &str, preset: Preset) -> Result<Study, String> {
                 base6.run.checkpoint_every_stokes = 250.0;
             }
             let l_box = base6.physics.l_over_dp;
-            let variants: Vec<(&str, Box<dyn Fn(&mut CaseFile)>)> = vec![
+            let variants: Vec<(&str, Change)> = vec![
                 ("default", Box::new(|_| {})),
                 (
                     "lift_off",
