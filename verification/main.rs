@@ -35,7 +35,7 @@ const FAMILIES: &[&str] = &[
     "determinism/",
     "statistics/",
     "suspension/",
-    "particles/lift/",
+    "particles/lift",
 ];
 
 /// Runs the quick cases whose name starts with `prefix` and fails with the table if any row fails.
