@@ -15,6 +15,7 @@
 //! time in a fixed order, on one thread: the result is the same on any thread count.
 
 use crate::fluid::{Grid, VectorField};
+use rayon::prelude::*;
 use rustfft::num_complex::Complex;
 use rustfft::{Fft, FftPlanner};
 use std::sync::Arc;
@@ -54,31 +55,40 @@ impl VorticityFilter {
         self.sigma
     }
 
-    /// In-place transform of `data` (x fastest) along every axis.
+    /// In-place transform of `data` (x fastest) along every axis. The lines of an axis are
+    /// independent and each is transformed alone, so spreading them over threads changes no
+    /// bit.
     fn transform(&self, data: &mut [Complex<f64>], plans: &[Arc<dyn Fft<f64>>; 3]) {
         let [nx, ny, nz] = self.n;
-        let mut line = Vec::new();
-        for (axis, plan) in plans.iter().enumerate() {
-            let (len, stride) = match axis {
-                0 => (nx, 1),
-                1 => (ny, nx),
-                _ => (nz, nx * ny),
-            };
-            line.resize(len, Complex::new(0.0, 0.0));
-            let total = nx * ny * nz;
-            for start in 0..total {
-                // the first node of each line along this axis
-                let coord = (start / stride) % len;
-                if coord != 0 {
-                    continue;
+        // x: contiguous lines
+        data.par_chunks_mut(nx)
+            .for_each(|line| plans[0].process(line));
+        // y: lines with stride nx inside each z-plane
+        data.par_chunks_mut(nx * ny).for_each(|plane| {
+            let mut line = vec![Complex::new(0.0, 0.0); ny];
+            for x in 0..nx {
+                for (y, v) in line.iter_mut().enumerate() {
+                    *v = plane[y * nx + x];
                 }
-                for (k, v) in line.iter_mut().enumerate() {
-                    *v = data[start + k * stride];
+                plans[1].process(&mut line);
+                for (y, v) in line.iter().enumerate() {
+                    plane[y * nx + x] = *v;
                 }
-                plan.process(&mut line);
-                for (k, v) in line.iter().enumerate() {
-                    data[start + k * stride] = *v;
-                }
+            }
+        });
+        // z: columns gathered, transformed, scattered back
+        let plane = nx * ny;
+        let columns: Vec<Vec<Complex<f64>>> = (0..plane)
+            .into_par_iter()
+            .map(|c| {
+                let mut line: Vec<Complex<f64>> = (0..nz).map(|z| data[z * plane + c]).collect();
+                plans[2].process(&mut line);
+                line
+            })
+            .collect();
+        for (c, line) in columns.iter().enumerate() {
+            for (z, v) in line.iter().enumerate() {
+                data[z * plane + c] = *v;
             }
         }
     }

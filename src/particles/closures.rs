@@ -1,8 +1,8 @@
 //! The force closures of Appendix B, Table I, as pure functions.
 //!
 //! Every misprint of Table I and every modelling choice is a named option in
-//! [`ClosureOptions`], whose `Default` is the paper's reading (documented per field and in
-//! `verification/README.md`). Symbols: `d` particle diameter, `r = d/2`, `V_p = πd³/6`,
+//! [`ClosureOptions`], whose `Default` is the reading documented per field and in
+//! `verification/README.md` (P1–P8, P16). Symbols: `d` particle diameter, `r = d/2`, `V_p = πd³/6`,
 //! `ρ_l` fluid density, `ν` kinematic viscosity, `μ = ρ_l ν`, slip `w = u − V`,
 //! `Re = |w| d/ν` (S&D's `Re_p = 2|w| r_p/ν`), drag correction `f(Re) = C_D Re/24`.
 //!
