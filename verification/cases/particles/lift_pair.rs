@@ -11,7 +11,8 @@
 //! * the vorticity of its own spread force wherever it is not on a symmetry point of the cell
 //!   (`.../self/x=...`: the horizontal drift of one particle started off a node), and
 //! * the vorticity of a neighbour's regularised Stokeslet, `|ω| ≈ 3 d V_t/(8 s²)` at
-//!   separation s, which the closure turns into `F_L/F_D ≈ 0.171 √Re_s` with
+//!   separation s (Oseen 1927's Stokeslet), which the closure turns into `F_L/F_D ≈ 0.171 √Re_s`
+//!   (`0.171 = 4.1126/24`: Table I's `π ρ r³ C_L |w||ω|` over `3πμd|w|` with `f_CL = 1`), with
 //!   `Re_s = d²|ω|/ν = (3/8) Re_p (d/s)²` (≈ 0.6% at the mean separation 3.7 d_p), directed
 //!   away from the neighbour for a particle that falls faster than the fluid
 //!   (`.../pair/s=...`: the rate of change of the pair's horizontal separation).
