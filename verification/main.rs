@@ -36,6 +36,7 @@ const FAMILIES: &[&str] = &[
     "statistics/",
     "suspension/",
     "particles/lift",
+    "timestep/",
 ];
 
 /// Runs the quick cases whose name starts with `prefix` and fails with the table if any row fails.
@@ -173,4 +174,9 @@ fn suspension() {
 #[test]
 fn particle_lift() {
     assert_family_passes(FAMILIES[21]);
+}
+
+#[test]
+fn timestep() {
+    assert_family_passes(FAMILIES[22]);
 }

@@ -8,6 +8,7 @@
 
 use super::{CaseInputs, PlacementKind};
 use crate::coupling::CouplingOptions;
+use crate::fluid::GhostRelaxation;
 use crate::particles::{ClosureOptions, Integrator};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -97,6 +98,8 @@ pub struct Numerics {
     pub threads: Option<usize>,
     /// Particle integrator.
     pub integrator: Integrator,
+    /// Ghost relaxation at step counts other than the paper's (issue #15).
+    pub ghost_relaxation: GhostRelaxation,
 }
 
 impl Default for Numerics {
@@ -106,6 +109,7 @@ impl Default for Numerics {
             kernel: "fast".to_string(),
             threads: None,
             integrator: Integrator::Exponential,
+            ghost_relaxation: GhostRelaxation::default(),
         }
     }
 }
@@ -185,10 +189,15 @@ const LATER_CLOSURE_OPTIONS: &[(&str, &str)] = &[("hindrance_volume_fraction", "
 impl CaseFile {
     /// Parses TOML text (`origin` names it in messages).
     pub fn parse(text: &str, origin: &str) -> Result<Self, CaseFileError> {
-        let file: CaseFile = toml::from_str(text).map_err(|e| CaseFileError::Parse {
+        let mut file: CaseFile = toml::from_str(text).map_err(|e| CaseFileError::Parse {
             path: origin.to_string(),
             message: with_suggestion(&e.to_string()),
         })?;
+        // a run's resolved case names every key; one written before `ghost_relaxation`
+        // existed ran with the printed factors at every count
+        if file.derived.is_some() && !text_names_key(text, "numerics", "ghost_relaxation") {
+            file.numerics.ghost_relaxation = GhostRelaxation::Fixed;
+        }
         file.validate_run()
             .map_err(|message| CaseFileError::Invalid {
                 path: origin.to_string(),
@@ -264,10 +273,17 @@ impl CaseFile {
             }
         }
         table.insert("physics".into(), physics);
-        table.insert(
-            "numerics".into(),
-            toml::Value::try_from(&numerics).expect("serialise"),
-        );
+        let mut numerics = toml::Value::try_from(&numerics).expect("serialise");
+        // added after run folders existed: left out where it changes nothing (at the paper's
+        // count both readings are the same scheme) and at the older runs' reading
+        if self.numerics.steps_per_stokes == super::PAPER_STEPS_PER_STOKES
+            || self.numerics.ghost_relaxation == GhostRelaxation::Fixed
+        {
+            if let Some(t) = numerics.as_table_mut() {
+                t.remove("ghost_relaxation");
+            }
+        }
+        table.insert("numerics".into(), numerics);
         toml::to_string(&table).expect("serialise")
     }
 
@@ -285,6 +301,7 @@ impl CaseFile {
             placement: p.placement,
             seed: p.seed,
             closures: p.closures,
+            ghost_relaxation: self.numerics.ghost_relaxation,
             coupling: CouplingOptions {
                 two_way: p.two_way,
                 volume_fraction_terms: p.volume_fraction_terms,
@@ -294,6 +311,14 @@ impl CaseFile {
             },
         }
     }
+}
+
+/// Whether the TOML `text` sets `key` in its table `[section]`.
+fn text_names_key(text: &str, section: &str, key: &str) -> bool {
+    toml::from_str::<toml::Table>(text)
+        .ok()
+        .and_then(|t| t.get(section)?.as_table()?.get(key).cloned())
+        .is_some()
 }
 
 /// Appends "did you mean" with the closest valid name to serde's messages about unknown fields
@@ -339,6 +364,40 @@ mod tests {
         assert!(other
             .physics_fingerprint()
             .contains("hindrance_volume_fraction = \"domain_average\""));
+    }
+
+    /// A case file without `numerics.ghost_relaxation` takes the default; a run's resolved case
+    /// written before the key existed ran with the printed factors and is read so. The
+    /// fingerprint leaves the key out where it changes nothing (1000 steps per τ_s) and at
+    /// `fixed` (the older runs'), so their checkpoints resume.
+    #[test]
+    fn ghost_relaxation_of_old_resolved_cases_and_in_the_fingerprint() {
+        let plain = CaseFile::parse("[numerics]\nsteps_per_stokes = 20\n", "t").unwrap();
+        assert_eq!(
+            plain.numerics.ghost_relaxation,
+            GhostRelaxation::StepInvariant
+        );
+        let old = CaseFile::parse(
+            "[numerics]\nsteps_per_stokes = 20\n[derived]\nnu = 0.03\n",
+            "t",
+        )
+        .unwrap();
+        assert_eq!(old.numerics.ghost_relaxation, GhostRelaxation::Fixed);
+        let new = CaseFile::parse(
+            "[numerics]\nsteps_per_stokes = 20\nghost_relaxation = \"step_invariant\"\n[derived]\nnu = 0.03\n",
+            "t",
+        )
+        .unwrap();
+        assert_eq!(
+            new.numerics.ghost_relaxation,
+            GhostRelaxation::StepInvariant
+        );
+        assert!(!old.physics_fingerprint().contains("ghost_relaxation"));
+        assert!(new
+            .physics_fingerprint()
+            .contains("ghost_relaxation = \"step_invariant\""));
+        let paper = CaseFile::default();
+        assert!(!paper.physics_fingerprint().contains("ghost_relaxation"));
     }
 
     #[test]

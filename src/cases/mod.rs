@@ -18,6 +18,7 @@ pub mod settings;
 pub mod setup;
 
 use crate::coupling::CouplingOptions;
+use crate::fluid::{GhostRelaxation, SchemeParams};
 use crate::particles::closures::{
     terminal_reynolds, ClosureOptions, DragDensity, DragLaw, SpherePhysics,
 };
@@ -71,7 +72,17 @@ pub struct CaseInputs {
     /// Coupling switches.
     #[serde(default)]
     pub coupling: CouplingOptions,
+    /// How the ghost moments relax at a step count other than the paper's (issue #15).
+    #[serde(default)]
+    pub ghost_relaxation: GhostRelaxation,
 }
+
+/// The paper's time steps per Stokes time (Sec. III), the count at which its ghost factors are
+/// given and at which [`GhostRelaxation::StepInvariant`] equals them.
+pub const PAPER_STEPS_PER_STOKES: f64 = 1000.0;
+
+/// The range of steps per Stokes time that `timestep/*` compares with the paper's count.
+pub const VERIFIED_STEPS: (f64, f64) = (10.0, 1000.0);
 
 fn default_seed() -> u64 {
     1
@@ -93,6 +104,7 @@ impl CaseInputs {
             seed: 1,
             closures: ClosureOptions::default(),
             coupling: CouplingOptions::default(),
+            ghost_relaxation: GhostRelaxation::default(),
         }
     }
 }
@@ -118,6 +130,12 @@ pub struct LatticeCase {
     pub g: f64,
     /// Steps per Stokes time `τ_s`.
     pub stokes_time_steps: f64,
+    /// Third-order ghost factor `g3` (`T⁺ = g3 T⁻`; −0.8 in the paper, at 1000 steps per τ_s).
+    #[serde(default = "paper_third_order_ghost")]
+    pub third_order_ghost: f64,
+    /// Fourth-order ghost factor `g4` (`F⁺ = g4 F⁻`; 0 in the paper).
+    #[serde(default)]
+    pub fourth_order_ghost: f64,
     /// Particle response time `τ_m = (ρ_p + C_m ρ_l) d²/(18μ)` in steps (divided by ρ_p/ρ_l
     /// where the drag carries ρ_p, `drag_density`).
     pub response_time_steps: f64,
@@ -140,6 +158,21 @@ pub struct LatticeCase {
     pub stability_speed: f64,
     /// Where the scheme's or the model's limits are stretched.
     pub warnings: Vec<String>,
+}
+
+fn paper_third_order_ghost() -> f64 {
+    SchemeParams::paper(1.0).third_order_ghost
+}
+
+impl LatticeCase {
+    /// The collision parameters of the case (viscosity and ghost factors).
+    pub fn scheme(&self) -> SchemeParams {
+        SchemeParams {
+            nu: self.nu,
+            third_order_ghost: self.third_order_ghost,
+            fourth_order_ghost: self.fourth_order_ghost,
+        }
+    }
 }
 
 /// Inputs that cannot make a case.
@@ -349,6 +382,14 @@ pub fn derive(inputs: &CaseInputs) -> Result<LatticeCase, CaseError> {
         (1e-6..=1.0).contains(&nu),
         &format!("the lattice viscosity nu = V_t d_p/Re_p = {nu:.3e} lies outside [1e-6, 1], far beyond the scheme's verified range (scheme note 7b-d); change steps_per_stokes (nu grows as 1/steps_per_stokes), dp_over_h or re_p"),
     )?;
+    // the ghost factors (issue #15): the paper's at its own count, carried to this one
+    let scheme = match inputs.ghost_relaxation {
+        GhostRelaxation::Fixed => SchemeParams::paper(nu),
+        GhostRelaxation::StepInvariant => SchemeParams::paper_step_invariant(
+            nu,
+            nu * inputs.steps_per_stokes / PAPER_STEPS_PER_STOKES,
+        ),
+    };
     let u_stable = if nu < 1e-3 {
         0.04
     } else if nu < 1e-2 {
@@ -370,6 +411,14 @@ pub fn derive(inputs: &CaseInputs) -> Result<LatticeCase, CaseError> {
     }
     if v_t > 0.25 * u_stable {
         warnings.push(format!("terminal velocity {v_t:.3e} (Mach {mach:.3}) exceeds a quarter of the stability limit {u_stable} at nu = {nu:.2e} (scheme note 7d): fluctuations of a few V_t may reach it; use more steps per Stokes time"));
+    }
+    // issue #15: timestep/* verifies 10 to 1000 steps per τ_s (step_invariant ghosts)
+    if !(VERIFIED_STEPS.0..=VERIFIED_STEPS.1).contains(&inputs.steps_per_stokes) {
+        warnings.push(format!("{} steps per Stokes time lie outside {}-{}, the counts whose results timestep/* compares (issue #15): check the statistics you need at a second count", inputs.steps_per_stokes, VERIFIED_STEPS.0, VERIFIED_STEPS.1));
+    } else if inputs.ghost_relaxation == GhostRelaxation::Fixed
+        && inputs.steps_per_stokes != PAPER_STEPS_PER_STOKES
+    {
+        warnings.push(format!("ghost_relaxation = \"fixed\" at {} steps per Stokes time: the scheme's grid-scale response to the particles' forces differs from the paper's at 1000 (timestep/steady/*), and so do the fluctuations (timestep/transient/*)", inputs.steps_per_stokes));
     }
     if d > 0.25 {
         warnings.push(format!("d_p/h = {d} exceeds 0.25, the largest value of the paper: the point-particle and local-averaging assumptions are stretched"));
@@ -396,6 +445,8 @@ pub fn derive(inputs: &CaseInputs) -> Result<LatticeCase, CaseError> {
         nu,
         g,
         stokes_time_steps: inputs.steps_per_stokes,
+        third_order_ghost: scheme.third_order_ghost,
+        fourth_order_ghost: scheme.fourth_order_ghost,
         response_time_steps: response,
         mach,
         grid_reynolds,
@@ -588,6 +639,38 @@ mod tests {
     /// The viscosity band of the scheme limits: ν = V_t d_p / Re_p = r_p d_p / (steps Re_p)
     /// = 0.03125 / (steps_per_stokes · Re_p) at d_p/h = 0.25. Verified up to 0.1 on flows and
     /// at 0.3 on Stokes suspensions: warned above 0.1, refused above 1 and below 1e-6.
+    /// Step counts outside what `timestep/*` verifies, and the printed ghost factors away from
+    /// the paper's count, are warned about; the step-invariant ghosts are the paper's at 1000.
+    #[test]
+    fn step_counts_and_ghost_readings_are_warned_about() {
+        let at = |steps: f64, ghosts: GhostRelaxation| {
+            derive(&CaseInputs {
+                steps_per_stokes: steps,
+                ghost_relaxation: ghosts,
+                l_over_dp: 40.0,
+                ..CaseInputs::paper_base()
+            })
+            .unwrap()
+        };
+        let verified = |c: &LatticeCase| !c.warnings.iter().any(|w| w.contains("outside 10-1000"));
+        assert!(verified(&at(50.0, GhostRelaxation::StepInvariant)));
+        assert!(!verified(&at(5.0, GhostRelaxation::StepInvariant)));
+        assert!(!verified(&at(2000.0, GhostRelaxation::StepInvariant)));
+        let fixed = at(50.0, GhostRelaxation::Fixed);
+        assert!(fixed
+            .warnings
+            .iter()
+            .any(|w| w.contains("ghost_relaxation")));
+        let paper = at(1000.0, GhostRelaxation::StepInvariant);
+        assert_eq!(paper.scheme(), SchemeParams::paper(paper.nu));
+        assert!(paper.warnings.iter().all(|w| !w.contains("ghost")));
+        let fifty = at(50.0, GhostRelaxation::StepInvariant);
+        assert_eq!(
+            fifty.scheme(),
+            SchemeParams::paper_step_invariant(fifty.nu, fifty.nu * 50.0 / PAPER_STEPS_PER_STOKES)
+        );
+    }
+
     #[test]
     fn viscosity_is_warned_about_above_the_verified_band_and_refused_beyond_it() {
         let at = |re_p: f64, steps_per_stokes: f64| {

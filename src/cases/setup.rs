@@ -6,7 +6,7 @@ use super::{CaseInputs, LatticeCase, PlacementKind};
 use crate::coupling::decomposition::{slab_grid, Communicator};
 use crate::coupling::filtered_vorticity::VorticityFilter;
 use crate::coupling::{CoupledSystem, SelfInteraction};
-use crate::fluid::{FluidLattice, SchemeParams, YBoundary};
+use crate::fluid::{FluidLattice, YBoundary};
 use crate::particles::closures::{LiftModel, LiftVorticity};
 use crate::particles::store::{place, Particles, Placement};
 use crate::particles::{ParticleModel, SpherePhysics};
@@ -63,7 +63,7 @@ pub fn build_rank_system(
     comm: Option<Arc<dyn Communicator>>,
 ) -> CoupledSystem {
     let n = case.nodes_per_side;
-    let params = SchemeParams::paper(case.nu);
+    let params = case.scheme();
     let size = comm.as_ref().map_or(1, |c| c.size());
     let rank = comm.as_ref().map_or(0, |c| c.rank());
     let grid = slab_grid([n; 3], size, rank).expect("enough z-planes per rank");

@@ -80,7 +80,7 @@ pub fn run(args: CaseArgs) -> ExitCode {
         );
     } else {
         outln!("case in lattice units (h = dt = rho_l = 1):");
-        let rows: [(&str, String); 16] = [
+        let rows: [(&str, String); 19] = [
             ("nodes_per_side", case.nodes_per_side.to_string()),
             ("particles", case.particles.to_string()),
             ("phi (actual)", format!("{:.6}", case.phi)),
@@ -92,6 +92,15 @@ pub fn run(args: CaseArgs) -> ExitCode {
             ("g", format!("{:.6e}", case.g)),
             ("Re_Stokes", format!("{:.6}", case.re_stokes)),
             ("stokes_time_steps", format!("{}", case.stokes_time_steps)),
+            ("tau (1/2 + 3 nu)", format!("{:.6}", 0.5 + 3.0 * case.nu)),
+            (
+                "third_order_ghost",
+                format!("{:.6}", case.third_order_ghost),
+            ),
+            (
+                "fourth_order_ghost",
+                format!("{:.6}", case.fourth_order_ghost),
+            ),
             (
                 "response_time_steps",
                 format!("{:.4}", case.response_time_steps),
@@ -107,6 +116,9 @@ pub fn run(args: CaseArgs) -> ExitCode {
         for (k, v) in rows {
             outln!("  {k:<22} {v}");
         }
+        outln!(
+            "the step count sets V_t = r_p/steps_per_stokes (Mach number), nu = V_t d_p/Re_p (tau) and the particle response time in steps; with ghost_relaxation = \"step_invariant\" the ghost factors follow nu so that steady states are those of the paper's 1000 steps per tau_s (README, \"Time-step independence\")"
+        );
         for w in &case.warnings {
             outln!("warning: {w}");
         }

@@ -14,7 +14,9 @@ pub struct ReproduceArgs {
     /// The study (`--list` shows them).
     #[arg(required_unless_present = "list")]
     study: Option<String>,
-    /// `quick` (smaller boxes and shorter runs; the report says what changed) or `paper`.
+    /// `quick` (smaller boxes and shorter runs; the report says what changed), `paper` (the
+    /// paper as printed: 1000 steps per τ_s) or `converged` (the paper's sizes and durations at
+    /// the step count issue #15 verifies equivalent).
     #[arg(long, default_value = "quick")]
     preset: String,
     /// Output folder; the study writes into OUT/STUDY.

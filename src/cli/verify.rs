@@ -35,6 +35,10 @@ pub struct VerifyArgs {
     /// Full suite: suspension runs at a time.
     #[arg(long, default_value_t = 1)]
     jobs: usize,
+    /// Full suite: the preset of those runs, `paper` (1000 steps per τ_s) or `converged` (the
+    /// paper's sizes at the step count issue #15 verifies; about 20 times cheaper).
+    #[arg(long, default_value = "paper", value_parser = ["paper", "converged"])]
+    preset: String,
 }
 
 /// Runs the command; exit code 0 when every check passes, 1 when one fails, 2 on bad input.
@@ -101,6 +105,8 @@ pub fn run(args: VerifyArgs) -> ExitCode {
         set_runs_folder(RunsFolder {
             path: args.runs.clone(),
             jobs: args.jobs.max(1),
+            preset: crate::studies::Preset::parse(&args.preset)
+                .expect("clap restricts the preset names"),
             stop: Arc::clone(&stop),
         });
         interrupted = Some(stop);

@@ -38,6 +38,34 @@ impl SchemeParams {
         }
     }
 
+    /// The paper's scheme as it is at viscosity `nu_reference` (its factors `g3 = −0.8`,
+    /// `g4 = 0`), carried to viscosity `nu` so that its steady states stay the same in
+    /// physical units ([`GhostRelaxation::StepInvariant`]; issue #15).
+    ///
+    /// Write each relaxation as `Λ = 1/s − 1/2` with `s = 1 − g` (post = g × pre). A two-rate
+    /// (TRT) scheme's steady solutions depend on its rates only through the product of the
+    /// even and the odd `Λ` (Ginzburg, Verhaeghe & d'Humières, Commun. Comput. Phys. 3, 427,
+    /// 2008; d'Humières & Ginzburg, Comput. Math. Appl. 58, 823, 2009, "viscosity
+    /// independent numerical errors"). Here the even
+    /// non-conserved moments are the stresses (`Λ_ν = 3ν`) and the fourth-order ghosts `F`,
+    /// the odd ones the third-order ghosts `T`: scaling `Λ_F` with `ν` and `Λ_T` with `1/ν`
+    /// keeps the products `Λ_ν Λ_T` and `Λ_F Λ_T`, and the steady linear response per unit
+    /// force then scales exactly as `1/ν` (verified to round-off by `timestep/steady/*`). With
+    /// the paper's factors fixed, `Λ_ν Λ_T ∝ ν` and the grid-scale response of a point force
+    /// changes with the step count (by 38% at the particle from 1000 to 20 steps per τ_s).
+    pub fn paper_step_invariant(nu: f64, nu_reference: f64) -> Self {
+        let paper = Self::paper(nu);
+        if nu == nu_reference {
+            return paper;
+        }
+        let ratio = nu / nu_reference;
+        Self {
+            nu,
+            third_order_ghost: carried_factor(paper.third_order_ghost, 1.0 / ratio),
+            fourth_order_ghost: carried_factor(paper.fourth_order_ghost, ratio),
+        }
+    }
+
     /// Checks that the parameters describe a scheme that can run at all: `ν > 0` and finite
     /// (`s_ν = 2/(1+6ν) ∈ (0, 2)`), and ghost factors with magnitude below one (a factor of
     /// magnitude ≥ 1 does not damp the ghosts; scheme note §7d, variant C).
@@ -65,6 +93,32 @@ impl SchemeParams {
     pub fn stress_factor(&self) -> f64 {
         -(1.0 - 6.0 * self.nu) / (1.0 + 6.0 * self.nu)
     }
+}
+
+/// The factor `g` whose `Λ = 1/(1 − g) − 1/2` is `ratio` times that of `g0`:
+/// `(1 + g)/(1 − g) = ratio · (1 + g0)/(1 − g0)`.
+fn carried_factor(g0: f64, ratio: f64) -> f64 {
+    let q = ratio * (1.0 + g0) / (1.0 - g0);
+    (q - 1.0) / (q + 1.0)
+}
+
+/// How the ghost moments relax when the number of steps per Stokes time changes (issue #15).
+///
+/// The paper gives the ghost factors (`T⁺ = −0.8 T⁻`, `F⁺ = 0`) at its 1000 steps per τ_s.
+/// Another count changes the lattice viscosity `ν ∝ Δt`; with the factors fixed, the
+/// scheme's steady response to a point force changes with it at the grid scale (its
+/// products `Λ_ν Λ_T`, see [`SchemeParams::paper_step_invariant`]), and so does every
+/// suspension statistic that grid-scale interactions carry.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GhostRelaxation {
+    /// The ghost rates of the paper's scheme at 1000 steps per τ_s carried to the count used,
+    /// so that steady states are those of the paper's count at every count (identical to
+    /// `fixed` at 1000 steps per τ_s).
+    #[default]
+    StepInvariant,
+    /// The printed factors `−0.8` and `0` at every count.
+    Fixed,
 }
 
 /// Invalid scheme parameters.
@@ -155,6 +209,44 @@ pub fn strain_rate(alpha_minus: &[f64; NM], nv: &NodeValues, params: &SchemePara
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `Λ = 1/s − 1/2` of a factor `g` (post = g × pre, s = 1 − g).
+    fn lambda(g: f64) -> f64 {
+        1.0 / (1.0 - g) - 0.5
+    }
+
+    /// The step-invariant ghosts are the paper's at the reference viscosity, keep the products
+    /// `Λ_ν Λ_T` and `Λ_F Λ_T` at any other, and stay damped (|g| < 1).
+    #[test]
+    fn step_invariant_ghosts_keep_the_relaxation_products() {
+        let nu_ref = 6.25e-4; // Re_p = 0.05, d_p/h = 0.25, 1000 steps per τ_s
+        assert_eq!(
+            SchemeParams::paper_step_invariant(nu_ref, nu_ref),
+            SchemeParams::paper(nu_ref)
+        );
+        let paper = SchemeParams::paper(nu_ref);
+        let products = |p: &SchemeParams| {
+            let l_nu = 1.0 / p.stress_rate() - 0.5;
+            let l_t = lambda(p.third_order_ghost);
+            [l_nu * l_t, lambda(p.fourth_order_ghost) * l_t]
+        };
+        let want = products(&paper);
+        for ratio in [0.1, 2.0, 20.0, 50.0, 100.0, 1000.0] {
+            let p = SchemeParams::paper_step_invariant(ratio * nu_ref, nu_ref);
+            p.validate().unwrap();
+            let got = products(&p);
+            for k in 0..2 {
+                assert!(
+                    (got[k] / want[k] - 1.0).abs() < 1e-12,
+                    "ratio {ratio}: {got:?} vs {want:?}"
+                );
+            }
+        }
+        // 20 steps per τ_s: g3 = (1 − 9·50)/(1 + 9·50), g4 = (50 − 1)/(50 + 1)
+        let p20 = SchemeParams::paper_step_invariant(50.0 * nu_ref, nu_ref);
+        assert!((p20.third_order_ghost - (1.0 - 450.0) / 451.0).abs() < 1e-14);
+        assert!((p20.fourth_order_ghost - 49.0 / 51.0).abs() < 1e-14);
+    }
     use crate::lattice::equilibrium::{solution_vector_a15, NodeState, Side};
 
     /// (A15) with the density moment as a deviation from ρ₀, as the kernels store it.

@@ -15,7 +15,7 @@ pub mod reference;
 pub mod simd;
 pub mod state;
 
-pub use collision::{NodeValues, SchemeParams};
+pub use collision::{GhostRelaxation, NodeValues, SchemeParams};
 pub use fast::FastKernel;
 pub use fields::{Populations, ScalarField, VectorField};
 pub use forcing::Forcing;

@@ -139,6 +139,9 @@ fn base(preset: Preset) -> CaseFile {
         f.run.sample_every_stokes = 1.0;
         f.run.checkpoint_every_stokes = 50.0;
     }
+    if preset == Preset::Converged {
+        f.numerics.steps_per_stokes = super::CONVERGED_STEPS_PER_STOKES;
+    }
     f
 }
 
@@ -177,18 +180,24 @@ fn quick_changes(preset: Preset, points: &[Point], paper: &[Point], extra: &[&st
     let duration = |c: &CaseFile| c.run.duration_stokes.to_string();
     let from = |c: &CaseFile| c.run.average_from().to_string();
     let every = |c: &CaseFile| c.run.sample_every_stokes.to_string();
-    let mut c = vec![
-        format!(
+    let differs = |f: &dyn Fn(&CaseFile) -> String| distinct(f) != in_paper(f);
+    let mut c = Vec::new();
+    if differs(&l) {
+        c.push(format!(
             "L/d_p = {} instead of the paper preset's {} for this study (amplitudes grow with L up to L_s, Sec. III D)",
             distinct(&l),
             in_paper(&l)
-        ),
-        format!(
-            "{} steps per Stokes time instead of {} (see the time-step study in the README)",
+        ));
+    }
+    if differs(&steps) {
+        c.push(format!(
+            "{} steps per Stokes time instead of {} (README, \"Time-step independence\"; the converged preset's count is the one timestep/* and issue #15's equivalence runs verify)",
             distinct(&steps),
             in_paper(&steps)
-        ),
-        format!(
+        ));
+    }
+    if differs(&duration) || differs(&from) || differs(&every) {
+        c.push(format!(
             "durations {} Stokes times, averaged from {}, sampled every {}, instead of {}, from {}, every {}",
             distinct(&duration),
             distinct(&from),
@@ -196,9 +205,12 @@ fn quick_changes(preset: Preset, points: &[Point], paper: &[Point], extra: &[&st
             in_paper(&duration),
             in_paper(&from),
             in_paper(&every)
-        ),
-    ];
-    c.extend(extra.iter().map(|s| s.to_string()));
+        ));
+    }
+    // the studies' own notes describe their quick runs; the converged preset keeps the paper's
+    if preset == Preset::Quick {
+        c.extend(extra.iter().map(|s| s.to_string()));
+    }
     c
 }
 
@@ -710,6 +722,30 @@ mod tests {
             fig13.changes
         );
         assert!(study("fig5", Preset::Quick).unwrap().changes[1].contains("instead of 1000"));
+    }
+
+    /// The converged preset is the paper preset at the converged step count: the same points,
+    /// sizes, durations and sampling, and one note (the count).
+    #[test]
+    fn converged_preset_is_the_paper_at_fewer_steps() {
+        assert_eq!(Preset::parse("converged").unwrap(), Preset::Converged);
+        for name in ["fig5", "fig11", "fig6a-variants"] {
+            let paper = study(name, Preset::Paper).unwrap();
+            let conv = study(name, Preset::Converged).unwrap();
+            assert_eq!(paper.points.len(), conv.points.len());
+            for (p, c) in paper.points.iter().zip(&conv.points) {
+                assert_eq!(p.label, c.label);
+                let mut c = c.case.clone();
+                assert_eq!(
+                    c.numerics.steps_per_stokes,
+                    crate::studies::CONVERGED_STEPS_PER_STOKES
+                );
+                c.numerics.steps_per_stokes = p.case.numerics.steps_per_stokes;
+                assert_eq!(c, p.case);
+            }
+            assert_eq!(conv.changes.len(), 1, "{:?}", conv.changes);
+            assert!(conv.changes[0].contains("steps per Stokes time instead of 1000"));
+        }
     }
 
     /// Reading S7: Fig. 8 runs ρ_r = 2, 2.5, 3, 4 at Re_p = 0.33, each at St = ρ_r Re_p/9.

@@ -23,15 +23,26 @@ pub enum Preset {
     /// The paper's sizes and durations (Sec. III: 1000 steps per τ_s, 5000 τ_s, averages over
     /// the last 2500 sampled every 5).
     Paper,
+    /// The paper's sizes, durations and sampling at [`CONVERGED_STEPS_PER_STOKES`] steps per
+    /// τ_s, the count that `timestep/*` and the equivalence runs of issue #15 show equivalent
+    /// to the paper's 1000 (step-invariant ghost relaxation, the default).
+    Converged,
 }
 
+/// Steps per Stokes time of [`Preset::Converged`] (issue #15; README, "Time-step
+/// independence").
+pub const CONVERGED_STEPS_PER_STOKES: f64 = 50.0;
+
 impl Preset {
-    /// Parses `quick` or `paper`.
+    /// Parses `quick`, `paper` or `converged`.
     pub fn parse(s: &str) -> Result<Self, String> {
         match s {
             "quick" => Ok(Self::Quick),
             "paper" => Ok(Self::Paper),
-            other => Err(format!("unknown preset '{other}'; use quick or paper")),
+            "converged" => Ok(Self::Converged),
+            other => Err(format!(
+                "unknown preset '{other}'; use quick, paper or converged"
+            )),
         }
     }
 
@@ -40,6 +51,7 @@ impl Preset {
         match self {
             Self::Quick => "quick",
             Self::Paper => "paper",
+            Self::Converged => "converged",
         }
     }
 }

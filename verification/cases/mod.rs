@@ -10,6 +10,7 @@ pub mod particles;
 pub mod report;
 pub mod statistics;
 pub mod suspension;
+pub mod timestep;
 
 use crate::fluid::FluidKernel;
 pub use report::{Check, Report, Row};
@@ -92,6 +93,7 @@ pub fn all_cases() -> Vec<Case> {
     cases.extend(kernels::cases());
     cases.extend(statistics::cases());
     cases.extend(suspension::cases());
+    cases.extend(timestep::cases());
     cases
 }
 

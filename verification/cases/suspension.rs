@@ -59,6 +59,8 @@ pub struct RunsFolder {
     pub path: PathBuf,
     /// Runs at a time.
     pub jobs: usize,
+    /// The preset of the runs: `paper` (1000 steps per τ_s) or `converged` (issue #15).
+    pub preset: Preset,
     /// Polled between steps: `Some(signal)` stops the runs after a checkpoint.
     pub stop: Arc<dyn Fn() -> Option<i32> + Send + Sync>,
 }
@@ -74,6 +76,7 @@ fn runs_folder() -> RunsFolder {
     RUNS.get().cloned().unwrap_or(RunsFolder {
         path: PathBuf::from("sedlbm-full-suite-runs"),
         jobs: 1,
+        preset: Preset::Paper,
         stop: Arc::new(|| None),
     })
 }
@@ -479,12 +482,12 @@ pub fn cases() -> Vec<Case> {
         }),
         Case::new("suspension/rz", rz_ids(), Suite::Full, |_| {
             let f = runs_folder();
-            let summary = campaign("fig5", Preset::Paper, &f.path, f.jobs, &*f.stop);
+            let summary = campaign("fig5", f.preset, &f.path, f.jobs, &*f.stop);
             rows_of(summary.as_ref(), "rz", &rz_ids(), rz_rows)
         }),
         Case::new("suspension/segre", segre_ids(), Suite::Full, |_| {
             let f = runs_folder();
-            let summary = campaign("fig6", Preset::Paper, &f.path, f.jobs, &*f.stop);
+            let summary = campaign("fig6", f.preset, &f.path, f.jobs, &*f.stop);
             rows_of(summary.as_ref(), "segre", &segre_ids(), segre_rows)
         }),
     ]

@@ -19,7 +19,7 @@ use super::system;
 use crate::cases::setup::initial_positions;
 use crate::cases::{CaseInputs, PlacementKind};
 use crate::coupling::self_interaction::pair_velocity_variance;
-use crate::fluid::{FluidKernel, SchemeParams};
+use crate::fluid::FluidKernel;
 use crate::verification::measure::id_number;
 use crate::verification::{Case, Row, Suite};
 
@@ -47,7 +47,7 @@ fn inputs(dp_over_h: f64, seed: u64) -> CaseInputs {
 /// `(ΔV_∥/V_s, ΔV_⊥/V_s)` of this lattice's exact Poisson prediction at `dp_over_h`.
 pub fn lattice_prediction(dp_over_h: f64) -> (f64, f64) {
     let case = crate::cases::derive(&inputs(dp_over_h, 1)).expect("valid");
-    let pair = pair_velocity_variance(&SchemeParams::paper(case.nu), case.nodes_per_side);
+    let pair = pair_velocity_variance(&case.scheme(), case.nodes_per_side);
     // V_s = F/K with K the Stokes drag factor: Var/V_s² = (N_p − 1) K² Σ
     let k = 3.0 * std::f64::consts::PI * case.nu * case.d_p;
     let pairs = (case.particles - 1) as f64;

@@ -62,7 +62,7 @@ pub fn settling_ratio(kernel: &dyn FluidKernel, l: usize) -> f64 {
 pub fn lattice_intercept(l: usize) -> f64 {
     let inputs = single_particle(RE, DP_OVER_H, l as f64 / DP_OVER_H, STEPS_PER_STOKES);
     let case = crate::cases::derive(&inputs).expect("valid");
-    let params = crate::fluid::SchemeParams::paper(case.nu);
+    let params = case.scheme();
     let si = SelfInteraction::calibrate(&params, l, 0.0, 1.0);
     let grid = Grid::periodic_box([l, l, l]);
     let samples = 64;

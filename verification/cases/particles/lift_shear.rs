@@ -1,6 +1,6 @@
 //! `particles/lift_shear/...` (issue #17): one particle settling through a sustained shear, the
 //! flow in which Saffman's (1965) lift is defined, at the paper's Re_p = 0.05 and d_p/h = 0.25
-//! (20 steps per τ_s).
+//! (the converged preset's 50 steps per τ_s, as `particles/lift/pair`).
 //!
 //! The shear is a vertical Kolmogorov flow `u_z = U sin(kx)`, `k = 2π/L`, held by the body force
 //! `f_z = ρνk²U sin(kx)` (`CoupledSystem::body_force`; its steady state is `kolmogorov/*`'s,
@@ -54,11 +54,10 @@ use std::f64::consts::PI;
 const L: usize = 32;
 /// McLaughlin's ε of the imposed shear (G = ε² V_t²/ν; U = G/k = 0.0064 at L = 32).
 const EPSILON: f64 = 1.0;
-/// Steps before the drift is measured (the particle's near field forms in d²/ν ≈ 2 steps, the
-/// start's half-force transient decays at νk² ≈ 1.2e-3 per step).
-const SETTLE: u64 = 400;
-/// Steps over which it is measured (100 τ_s; the particle moves ~0.1 h sideways).
-const MEASURE: u64 = 2000;
+/// Before the drift is measured: `SETTLE_STOKES` (the particle's near field forms in
+/// d²/ν ≈ 0.1 τ_s, the start's half-force transient decays at νk² ≈ 0.024 per τ_s). Over
+/// `MEASURE_STOKES` the particle moves ~0.1 h sideways.
+use super::lift_pair::{steps, MEASURE_STOKES, SETTLE_STOKES};
 /// Tolerance of the closure parts (see the module documentation): what is left after the
 /// particle's own φ is in the expectation is the self-lift (≈ 1%) and the start's transient.
 const TOL: f64 = 0.02;
@@ -104,13 +103,13 @@ struct Drift {
 
 fn drift(kernel: &dyn FluidKernel, lift: Lift, u: f64) -> Drift {
     let (case, mut s) = sheared(lift, u);
-    for _ in 0..SETTLE {
+    for _ in 0..steps(SETTLE_STOKES) {
         s.step(kernel).expect("valid step");
     }
     let a = s.particles.x[0][0];
     let grid = s.fluid.grid().clone();
     let mut phi = 0.0;
-    for _ in 0..MEASURE {
+    for _ in 0..steps(MEASURE_STOKES) {
         phi += stencil(&grid, s.particles.position(0)).interpolate_scalar(s.volume_fraction());
         s.step(kernel).expect("valid step");
     }
@@ -121,9 +120,9 @@ fn drift(kernel: &dyn FluidKernel, lift: Lift, u: f64) -> Drift {
     let dx = s.particles.x[0][0] - a;
     let dx = dx - l * (dx / l).round();
     Drift {
-        v_x: dx / MEASURE as f64 / case.v_t,
+        v_x: dx / steps(MEASURE_STOKES) as f64 / case.v_t,
         amplitude: projection(&grid, &s.fluid.u, &shape),
-        phi: phi / MEASURE as f64,
+        phi: phi / steps(MEASURE_STOKES) as f64,
     }
 }
 

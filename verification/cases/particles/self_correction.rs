@@ -10,7 +10,7 @@
 
 use super::{single_particle, system};
 use crate::coupling::SelfInteraction;
-use crate::fluid::{FluidKernel, SchemeParams};
+use crate::fluid::FluidKernel;
 use crate::particles::closures::{drag_correction, DragLaw};
 use crate::verification::measure::id_number;
 use crate::verification::{Case, Row, Suite};
@@ -99,12 +99,8 @@ pub fn cases() -> Vec<Case> {
                 let hasimoto = 1.0 - 1.4187 * dp / NODES;
                 let inputs = single_particle(re, dp, NODES / dp, steps_per_stokes(dp));
                 let case = crate::cases::derive(&inputs).expect("valid");
-                let si = SelfInteraction::calibrate(
-                    &SchemeParams::paper(case.nu),
-                    case.nodes_per_side,
-                    case.v_t,
-                    1.0,
-                );
+                let si =
+                    SelfInteraction::calibrate(&case.scheme(), case.nodes_per_side, case.v_t, 1.0);
                 // the eight small runs are independent: run them side by side
                 let runs: Vec<f64> = (0..2 * COLUMNS.len())
                     .into_par_iter()
