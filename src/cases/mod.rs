@@ -636,9 +636,6 @@ mod tests {
         }
     }
 
-    /// The viscosity band of the scheme limits: ν = V_t d_p / Re_p = r_p d_p / (steps Re_p)
-    /// = 0.03125 / (steps_per_stokes · Re_p) at d_p/h = 0.25. Verified up to 0.1 on flows and
-    /// at 0.3 on Stokes suspensions: warned above 0.1, refused above 1 and below 1e-6.
     /// Step counts outside what `timestep/*` verifies, and the printed ghost factors away from
     /// the paper's count, are warned about; the step-invariant ghosts are the paper's at 1000.
     #[test]
@@ -671,6 +668,9 @@ mod tests {
         );
     }
 
+    /// The viscosity band of the scheme limits: ν = V_t d_p / Re_p = r_p d_p / (steps Re_p)
+    /// = 0.03125 / (steps_per_stokes · Re_p) at d_p/h = 0.25. Verified up to 0.1 on flows and
+    /// at 0.3 on Stokes suspensions: warned above 0.1, refused above 1 and below 1e-6.
     #[test]
     fn viscosity_is_warned_about_above_the_verified_band_and_refused_beyond_it() {
         let at = |re_p: f64, steps_per_stokes: f64| {
