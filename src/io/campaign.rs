@@ -90,6 +90,21 @@ pub fn folder_state(
         };
         let longer = there.run.duration_stokes >= case.run.duration_stokes;
         if same_run(&there) != same_run(case) || (finished && !longer) {
+            // the one difference an older build's folder can have (issue #15): name the fix
+            let mut with_ghosts = case.clone();
+            with_ghosts.numerics.ghost_relaxation = there.numerics.ghost_relaxation;
+            if there.numerics.ghost_relaxation != case.numerics.ghost_relaxation
+                && same_run(&there) == same_run(&with_ghosts)
+            {
+                return Err(format!(
+                    "{} holds a run made with numerics.ghost_relaxation = \"{name}\" (\"fixed\" was the only reading before issue #15); add --set numerics.ghost_relaxation={name} to the study (or to its study.json settings) to reuse it, or use another --out folder",
+                    dir.display(),
+                    name = match there.numerics.ghost_relaxation {
+                        crate::fluid::GhostRelaxation::Fixed => "fixed",
+                        crate::fluid::GhostRelaxation::StepInvariant => "step_invariant",
+                    }
+                ));
+            }
             return Err(format!(
                 "{} holds a run of another case (another preset?); use another --out folder or remove it",
                 dir.display()
@@ -657,6 +672,33 @@ fn finite(v: f64) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A run folder of an older build (its resolved case has no `ghost_relaxation`, so it
+    /// ran with the fixed factors) is refused for a step-invariant point with the setting that
+    /// reuses it named, and taken when the point asks for `fixed`.
+    #[test]
+    fn an_older_builds_folder_names_the_ghost_setting() {
+        let dir = std::env::temp_dir().join(format!("sedlbm-ghosts-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut case = CaseFile::default();
+        case.numerics.steps_per_stokes = 20.0;
+        let text = toml::to_string(&case)
+            .unwrap()
+            .replace("ghost_relaxation = \"step_invariant\"\n", "");
+        std::fs::write(
+            dir.join(super::super::run::RESOLVED_CASE),
+            format!("{text}\n[derived]\nnu = 0.03\n"),
+        )
+        .unwrap();
+        let err = folder_state(&dir, &case).unwrap_err();
+        assert!(
+            err.contains("--set numerics.ghost_relaxation=fixed"),
+            "{err}"
+        );
+        case.numerics.ghost_relaxation = crate::fluid::GhostRelaxation::Fixed;
+        assert!(folder_state(&dir, &case).is_ok());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn compact_numbers_and_quoted_fields() {
