@@ -32,7 +32,8 @@ fn tiny(re: f64, phi: f64, particles: Option<usize>) -> CaseFile {
     c
 }
 
-fn tiny_study() -> Study {
+/// Three 8³ runs of a study (also run on ranks by `mpi.rs`).
+pub(crate) fn tiny_study() -> Study {
     let point = |label: &str, x: f64, case: CaseFile, single: bool| Point {
         label: label.into(),
         group: "g".into(),
@@ -63,9 +64,15 @@ fn tiny_study() -> Study {
 
 /// Runs task `k` of the script as a Slurm array task would (bash, the task id in the
 /// environment); returns (exit code, standard output and error).
-fn task(script: &Path, k: usize) -> (Option<i32>, String) {
+pub(crate) fn task(script: &Path, k: usize) -> (Option<i32>, String) {
+    task_with(script, k, &[])
+}
+
+/// [`task`] with further environment variables.
+pub(crate) fn task_with(script: &Path, k: usize, env: &[(&str, &str)]) -> (Option<i32>, String) {
     let o = Command::new("bash")
         .arg(script)
+        .envs(env.iter().copied())
         .env("SLURM_ARRAY_TASK_ID", k.to_string())
         .env("SLURM_CPUS_PER_TASK", "1")
         .env_remove("SEDLBM")
@@ -97,6 +104,7 @@ fn a_job_array_of_a_study_reports_what_one_process_reports() {
     let cluster = root.join("cluster");
     let opts = SlurmOptions {
         cpus_per_task: 1,
+        ranks_per_run: 1,
         time: Some("00:10:00".into()),
         partition: None,
         binary: PathBuf::from(BIN),
@@ -168,6 +176,29 @@ fn a_job_array_of_a_study_reports_what_one_process_reports() {
     };
     let err = emit_slurm(&study, &cluster, &spaced).unwrap_err();
     assert!(err.contains("--time") && err.contains("#SBATCH"), "{err}");
+
+    // two ranks per run (issue #19): srun over --ntasks=2, resumed from per-rank checkpoints
+    let ranked = SlurmOptions {
+        ranks_per_run: 2,
+        ..opts.clone()
+    };
+    let emitted = emit_slurm(&study, &root.join("ranked"), &ranked).unwrap();
+    let script = std::fs::read_to_string(&emitted.script).unwrap();
+    for line in [
+        "#SBATCH --ntasks=2\n",
+        "LAUNCH=\"${SEDLBM_LAUNCH:-srun}\"\n",
+        "elif compgen -G \"$DIR/checkpoint.rank0000-of-0002.step*.bin\" > /dev/null; then\n",
+        "    exec $LAUNCH \"$SEDLBM\" --threads \"$THREADS\" run --resume \"$DIR\"\n",
+    ] {
+        assert!(script.contains(line), "{line}: {script}");
+    }
+    // a box too thin for the ranks (8 planes, at least 2 per rank) is refused
+    let five = SlurmOptions {
+        ranks_per_run: 5,
+        ..opts.clone()
+    };
+    let err = emit_slurm(&study, &root.join("five"), &five).unwrap_err();
+    assert!(err.contains("--ranks-per-run"), "{err}");
 
     std::fs::remove_dir_all(&root).unwrap();
 }

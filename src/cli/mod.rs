@@ -27,8 +27,10 @@ mod stats;
 mod trajectories;
 mod verify;
 
+use crate::coupling::decomposition::Communicator;
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
+use std::sync::Arc;
 
 /// Euler–Lagrange lattice-Boltzmann for dilute sedimenting suspensions (Sungkorn & Derksen 2012).
 #[derive(Parser, Debug)]
@@ -65,6 +67,21 @@ enum Command {
     Trajectories(trajectories::TrajectoriesArgs),
     /// Measure the speed of the kernels and of the coupled step.
     Bench(bench::BenchArgs),
+}
+
+/// The ranks of this job: MPI's world with the `mpi` feature under `mpirun`, else none.
+pub(crate) fn job_ranks() -> Result<Option<Arc<dyn Communicator>>, String> {
+    #[cfg(feature = "mpi")]
+    {
+        let world = crate::coupling::mpi_ranks::MpiRanks::init()?;
+        if world.size() > 1 {
+            return Ok(Some(Arc::new(world)));
+        }
+        // one rank: the whole box (MPI is finalised when `world` is dropped here)
+        Ok(None)
+    }
+    #[cfg(not(feature = "mpi"))]
+    Ok(None)
 }
 
 /// Prints the files a command wrote, one a line, and exits with 0; or prints the error and

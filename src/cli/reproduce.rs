@@ -38,9 +38,13 @@ pub struct ReproduceArgs {
     /// report.
     #[arg(long, conflicts_with = "jobs")]
     emit_slurm: bool,
-    /// With --emit-slurm: cores (worker threads) per run.
+    /// With --emit-slurm: cores (worker threads) per run, or per rank with --ranks-per-run.
     #[arg(long, default_value_t = 1, requires = "emit_slurm")]
     cpus_per_task: usize,
+    /// With --emit-slurm: MPI ranks per run (`srun` over them; a binary built with the `mpi`
+    /// feature). Each run's box is cut into that many z-slabs.
+    #[arg(long, default_value_t = 1, requires = "emit_slurm")]
+    ranks_per_run: usize,
     /// With --emit-slurm: wall-time limit per run, in Slurm's format (e.g. 2-00:00:00); a run
     /// stopped at its limit checkpoints, and submitting the script again continues it.
     #[arg(long, requires = "emit_slurm")]
@@ -61,6 +65,7 @@ fn emit(study: &crate::studies::Study, args: &ReproduceArgs) -> ExitCode {
     };
     let opts = SlurmOptions {
         cpus_per_task: args.cpus_per_task,
+        ranks_per_run: args.ranks_per_run,
         time: args.time.clone(),
         partition: args.partition.clone(),
         binary,

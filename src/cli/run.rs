@@ -2,8 +2,10 @@
 
 use crate::cases::file::CaseFile;
 use crate::io::progress::{json_line, LogMode, Progress};
+use crate::io::ranks::RunRanks;
+use crate::io::run::run_case_on_ranks;
 use crate::io::run::RESOLVED_CASE;
-use crate::io::{run_case, RunError, RunOptions, RunOutcome};
+use crate::io::{RunOptions, RunOutcome};
 use clap::Args;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -29,17 +31,28 @@ pub struct RunArgs {
 }
 
 /// Runs the command: 0 on success, 1 if the simulation failed, 2 on bad input or an unusable
-/// folder, 130 or 143 after a checkpoint on SIGINT or SIGTERM.
+/// folder, 130 or 143 after a checkpoint on SIGINT or SIGTERM. Under `mpirun -np N` (feature
+/// `mpi`) every rank runs it; rank 0 prints the progress and the one error message, which
+/// names the failing rank.
 pub fn run(args: RunArgs, cli_threads: Option<usize>) -> ExitCode {
     let (case_path, out, resume) = match (&args.resume, &args.file, &args.out) {
         (Some(dir), _, _) => (dir.join(RESOLVED_CASE), dir.clone(), true),
         (None, Some(file), Some(out)) => (file.clone(), out.clone(), false),
         _ => unreachable!("clap requires a case file and --out, or --resume"),
     };
+    let ranks = match super::job_ranks() {
+        Ok(comm) => RunRanks::new(comm),
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
     let file = match CaseFile::read(&case_path) {
         Ok(f) => f,
         Err(e) => {
-            eprintln!("error: {e}");
+            if ranks.is_root() {
+                eprintln!("error: {e}");
+            }
             return ExitCode::from(2);
         }
     };
@@ -47,7 +60,7 @@ pub fn run(args: RunArgs, cli_threads: Option<usize>) -> ExitCode {
         Ok(stop) => stop,
         Err(code) => return code,
     };
-    let mode = if args.quiet {
+    let mode = if args.quiet || !ranks.is_root() {
         LogMode::Quiet
     } else if args.json_log {
         LogMode::Json
@@ -55,7 +68,7 @@ pub fn run(args: RunArgs, cli_threads: Option<usize>) -> ExitCode {
         LogMode::Auto
     };
     let go = || {
-        run_case(
+        run_case_on_ranks(
             &file,
             &out,
             RunOptions {
@@ -63,6 +76,7 @@ pub fn run(args: RunArgs, cli_threads: Option<usize>) -> ExitCode {
                 stop: &stop,
                 progress: Progress::new(mode),
             },
+            &ranks,
         )
     };
     // numerics.threads applies unless --threads was given
@@ -114,13 +128,12 @@ pub fn run(args: RunArgs, cli_threads: Option<usize>) -> ExitCode {
             ExitCode::SUCCESS
         }
         Ok(RunOutcome::Interrupted { signal, .. }) => ExitCode::from(128 + signal as u8),
-        Err(e @ RunError::Simulation { .. }) => {
-            eprintln!("error: {e}");
-            ExitCode::from(1)
-        }
         Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::from(2)
+            // every rank holds the same error; one message
+            if ranks.is_root() {
+                eprintln!("error: {e}");
+            }
+            ExitCode::from(if e.is_simulation() { 1 } else { 2 })
         }
     }
 }

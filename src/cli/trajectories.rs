@@ -2,12 +2,10 @@
 //! depend on their number (see [`crate::io::trajectories`]).
 
 use crate::cases::file::CaseFile;
-use crate::coupling::decomposition::Communicator;
 use crate::io::trajectories::{run_on_ranks, RanksCheckpoints};
 use clap::Args;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::Arc;
 
 /// Arguments of `sedlbm trajectories`.
 #[derive(Args, Debug)]
@@ -31,21 +29,6 @@ pub struct TrajectoriesArgs {
     resume: bool,
 }
 
-/// The ranks of this job: MPI's world with the `mpi` feature under `mpirun`, else none.
-fn ranks() -> Result<Option<Arc<dyn Communicator>>, String> {
-    #[cfg(feature = "mpi")]
-    {
-        let world = crate::coupling::mpi_ranks::MpiRanks::init()?;
-        if world.size() > 1 {
-            return Ok(Some(Arc::new(world)));
-        }
-        // one rank: the whole box (MPI is finalised when `world` is dropped here)
-        Ok(None)
-    }
-    #[cfg(not(feature = "mpi"))]
-    Ok(None)
-}
-
 /// Runs the command: 0 when written, 1 if a step failed, 2 on bad input.
 pub fn run(args: TrajectoriesArgs) -> ExitCode {
     let file = match CaseFile::read(&args.file) {
@@ -55,7 +38,7 @@ pub fn run(args: TrajectoriesArgs) -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let comm = match ranks() {
+    let comm = match super::job_ranks() {
         Ok(c) => c,
         Err(e) => {
             eprintln!("error: {e}");

@@ -113,7 +113,7 @@ pub fn folder_state(
     }
     Ok(if finished {
         FolderState::Finished
-    } else if dir.join(super::checkpoint::FILE_NAME).exists() {
+    } else if super::ranks::has_checkpoint(dir) {
         FolderState::Resumable
     } else {
         FolderState::Empty

@@ -18,8 +18,12 @@ pub const CASE_FILE: &str = "case.toml";
 /// What the job array asks of the scheduler.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SlurmOptions {
-    /// Cores per run (`--cpus-per-task`; the run's worker threads).
+    /// Cores per rank of a run (`--cpus-per-task`; the rank's worker threads).
     pub cpus_per_task: usize,
+    /// Ranks (MPI processes, `--ntasks`) per run: 1 runs `sedlbm run` directly; more launch it
+    /// with `srun` (the script's `SEDLBM_LAUNCH` overrides the launcher, e.g. `mpirun -np 4`),
+    /// which needs a binary built with the `mpi` feature.
+    pub ranks_per_run: usize,
     /// Wall-time limit per task (`--time`, Slurm's format), if any. A task stopped at its
     /// limit checkpoints on the SIGTERM Slurm sends first (asked for 5 minutes before the
     /// limit); submitting the script again continues it.
@@ -51,6 +55,18 @@ fn shell_quoted(s: &str) -> String {
 pub fn emit_slurm(study: &Study, out: &Path, opts: &SlurmOptions) -> Result<Emitted, String> {
     if opts.cpus_per_task == 0 {
         return Err("--cpus-per-task must be at least 1".into());
+    }
+    if opts.ranks_per_run == 0 {
+        return Err("--ranks-per-run must be at least 1".into());
+    }
+    if opts.ranks_per_run > 1 {
+        for p in &study.points {
+            let n = crate::cases::derive(&p.case.inputs())
+                .map_err(|e| format!("{}: {e}", p.label))?
+                .nodes_per_side;
+            crate::coupling::decomposition::slab_bounds(n, opts.ranks_per_run)
+                .map_err(|e| format!("run {}: {e} (--ranks-per-run)", p.label))?;
+        }
     }
     let io = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
     let study_dir = out.join(study.name);
@@ -105,7 +121,7 @@ pub fn emit_slurm(study: &Study, out: &Path, opts: &SlurmOptions) -> Result<Emit
     let mut directives = vec![
         format!("--job-name=sedlbm-{}", study.name),
         format!("--array=0-{}", study.points.len().saturating_sub(1)),
-        "--ntasks=1".to_string(),
+        format!("--ntasks={}", opts.ranks_per_run),
         format!("--cpus-per-task={}", opts.cpus_per_task),
         format!("--output={root_text}/{}/slurm/task-%A_%a.out", study.name),
         // SIGTERM to the script (which is the run, by exec) 5 minutes before the limit: the
@@ -122,6 +138,30 @@ pub fn emit_slurm(study: &Study, out: &Path, opts: &SlurmOptions) -> Result<Emit
         .iter()
         .map(|d| format!("#SBATCH {d}\n"))
         .collect();
+    // a decomposed run: launched over its ranks, resumed from the per-rank checkpoints
+    let (launch_note, launch_override, launch_line, launch, has_checkpoint) =
+        if opts.ranks_per_run == 1 {
+            (
+                String::new(),
+                String::new(),
+                String::new(),
+                "",
+                format!("[ -f \"$DIR/{}\" ]", super::checkpoint::FILE_NAME),
+            )
+        } else {
+            (
+                ", launched by srun (the binary needs the mpi feature)".to_string(),
+                "; SEDLBM_LAUNCH the launcher (e.g. \"mpirun -np N\")".to_string(),
+                "export SRUN_CPUS_PER_TASK=\"$THREADS\"\nLAUNCH=\"${SEDLBM_LAUNCH:-srun}\"\n"
+                    .to_string(),
+                "$LAUNCH ",
+                format!(
+                    "compgen -G \"$DIR/{}\" > /dev/null",
+                    super::ranks::checkpoint_name(0, opts.ranks_per_run, 0)
+                        .replace("step000000000000", "step*")
+                ),
+            )
+        };
     let script = format!(
         r#"#!/usr/bin/env bash
 # Written by `sedlbm reproduce {name} --preset {preset} --emit-slurm`: a Slurm job array with
@@ -130,8 +170,9 @@ pub fn emit_slurm(study: &Study, out: &Path, opts: &SlurmOptions) -> Result<Emit
 # and starts the others from their case.toml. A task stopped at its time limit checkpoints;
 # submit the script again to continue (finished tasks end at once). When every run has
 # finished, `sedlbm collect {root}/{name}` writes the study's report.
+# Each run is {ranks} rank(s){launch_note}.
 # Outside Slurm: SLURM_ARRAY_TASK_ID=k bash array.sh. SEDLBM and SEDLBM_ROOT override the
-# binary and the folder the runs lie in.
+# binary and the folder the runs lie in{launch_override}.
 {sbatch}
 set -euo pipefail
 DEFAULT_SEDLBM={binary}
@@ -146,13 +187,13 @@ if [ -z "$RUN" ]; then
 fi
 DIR="$ROOT/$RUN"
 THREADS="${{SLURM_CPUS_PER_TASK:-1}}"
-if [ -f "$DIR/summary.json" ]; then
+{launch_line}if [ -f "$DIR/summary.json" ]; then
     echo "$RUN: finished already"
     exit 0
-elif [ -f "$DIR/{checkpoint}" ]; then
-    exec "$SEDLBM" --threads "$THREADS" run --resume "$DIR"
+elif {has_checkpoint}; then
+    exec {launch}"$SEDLBM" --threads "$THREADS" run --resume "$DIR"
 else
-    exec "$SEDLBM" --threads "$THREADS" run "$DIR/{case}" --out "$DIR"
+    exec {launch}"$SEDLBM" --threads "$THREADS" run "$DIR/{case}" --out "$DIR"
 fi
 "#,
         name = study.name,
@@ -162,8 +203,13 @@ fi
         root = root_text,
         root_q = shell_quoted(root_text),
         binary = shell_quoted(binary),
-        checkpoint = super::checkpoint::FILE_NAME,
         case = CASE_FILE,
+        ranks = opts.ranks_per_run,
+        launch_note = launch_note,
+        launch_override = launch_override,
+        launch_line = launch_line,
+        launch = launch,
+        has_checkpoint = has_checkpoint,
     );
     let script_path = slurm_dir.join("array.sh");
     atomic::write(&script_path, script.as_bytes()).map_err(|e| io(&script_path, e))?;

@@ -8,6 +8,7 @@ pub mod checkpoint;
 pub mod cluster;
 pub mod plots;
 pub mod progress;
+pub mod ranks;
 pub mod run;
 pub mod trajectories;
 pub mod vtk;

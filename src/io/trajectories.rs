@@ -9,6 +9,7 @@
 //! that they too are the same bits on any rank count.
 
 use super::atomic;
+use super::ranks::{checkpoint_name, checkpoint_steps, RunRanks};
 use crate::cases::setup::{build_rank_system, initial_positions};
 use crate::cases::{derive, file::CaseFile};
 use crate::coupling::decomposition::Communicator;
@@ -76,47 +77,16 @@ pub struct RanksCheckpoints {
     pub resume: bool,
 }
 
-/// `result` where every rank succeeded; otherwise an error on every rank (collective: a rank
-/// that stopped alone would leave the others waiting in their next exchange).
-fn agree<T>(system: &CoupledSystem, result: Result<T, String>) -> Result<T, String> {
-    let flags = system.gather(&[if result.is_ok() { 0.0 } else { 1.0 }]);
-    match (result, flags.iter().position(|&f| f != 0.0)) {
-        (Err(e), _) => Err(e),
-        (Ok(_), Some(r)) => Err(format!("rank {r} failed (see its message)")),
-        (Ok(v), None) => Ok(v),
-    }
-}
-
-/// The checkpoint file of `rank` of `ranks` at `step`.
-fn checkpoint_name(rank: usize, ranks: usize, step: u64) -> String {
-    format!("checkpoint.rank{rank:04}-of-{ranks:04}.step{step:012}.bin")
-}
-
-/// The steps of this rank's checkpoint files in `out`, and the rank counts of any others.
-fn checkpoint_steps(out: &Path, rank: usize, ranks: usize) -> (Vec<u64>, Vec<usize>) {
-    let mine = format!("checkpoint.rank{rank:04}-of-{ranks:04}.step");
-    let mut steps = Vec::new();
-    let mut counts = Vec::new();
-    for entry in std::fs::read_dir(out).into_iter().flatten().flatten() {
-        let name = entry.file_name().to_string_lossy().to_string();
-        if let Some(step) = name
-            .strip_prefix(&mine)
-            .and_then(|r| r.strip_suffix(".bin"))
-            .and_then(|r| r.parse().ok())
-        {
-            steps.push(step);
-        } else if let Some(n) = name
-            .strip_prefix("checkpoint.rank")
-            .and_then(|r| r.get(8..12))
-            .and_then(|r| r.parse().ok())
-        {
-            counts.push(n);
-        }
-    }
-    steps.sort_unstable();
-    counts.sort_unstable();
-    counts.dedup();
-    (steps, counts)
+/// `result` where every rank succeeded; otherwise on every rank the first failing rank's error
+/// (collective: a rank that stopped alone would leave the others waiting in their next
+/// exchange).
+fn agree<T>(ranks: &RunRanks, result: Result<T, String>) -> Result<T, String> {
+    ranks
+        .agree(result.map_err(|e| (1, e)))
+        .map_err(|e| match ranks.size() {
+            1 => e.message,
+            n => format!("rank {} of {n}: {}", e.rank, e.message),
+        })
 }
 
 /// Steps `file` for `steps` steps on the ranks of `comm` (`None`: the whole box in this
@@ -177,26 +147,14 @@ pub fn run_on_ranks(
     let kernel = FastKernel::new();
     let case_hash = super::checkpoint::case_hash(&file.physics_fingerprint());
     let mut samples: Vec<Snapshot> = Vec::new();
+    let job = RunRanks::new(comm.clone());
     let (saved, other_counts) = checkpoint_steps(out, rank, ranks);
     if checkpoints.resume {
         // the newest step that every rank has
-        let all = system.gather(&[saved.len() as f64]);
-        let lists: Vec<f64> = system.gather(&saved.iter().map(|&s| s as f64).collect::<Vec<_>>());
-        let mut offset = 0;
-        let mut common: Option<Vec<u64>> = None;
-        for &count in &all {
-            let list: Vec<u64> = lists[offset..offset + count as usize]
-                .iter()
-                .map(|&s| s as u64)
-                .collect();
-            offset += count as usize;
-            common = Some(match common {
-                None => list,
-                Some(c) => c.into_iter().filter(|s| list.contains(s)).collect(),
-            });
-        }
-        let Some(&step) = common.unwrap_or_default().last() else {
-            let hint = if other_counts.iter().any(|&n| n != ranks) {
+        let Some(step) = job.newest_common_step(&saved) else {
+            let hint = if other_counts.is_empty() {
+                String::new()
+            } else {
                 format!(
                     "; it holds checkpoints of {} ranks: resume on that many (mpirun -np N)",
                     other_counts
@@ -205,8 +163,6 @@ pub fn run_on_ranks(
                         .collect::<Vec<_>>()
                         .join(" or ")
                 )
-            } else {
-                String::new()
             };
             return Err(format!(
                 "{} has no checkpoint that all {ranks} ranks wrote{hint}",
@@ -222,7 +178,7 @@ pub fn run_on_ranks(
                     .map_err(|e| format!("{}: {e}", path.display()))?;
                 Ok(c)
             });
-        let c = agree(&system, restored)?;
+        let c = agree(&job, restored)?;
         samples = c.samples;
     }
     let write_checkpoint = |system: &CoupledSystem, samples: &[Snapshot]| -> Result<(), String> {
@@ -238,7 +194,7 @@ pub fn run_on_ranks(
         .write(&path)
         .map_err(|e| format!("{}: {e}", path.display()));
         // once every rank has written this step's file, the older ones may go
-        agree(system, written)?;
+        agree(&job, written)?;
         for old in checkpoint_steps(out, rank, ranks).0 {
             if old < step {
                 let _ = std::fs::remove_file(out.join(checkpoint_name(rank, ranks, old)));

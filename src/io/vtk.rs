@@ -45,17 +45,67 @@ fn export(vtk: Vtk, path: &Path) -> std::io::Result<()> {
     })
 }
 
-/// Writes the fluid fields at the current time as `.vti`.
-pub fn write_fluid(system: &CoupledSystem, path: &Path) -> std::io::Result<()> {
-    let grid = system.fluid.grid();
-    let n = grid.n();
-    let mut u = system.fluid_velocity_now();
+/// The fluid fields a `.vti` holds, on the interior nodes of the whole box (x fastest, then
+/// y, then z). On a decomposed run they are gathered from every rank's slab in rank order,
+/// which is z order, so that rank 0 writes the file of a one-process run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FluidPicture {
+    /// Nodes of the whole box per axis.
+    pub n: [usize; 3],
+    /// Completed steps.
+    pub step: u64,
+    /// Density.
+    pub rho: Vec<f64>,
+    /// Fluid velocity at the current time ([`CoupledSystem::fluid_velocity_now`]).
+    pub u: [Vec<f64>; 3],
+    /// Particle volume fraction.
+    pub phi_p: Vec<f64>,
+}
+
+impl FluidPicture {
+    /// The fields of `system` now (collective on a decomposed run).
+    pub fn of(system: &CoupledSystem) -> Self {
+        let grid = system.fluid.grid();
+        let u = system.fluid_velocity_now();
+        let whole = |data: &[f64]| system.gather(&interior(grid, data));
+        Self {
+            n: grid.global(),
+            step: system.fluid.time(),
+            rho: whole(&system.fluid.rho.data),
+            u: [0, 1, 2].map(|a| whole(&u.comp[a])),
+            phi_p: whole(&system.volume_fraction().data),
+        }
+    }
+}
+
+/// Writes `fluid` as `.vti`, with the velocity of `system`'s particles (all of them) mapped
+/// on the cells.
+pub fn write_fluid(
+    fluid: &FluidPicture,
+    system: &CoupledSystem,
+    path: &Path,
+) -> std::io::Result<()> {
+    let n = fluid.n;
+    let grid = Grid::periodic_box(n);
+    let mut u = VectorField::filled(&grid, [0.0; 3]);
+    let mut k = 0;
+    for z in 0..n[2] {
+        for y in 0..n[1] {
+            for x in 0..n[0] {
+                let i = grid.interior_index(x, y, z);
+                for a in 0..3 {
+                    u.comp[a][i] = fluid.u[a][k];
+                }
+                k += 1;
+            }
+        }
+    }
     let pairs = grid.periodic_halo_pairs();
     for c in &mut u.comp {
         fill_halo(c, &pairs);
     }
-    let mut omega = VectorField::filled(grid, [0.0; 3]);
-    vorticity(grid, &u, &mut omega);
+    let mut omega = VectorField::filled(&grid, [0.0; 3]);
+    vorticity(&grid, &u, &mut omega);
     // the particle velocity mapped on the cells [i, i+1)³, stored at their corner node i (the
     // paper's Fig. 2: a slice of it through the middle of the box), zero where a cell holds no
     // particle
@@ -68,22 +118,17 @@ pub fn write_fluid(system: &CoupledSystem, path: &Path) -> std::io::Result<()> {
         .flat_map(|i| [cells[0][i], cells[1][i], cells[2][i]])
         .collect();
     let point = vec![
-        Attribute::DataArray(
-            DataArray::scalars("rho", 1).with_data(interior(grid, &system.fluid.rho.data)),
-        ),
-        Attribute::DataArray(DataArray::vectors("u").with_data(interleaved(grid, &u))),
-        Attribute::DataArray(
-            DataArray::scalars("phi_p", 1)
-                .with_data(interior(grid, &system.volume_fraction().data)),
-        ),
-        Attribute::DataArray(DataArray::vectors("vorticity").with_data(interleaved(grid, &omega))),
+        Attribute::DataArray(DataArray::scalars("rho", 1).with_data(fluid.rho.clone())),
+        Attribute::DataArray(DataArray::vectors("u").with_data(interleaved(&grid, &u))),
+        Attribute::DataArray(DataArray::scalars("phi_p", 1).with_data(fluid.phi_p.clone())),
+        Attribute::DataArray(DataArray::vectors("vorticity").with_data(interleaved(&grid, &omega))),
         Attribute::DataArray(DataArray::vectors("particle_velocity").with_data(particle_velocity)),
     ];
     let last = n.map(|k| k as i32 - 1);
     let extent = Extent::Ranges([0..=last[0], 0..=last[1], 0..=last[2]]);
     let vtk = Vtk {
         version: Version::new((1, 0)),
-        title: format!("sedlbm fluid, step {}", system.fluid.time()),
+        title: format!("sedlbm fluid, step {}", fluid.step),
         byte_order: ByteOrder::LittleEndian,
         file_path: None,
         data: DataSet::ImageData {
@@ -193,7 +238,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("sedlbm-vtk-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let (fluid, particles) = (dir.join("f.vti"), dir.join("p.vtp"));
-        write_fluid(&system, &fluid).unwrap();
+        write_fluid(&FluidPicture::of(&system), &system, &fluid).unwrap();
         write_particles(&system, case.v_t, &particles).unwrap();
         let grid = system.fluid.grid().clone();
         let n = grid.n();
