@@ -6,6 +6,7 @@
 //!
 //! All positions are in a periodic cube of edge `L`, gravity along −z.
 
+use rayon::prelude::*;
 use std::f64::consts::PI;
 
 /// `S(k) = |Σ_j exp(i k·x_j)|²/N` at `k = 2π m/L` along `axis` (0, 1, 2 = x, y, z).
@@ -72,7 +73,6 @@ pub fn pair_distribution(
     for (j, x) in positions.iter().enumerate() {
         members[(cell_of(x[2]) * cells + cell_of(x[1])) * cells + cell_of(x[0])].push(j);
     }
-    let (mut iso, mut hor, mut ver) = (vec![0u64; bins], vec![0u64; bins], vec![0u64; bins]);
     let half = 0.5 * slab;
     let image = |d: f64| d - box_len * (d / box_len).round();
     // with fewer than three cells per side every pair is visited through every cell
@@ -81,46 +81,67 @@ pub fn pair_distribution(
     } else {
         (0..cells as isize).collect()
     };
-    for (i, xi) in positions.iter().enumerate() {
-        let c = [cell_of(xi[0]), cell_of(xi[1]), cell_of(xi[2])];
-        for &oz in &offsets {
-            for &oy in &offsets {
-                for &ox in &offsets {
-                    let w = |c: usize, o: isize| {
-                        if cells >= 3 {
-                            (c as isize + o).rem_euclid(cells as isize) as usize
-                        } else {
-                            o as usize
-                        }
-                    };
-                    let cell = (w(c[2], oz) * cells + w(c[1], oy)) * cells + w(c[0], ox);
-                    for &j in &members[cell] {
-                        if j <= i {
-                            continue;
-                        }
-                        let xj = &positions[j];
-                        let d = [
-                            image(xj[0] - xi[0]),
-                            image(xj[1] - xi[1]),
-                            image(xj[2] - xi[2]),
-                        ];
-                        let rh = d[0].hypot(d[1]);
-                        let r = rh.hypot(d[2]);
-                        let bin = |v: f64| ((v / dr) as usize).min(bins);
-                        if r < r_max {
-                            iso[bin(r)] += 2;
-                        }
-                        if d[2].abs() < half && rh < r_max {
-                            hor[bin(rh)] += 2;
-                        }
-                        if rh < half && d[2].abs() < r_max {
-                            ver[bin(d[2].abs())] += 2;
+    // every counted pair has r_h and |Δz| below `reach`: the others are skipped before the
+    // square roots, with a margin far above hypot's rounding, so the counts are those of the
+    // full test
+    let reach_h2 = reach * reach * (1.0 + 1e-9);
+    // integer counts per particle, summed over threads: the same for any thread count
+    let histogram = || (vec![0u64; bins], vec![0u64; bins], vec![0u64; bins]);
+    let (iso, hor, ver) = positions
+        .par_iter()
+        .enumerate()
+        .fold(histogram, |(mut iso, mut hor, mut ver), (i, xi)| {
+            let c = [cell_of(xi[0]), cell_of(xi[1]), cell_of(xi[2])];
+            for &oz in &offsets {
+                for &oy in &offsets {
+                    for &ox in &offsets {
+                        let w = |c: usize, o: isize| {
+                            if cells >= 3 {
+                                (c as isize + o).rem_euclid(cells as isize) as usize
+                            } else {
+                                o as usize
+                            }
+                        };
+                        let cell = (w(c[2], oz) * cells + w(c[1], oy)) * cells + w(c[0], ox);
+                        for &j in &members[cell] {
+                            if j <= i {
+                                continue;
+                            }
+                            let xj = &positions[j];
+                            let dz = image(xj[2] - xi[2]);
+                            if dz.abs() >= reach {
+                                continue;
+                            }
+                            let d = [image(xj[0] - xi[0]), image(xj[1] - xi[1]), dz];
+                            if d[0] * d[0] + d[1] * d[1] > reach_h2 {
+                                continue;
+                            }
+                            let rh = d[0].hypot(d[1]);
+                            let r = rh.hypot(d[2]);
+                            let bin = |v: f64| ((v / dr) as usize).min(bins);
+                            if r < r_max {
+                                iso[bin(r)] += 2;
+                            }
+                            if d[2].abs() < half && rh < r_max {
+                                hor[bin(rh)] += 2;
+                            }
+                            if rh < half && d[2].abs() < r_max {
+                                ver[bin(d[2].abs())] += 2;
+                            }
                         }
                     }
                 }
             }
-        }
-    }
+            (iso, hor, ver)
+        })
+        .reduce(histogram, |mut a, b| {
+            for (x, y) in [(&mut a.0, &b.0), (&mut a.1, &b.1), (&mut a.2, &b.2)] {
+                for (u, v) in x.iter_mut().zip(y) {
+                    *u += v;
+                }
+            }
+            a
+        });
     // ideal-gas pairs per particle in each region: density × volume
     let density = n as f64 / box_len.powi(3);
     let norm = |count: &[u64], volume: &dyn Fn(f64, f64) -> f64| -> Vec<f64> {
@@ -300,6 +321,62 @@ mod tests {
                 (g.isotropic[b] - brute[b] as f64 / ideal).abs() < 1e-12,
                 "bin {b}"
             );
+        }
+    }
+
+    /// The cell list, the pruning before the square roots and the threads count exactly the
+    /// pairs of the direct sum over all pairs (a cell width of r_max and of the slab).
+    #[test]
+    fn pair_counts_are_those_of_the_direct_sum() {
+        let l = 20.0;
+        let x = random(1500, l, 11);
+        for (r_max, slab) in [(4.0, 1.5), (2.0, 6.0), (9.5, 0.7)] {
+            let bins = 16;
+            let g = pair_distribution(&x, l, r_max, bins, slab);
+            let (half, dr) = (0.5 * slab, r_max / bins as f64);
+            let image = |d: f64| d - l * (d / l).round();
+            let (mut iso, mut hor, mut ver) =
+                (vec![0u64; bins], vec![0u64; bins], vec![0u64; bins]);
+            for i in 0..x.len() {
+                for j in i + 1..x.len() {
+                    let d = [0, 1, 2].map(|a| image(x[j][a] - x[i][a]));
+                    let rh = d[0].hypot(d[1]);
+                    let r = rh.hypot(d[2]);
+                    let bin = |v: f64| ((v / dr) as usize).min(bins);
+                    if r < r_max {
+                        iso[bin(r)] += 2;
+                    }
+                    if d[2].abs() < half && rh < r_max {
+                        hor[bin(rh)] += 2;
+                    }
+                    if rh < half && d[2].abs() < r_max {
+                        ver[bin(d[2].abs())] += 2;
+                    }
+                }
+            }
+            let n = x.len() as f64;
+            let density = n / l.powi(3);
+            for b in 0..bins {
+                let (a, e) = (b as f64 * dr, (b + 1) as f64 * dr);
+                let shell = 4.0 / 3.0 * PI * (e.powi(3) - a.powi(3));
+                let ring = PI * (e * e - a * a) * slab;
+                let tube = 2.0 * (e - a) * PI * half * half;
+                assert_eq!(
+                    g.isotropic[b],
+                    iso[b] as f64 / (n * density * shell),
+                    "{r_max} {b}"
+                );
+                assert_eq!(
+                    g.horizontal[b],
+                    hor[b] as f64 / (n * density * ring),
+                    "{r_max} {b}"
+                );
+                assert_eq!(
+                    g.vertical[b],
+                    ver[b] as f64 / (n * density * tube),
+                    "{r_max} {b}"
+                );
+            }
         }
     }
 }
