@@ -52,6 +52,25 @@ pub struct PairDistribution {
     pub slab: f64,
 }
 
+/// Counts the pair of minimum-image separation `d` (both orders) into the isotropic,
+/// horizontal (slab `|Δz| < half`) and vertical (cylinder `r_h < half`) histograms of bin
+/// width `dr` out to `r_max`.
+fn count_pair(d: [f64; 3], r_max: f64, dr: f64, half: f64, [iso, hor, ver]: [&mut [u64]; 3]) {
+    let bins = iso.len();
+    let rh = d[0].hypot(d[1]);
+    let r = rh.hypot(d[2]);
+    let bin = |v: f64| ((v / dr) as usize).min(bins);
+    if r < r_max {
+        iso[bin(r)] += 2;
+    }
+    if d[2].abs() < half && rh < r_max {
+        hor[bin(rh)] += 2;
+    }
+    if rh < half && d[2].abs() < r_max {
+        ver[bin(d[2].abs())] += 2;
+    }
+}
+
 /// The pair distributions of `positions` (minimum-image separations), normalised by the pair
 /// count an ideal gas of the same density would have in each bin's region. `r_max` must not
 /// exceed `L/2`. A cell list keeps it `O(N · neighbours)`.
@@ -116,18 +135,7 @@ pub fn pair_distribution(
                             if d[0] * d[0] + d[1] * d[1] > reach_h2 {
                                 continue;
                             }
-                            let rh = d[0].hypot(d[1]);
-                            let r = rh.hypot(d[2]);
-                            let bin = |v: f64| ((v / dr) as usize).min(bins);
-                            if r < r_max {
-                                iso[bin(r)] += 2;
-                            }
-                            if d[2].abs() < half && rh < r_max {
-                                hor[bin(rh)] += 2;
-                            }
-                            if rh < half && d[2].abs() < r_max {
-                                ver[bin(d[2].abs())] += 2;
-                            }
+                            count_pair(d, r_max, dr, half, [&mut iso, &mut hor, &mut ver]);
                         }
                     }
                 }
@@ -325,7 +333,7 @@ mod tests {
     }
 
     /// The cell list, the pruning before the square roots and the threads count exactly the
-    /// pairs of the direct sum over all pairs (a cell width of r_max and of the slab).
+    /// pairs of the direct sum over all pairs (two cells per side and more; a slab wider than r_max).
     #[test]
     fn pair_counts_are_those_of_the_direct_sum() {
         let l = 20.0;
@@ -340,18 +348,7 @@ mod tests {
             for i in 0..x.len() {
                 for j in i + 1..x.len() {
                     let d = [0, 1, 2].map(|a| image(x[j][a] - x[i][a]));
-                    let rh = d[0].hypot(d[1]);
-                    let r = rh.hypot(d[2]);
-                    let bin = |v: f64| ((v / dr) as usize).min(bins);
-                    if r < r_max {
-                        iso[bin(r)] += 2;
-                    }
-                    if d[2].abs() < half && rh < r_max {
-                        hor[bin(rh)] += 2;
-                    }
-                    if rh < half && d[2].abs() < r_max {
-                        ver[bin(d[2].abs())] += 2;
-                    }
+                    count_pair(d, r_max, dr, half, [&mut iso, &mut hor, &mut ver]);
                 }
             }
             let n = x.len() as f64;
