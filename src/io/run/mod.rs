@@ -604,6 +604,49 @@ pub fn first_difference(a: &Path, b: &Path, except: &[&str]) -> Result<Option<St
         .map(|(name, _)| name.display().to_string()))
 }
 
+/// Runs `file` into `out` on `size` ranks that are threads of this process talking through
+/// [`crate::coupling::thread_ranks::ThreadRank`] channels (the calls of the MPI communicator; 1:
+/// one process), quietly, for the
+/// tests and `determinism/ranks/run_folder`. With `signal = Some((r, k))` rank `r` alone
+/// receives SIGTERM at its `k`-th poll (after its `k`-th step). Rank 0's outcome.
+pub fn run_on_thread_ranks(
+    file: &CaseFile,
+    out: &Path,
+    size: usize,
+    resume: bool,
+    signal: Option<(usize, usize)>,
+) -> Result<RunOutcome, RunError> {
+    let go = |ranks: RunRanks| {
+        let polls = std::sync::atomic::AtomicUsize::new(0);
+        let me = ranks.rank();
+        let stop = move || {
+            let k = polls.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            signal.and_then(|(r, at)| (r == me && k >= at).then_some(15))
+        };
+        run_case_on_ranks(
+            file,
+            out,
+            RunOptions {
+                resume,
+                stop: &stop,
+                progress: Progress::new(crate::io::progress::LogMode::Quiet),
+            },
+            &ranks,
+        )
+    };
+    if size == 1 {
+        return go(RunRanks::single());
+    }
+    std::thread::scope(|s| {
+        let handles: Vec<_> = crate::coupling::thread_ranks::ThreadRank::ranks(size)
+            .into_iter()
+            .map(|r| s.spawn(move || go(RunRanks::new(Some(std::sync::Arc::new(r))))))
+            .collect();
+        let mut results: Vec<_> = handles.into_iter().map(|h| h.join().unwrap()).collect();
+        results.swap_remove(0)
+    })
+}
+
 /// Why `file` cannot run on `size > 1` ranks, if it cannot.
 fn decomposable(file: &CaseFile, case: &LatticeCase, size: usize) -> Result<(), String> {
     use crate::particles::closures::{LiftModel, LiftVorticity};

@@ -1,67 +1,14 @@
-//! A run folder written on 1, 2 and 4 in-process ranks ([`ThreadRank`]), with one of them
+//! A run folder written on 1, 2 and 4 in-process ranks ([`run_on_thread_ranks`]), with one of them
 //! interrupted by a signal on one rank and resumed: every file but the checkpoints is the
 //! same bytes, and `summary.json` and `case.resolved.toml` differ only in the wall times and
 //! the rank count (issue #19 items 1–3; `verification/mpi.rs` does the same under `mpirun`).
 
 use super::*;
-use crate::coupling::thread_ranks::ThreadRank;
-use crate::io::progress::LogMode;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Arc;
 
-/// 16³ nodes, 800 particles, 60 steps: samples every 10, checkpoints every 20, VTK every 30.
+/// The case of `determinism/ranks/run_folder`: 16³ nodes, 1 200 particles, 50 steps, samples
+/// every 5, checkpoints every 20, VTK every 25.
 fn case() -> CaseFile {
-    let mut c = CaseFile::default();
-    c.physics.re_p = 0.6;
-    c.physics.l_over_dp = 64.0;
-    c.physics.particles = Some(800);
-    c.numerics.steps_per_stokes = 100.0;
-    c.run.duration_stokes = 0.6;
-    c.run.average_from_stokes = Some(0.2);
-    c.run.sample_every_stokes = 0.1;
-    c.run.checkpoint_every_stokes = 0.2;
-    c.run.output_every_stokes = Some(0.3);
-    c
-}
-
-/// Runs `file` into `out` on `size` ranks (1: one process); rank `signalled` receives SIGTERM
-/// at its `at`-th poll, if given. Rank 0's outcome.
-fn on_ranks(
-    file: &CaseFile,
-    out: &Path,
-    size: usize,
-    resume: bool,
-    signal: Option<(usize, usize)>,
-) -> Result<RunOutcome, RunError> {
-    let go = |ranks: RunRanks| {
-        let polls = AtomicUsize::new(0);
-        let me = ranks.rank();
-        let stop = move || {
-            let k = polls.fetch_add(1, Ordering::Relaxed) + 1;
-            signal.and_then(|(r, at)| (r == me && k >= at).then_some(15))
-        };
-        run_case_on_ranks(
-            file,
-            out,
-            RunOptions {
-                resume,
-                stop: &stop,
-                progress: Progress::new(LogMode::Quiet),
-            },
-            &ranks,
-        )
-    };
-    if size == 1 {
-        return go(RunRanks::single());
-    }
-    std::thread::scope(|s| {
-        let handles: Vec<_> = ThreadRank::ranks(size)
-            .into_iter()
-            .map(|r| s.spawn(move || go(RunRanks::new(Some(Arc::new(r))))))
-            .collect();
-        let mut results: Vec<_> = handles.into_iter().map(|h| h.join().unwrap()).collect();
-        results.swap_remove(0)
-    })
+    crate::verification::kernels::run_folder_ranks::case()
 }
 
 #[test]
@@ -70,7 +17,8 @@ fn ranks_write_the_folder_of_one_process() {
     let _ = std::fs::remove_dir_all(&root);
     let file = case();
     let one = root.join("one");
-    let Ok(RunOutcome::Completed(summary)) = on_ranks(&file, &one, 1, false, None) else {
+    let Ok(RunOutcome::Completed(summary)) = run_on_thread_ranks(&file, &one, 1, false, None)
+    else {
         panic!("one process did not complete");
     };
     assert_eq!(summary.ranks, 1);
@@ -82,8 +30,8 @@ fn ranks_write_the_folder_of_one_process() {
         "histogram.csv",
         "velocities.csv",
         "microstructure_series.csv",
-        "vtk/fluid_000000030.vti",
-        "vtk/particles_000000060.vtp",
+        "vtk/fluid_000000025.vti",
+        "vtk/particles_000000050.vtp",
         "fluid.pvd",
         "timeseries.png",
     ] {
@@ -98,11 +46,12 @@ fn ranks_write_the_folder_of_one_process() {
             .unwrap()
             .lines()
             .count(),
-        7
+        11
     );
     for size in [2, 4] {
         let dir = root.join(format!("ranks{size}"));
-        let Ok(RunOutcome::Completed(s)) = on_ranks(&file, &dir, size, false, None) else {
+        let Ok(RunOutcome::Completed(s)) = run_on_thread_ranks(&file, &dir, size, false, None)
+        else {
             panic!("{size} ranks did not complete");
         };
         assert_eq!((s.ranks, &s.state_hash), (size, &summary.state_hash));
@@ -125,7 +74,7 @@ fn ranks_write_the_folder_of_one_process() {
     // 2 ranks, SIGTERM on rank 1 only, at its 25th step: both stop after step 25 with their
     // checkpoints; another rank count cannot resume them; 2 ranks resume to the same folder
     let cut = root.join("cut");
-    let stopped = on_ranks(&file, &cut, 2, false, Some((1, 25)));
+    let stopped = run_on_thread_ranks(&file, &cut, 2, false, Some((1, 25)));
     assert!(
         matches!(
             stopped,
@@ -143,7 +92,7 @@ fn ranks_write_the_folder_of_one_process() {
         .join(crate::io::ranks::checkpoint_name(1, 2, 20))
         .exists());
     for size in [1, 4] {
-        let err = on_ranks(&file, &cut, size, true, None)
+        let err = run_on_thread_ranks(&file, &cut, size, true, None)
             .unwrap_err()
             .to_string();
         assert!(
@@ -151,12 +100,12 @@ fn ranks_write_the_folder_of_one_process() {
             "{err}"
         );
     }
-    let err = on_ranks(&file, &cut, 2, false, None)
+    let err = run_on_thread_ranks(&file, &cut, 2, false, None)
         .unwrap_err()
         .to_string();
     assert!(err.contains("holds a run already"), "{err}");
     assert!(matches!(
-        on_ranks(&file, &cut, 2, true, None),
+        run_on_thread_ranks(&file, &cut, 2, true, None),
         Ok(RunOutcome::Completed(_))
     ));
     assert_eq!(first_difference(&one, &cut, &[]).unwrap(), None, "resumed");
@@ -171,7 +120,7 @@ fn a_failure_on_one_rank_stops_all_with_its_message() {
     std::fs::create_dir_all(&root).unwrap();
     let blocked = root.join("blocked");
     std::fs::write(&blocked, b"").unwrap();
-    let err = on_ranks(&case(), &blocked, 2, false, None).unwrap_err();
+    let err = run_on_thread_ranks(&case(), &blocked, 2, false, None).unwrap_err();
     assert!(
         matches!(
             &err,
@@ -194,7 +143,7 @@ fn a_failure_on_one_rank_stops_all_with_its_message() {
     unstable.run.duration_stokes = 50.0;
     unstable.run.sample_every_stokes = 1.0;
     unstable.run.checkpoint_every_stokes = 1.0;
-    let err = on_ranks(&unstable, &root.join("unstable"), 2, false, None).unwrap_err();
+    let err = run_on_thread_ranks(&unstable, &root.join("unstable"), 2, false, None).unwrap_err();
     let text = err.to_string();
     assert!(err.is_simulation(), "{text}");
     assert!(

@@ -5,6 +5,7 @@ pub mod coupled;
 pub mod determinism;
 pub mod fluid;
 pub mod ranks;
+pub mod run_folder_ranks;
 
 use crate::cases::setup::{build_system, initial_positions};
 use crate::cases::{derive, CaseInputs, PlacementKind};
@@ -20,6 +21,7 @@ pub fn cases() -> Vec<Case> {
     cases.extend(coupled::cases());
     cases.extend(determinism::cases());
     cases.extend(ranks::cases());
+    cases.extend(run_folder_ranks::cases());
     cases
 }
 
