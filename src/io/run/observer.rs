@@ -18,6 +18,8 @@ use crate::io::checkpoint::Checkpoint;
 use crate::io::progress::Progress;
 use crate::statistics::{frame_velocities, snapshot_of, FrameVelocities, Snapshot};
 use std::cell::OnceCell;
+use std::fs::{File, OpenOptions};
+use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 
 /// Which part of a decomposed system an observer sees.
@@ -131,8 +133,10 @@ pub trait Observer {
     }
 
     /// Whether it acts after step `n` (`stopping`: a signal stops the run after this step).
-    /// The same answer on every rank.
-    fn due(&self, n: u64, stopping: bool) -> bool;
+    /// The same answer on every rank. Never, for an observer of the end only.
+    fn due(&self, _n: u64, _stopping: bool) -> bool {
+        false
+    }
 
     /// Takes its share of a checkpoint that a resumed run continues from; returns warnings.
     fn restore(&mut self, _from: &Checkpoint, _ctx: &RunContext) -> Result<Vec<String>, RunError> {
@@ -147,7 +151,9 @@ pub trait Observer {
 
     /// Acts on the system after a step it is due (or on the initial state, see
     /// [`Self::at_start`]).
-    fn observe(&mut self, at: &Observation) -> Result<(), RunError>;
+    fn observe(&mut self, _at: &Observation) -> Result<(), RunError> {
+        Ok(())
+    }
 
     /// Puts its share into a checkpoint being written.
     fn save(&self, _into: &mut Checkpoint) {}
@@ -155,5 +161,34 @@ pub trait Observer {
     /// Writes its end-of-run output (after `summary.json`).
     fn finish(&mut self, _at: &Observation, _progress: &mut Progress) -> Result<(), RunError> {
         Ok(())
+    }
+}
+
+/// A file of lines that a run appends to: rewritten at the start of a process with what the
+/// checkpoint knows (atomically), then appended to and flushed line by line.
+pub struct LineFile {
+    writer: BufWriter<File>,
+    path: PathBuf,
+}
+
+impl LineFile {
+    /// Writes `text` to `path` and opens it for appending.
+    pub fn start(path: PathBuf, text: &str) -> Result<Self, RunError> {
+        crate::io::atomic::write(&path, text.as_bytes()).map_err(super::output_error(&path))?;
+        let file = OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .map_err(super::output_error(&path))?;
+        Ok(Self {
+            writer: BufWriter::new(file),
+            path,
+        })
+    }
+
+    /// Appends `line` and a newline, flushed.
+    pub fn line(&mut self, line: &str) -> Result<(), RunError> {
+        writeln!(self.writer, "{line}")
+            .and_then(|()| self.writer.flush())
+            .map_err(super::output_error(&self.path))
     }
 }

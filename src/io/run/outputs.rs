@@ -2,16 +2,14 @@
 //! item 5), the VTK series for ParaView, the final particles (`velocities.csv`, the final
 //! microstructure and pair distributions) and the plots.
 
-use super::observer::{Observation, Observer, RunContext, SampleSteps};
+use super::observer::{LineFile, Observation, Observer, RunContext, SampleSteps};
 use super::{output_error, RunError, MICROSTRUCTURE, MICROSTRUCTURE_SERIES, PAIR_DISTRIBUTION};
 use crate::coupling::CoupledSystem;
 use crate::io::progress::Progress;
 use crate::io::{atomic, plots, vtk};
 use crate::statistics::microstructure::{microstructure_csv, series_header, series_line};
 use crate::statistics::FrameVelocities;
-use std::fs::{File, OpenOptions};
-use std::io::{BufWriter, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The particle positions in id order (the order every position statistic sums in).
 fn positions_by_id(system: &CoupledSystem) -> Vec<[f64; 3]> {
@@ -49,7 +47,7 @@ fn series_up_to(path: &Path, header: &str, t_max: f64) -> String {
 pub struct MicrostructureSeries {
     particles: usize,
     samples: SampleSteps,
-    file: Option<(BufWriter<File>, PathBuf)>,
+    file: Option<LineFile>,
 }
 
 impl MicrostructureSeries {
@@ -76,22 +74,15 @@ impl Observer for MicrostructureSeries {
         let header = series_header(self.particles);
         let t_max = resumed_at.map_or(-1.0, |s| s as f64 / ctx.steps_per_stokes);
         let text = series_up_to(&path, &header, t_max);
-        atomic::write(&path, text.as_bytes()).map_err(output_error(&path))?;
-        let file = OpenOptions::new()
-            .append(true)
-            .open(&path)
-            .map_err(output_error(&path))?;
-        self.file = Some((BufWriter::new(file), path));
+        self.file = Some(LineFile::start(path, &text)?);
         Ok(())
     }
 
     fn observe(&mut self, at: &Observation) -> Result<(), RunError> {
-        if let Some((w, path)) = &mut self.file {
+        if let Some(file) = &mut self.file {
             let box_len = at.ctx.case.nodes_per_side as f64;
             let t = at.step as f64 / at.ctx.steps_per_stokes;
-            let line = series_line(t, &positions_by_id(at.system), box_len);
-            writeln!(w, "{line}").map_err(output_error(path))?;
-            w.flush().map_err(output_error(path))?;
+            file.line(&series_line(t, &positions_by_id(at.system), box_len))?;
         }
         Ok(())
     }
@@ -200,14 +191,6 @@ fn velocities_csv(system: &CoupledSystem, v: &FrameVelocities, v_t: f64) -> Stri
 pub struct FinalParticles;
 
 impl Observer for FinalParticles {
-    fn due(&self, _n: u64, _stopping: bool) -> bool {
-        false
-    }
-
-    fn observe(&mut self, _at: &Observation) -> Result<(), RunError> {
-        Ok(())
-    }
-
     fn finish(&mut self, at: &Observation, _progress: &mut Progress) -> Result<(), RunError> {
         let velocities = at.velocities();
         let ctx = at.ctx;
@@ -238,14 +221,6 @@ impl Observer for FinalParticles {
 pub struct Plots;
 
 impl Observer for Plots {
-    fn due(&self, _n: u64, _stopping: bool) -> bool {
-        false
-    }
-
-    fn observe(&mut self, _at: &Observation) -> Result<(), RunError> {
-        Ok(())
-    }
-
     fn finish(&mut self, at: &Observation, progress: &mut Progress) -> Result<(), RunError> {
         if at.ctx.root {
             match plots::plot_run(&at.ctx.out) {

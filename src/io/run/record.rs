@@ -3,7 +3,7 @@
 //! correlation and the velocity histograms (`correlation.csv`, `histogram.csv`). The window
 //! means of `summary.json` are formed from it.
 
-use super::observer::{Observation, Observer, RunContext, SampleSteps};
+use super::observer::{LineFile, Observation, Observer, RunContext, SampleSteps};
 use super::{csv_line, output_error, RunError, CSV_HEADER, TIMESERIES};
 use crate::io::atomic;
 use crate::io::checkpoint::Checkpoint;
@@ -12,9 +12,6 @@ use crate::statistics::window::{
     CorrelationAccumulator, CorrelationSummary, HistogramAccumulator, WindowStatistics, HISTOGRAMS,
 };
 use crate::statistics::Snapshot;
-use std::fs::{File, OpenOptions};
-use std::io::{BufWriter, Write};
-use std::path::PathBuf;
 
 /// Accumulator name of the window start (in steps) the accumulators were summed for.
 const WINDOW_START: &str = "window_start_step";
@@ -28,7 +25,7 @@ pub struct Record {
     window_start: u64,
     sampled: SampleSteps,
     /// `timeseries.csv`, opened for appending by the root.
-    csv: Option<(BufWriter<File>, PathBuf)>,
+    csv: Option<LineFile>,
 }
 
 impl Record {
@@ -109,12 +106,7 @@ impl Observer for Record {
             text.push_str(&csv_line(snap, ctx.steps_per_stokes, ctx.case.v_t));
             text.push('\n');
         }
-        atomic::write(&path, text.as_bytes()).map_err(output_error(&path))?;
-        let file = OpenOptions::new()
-            .append(true)
-            .open(&path)
-            .map_err(output_error(&path))?;
-        self.csv = Some((BufWriter::new(file), path));
+        self.csv = Some(LineFile::start(path, &text)?);
         Ok(())
     }
 
@@ -125,10 +117,8 @@ impl Observer for Record {
             self.correlation.add(at.system, at.velocities());
             self.histograms.add(at.velocities(), at.ctx.case.v_t);
         }
-        if let Some((csv, path)) = &mut self.csv {
-            let line = csv_line(&snap, at.ctx.steps_per_stokes, at.ctx.case.v_t);
-            writeln!(csv, "{line}").map_err(output_error(path))?;
-            csv.flush().map_err(output_error(path))?;
+        if let Some(csv) = &mut self.csv {
+            csv.line(&csv_line(&snap, at.ctx.steps_per_stokes, at.ctx.case.v_t))?;
         }
         Ok(())
     }
