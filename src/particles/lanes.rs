@@ -2,14 +2,17 @@
 //! both one particle (`f64`, the reference path) and a batch of [`WIDTH`] particles
 //! ([`Lanes`], the fast path).
 //!
-//! Every operation of [`Lanes`] is the same IEEE operation lane by lane: the arithmetic and
-//! `sqrt` in loops the compiler turns into SIMD instructions, the transcendental functions as
-//! calls of the standard library per lane. Rust never contracts a product and a sum into a
-//! fused multiply-add, so a batch gives the bits that the particles would get one at a time.
+//! Every arithmetic operation of [`Lanes`] and `sqrt` is the same IEEE operation lane by lane,
+//! in loops the compiler turns into SIMD instructions; the transcendental functions are the
+//! lane-wise polynomials of [`super::lane_math`] (within 2 ulps of the C library's, which the
+//! `f64` path calls; issue #16). Rust never contracts a product and a sum into a fused
+//! multiply-add, and each lane is a pure function of its own inputs, so a particle gets the
+//! same bits in any lane of any batch, at any instruction-set level.
 //! Branches become masks: a formula with two branches evaluates both and selects per lane.
 //! The formulas keep the order of their operations when moved to this form (a product or a
 //! sum of two terms may swap its operands: those are commutative in IEEE arithmetic).
 
+use super::lane_math;
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
 /// Particles per batch of the fast path (four doubles: one AVX2 register; measured faster
@@ -261,19 +264,19 @@ impl Real for Lanes {
     }
     #[inline(always)]
     fn exp(self) -> Self {
-        self.map(f64::exp)
+        Self(lane_math::exp(self.0))
     }
     #[inline(always)]
     fn exp_m1(self) -> Self {
-        self.map(f64::exp_m1)
+        Self(lane_math::exp_m1(self.0))
     }
     #[inline(always)]
     fn ln(self) -> Self {
-        self.map(f64::ln)
+        Self(lane_math::ln(self.0))
     }
     #[inline(always)]
     fn powf(self, e: f64) -> Self {
-        self.map(|a| a.powf(e))
+        Self(lane_math::powf(self.0, e))
     }
     #[inline(always)]
     fn ceil(self) -> Self {
@@ -323,7 +326,8 @@ impl Real for Lanes {
 mod tests {
     use super::*;
 
-    /// Each lane operation gives the bits of the scalar operation.
+    /// Each lane operation gives the bits of the scalar operation (the transcendental
+    /// functions: those of [`lane_math`], whose accuracy its own tests bound).
     #[test]
     fn lanes_equal_scalars_bit_for_bit() {
         let all_x = [0.3, -1.7, 2.5e-9, 1e300, -0.0, 7.25, f64::NAN, 1e-310];
@@ -344,9 +348,11 @@ mod tests {
             same(a * 0.3, &|x, _| x * 0.3);
             same(-a, &|x, _| -x);
             same(a.sqrt(), &|x, _| x.sqrt());
-            same(a.exp(), &|x, _| x.exp());
-            same(a.exp_m1(), &|x, _| x.exp_m1());
-            same(a.powf(-2.65), &|x, _| x.powf(-2.65));
+            let one = |f: fn([f64; WIDTH]) -> [f64; WIDTH]| move |x: f64, _| f([x; WIDTH])[0];
+            same(a.exp(), &one(lane_math::exp));
+            same(a.exp_m1(), &one(lane_math::exp_m1));
+            same(a.ln(), &one(lane_math::ln));
+            same(a.powf(-2.65), &|x, _| lane_math::powf([x; WIDTH], -2.65)[0]);
             same(a.ceil(), &|x, _| x.ceil());
             same(a.max(b), &|x, y| x.max(y));
             same(a.min(b), &|x, y| x.min(y));

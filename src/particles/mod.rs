@@ -2,6 +2,7 @@
 //! the integration of Newton's equations (Eqs. 15–16).
 
 pub mod closures;
+pub mod lane_math;
 pub mod lanes;
 pub mod motion;
 pub mod store;

@@ -347,7 +347,9 @@ mod tests {
         }
     }
 
-    /// A batch in SIMD lanes gives every particle the bits it gets alone: across the drag
+    /// A batch in SIMD lanes gives every particle the bits it gets alone in a batch (its
+    /// sample in every lane), and within 1e-12 of the scalar `f64` path (the lanes' polynomial
+    /// `exp`, `expm1` and `powf` against the C library's, issue #16): across the drag
     /// regimes (Stokes, Schiller–Naumann with sub-steps, Newton), both integrators, the lifts
     /// as printed and with McLaughlin's factor, and with lanes of zero slip, zero vorticity or a non-finite state beside
     /// ordinary ones (which must stay unaffected by it).
@@ -399,18 +401,40 @@ mod tests {
                         let bv = std::array::from_fn(|a| lanes(&|l| v0[l][a]));
                         let together = m.advance(integrator, bv, &batch, dt);
                         for lane in 0..WIDTH {
-                            let alone = m.advance(integrator, v0[lane], &scalar[lane], dt);
+                            let one = |x: Lanes| Lanes([x.0[lane]; WIDTH]);
+                            let replicas = FluidSample {
+                                u: batch.u.map(one),
+                                omega: batch.omega.map(one),
+                                accel: batch.accel.map(one),
+                                phi: one(batch.phi),
+                            };
+                            let alone = m.advance(integrator, bv.map(one), &replicas, dt);
+                            let scalar = m.advance(integrator, v0[lane], &scalar[lane], dt);
                             // the bits, with every NaN alike (its sign and payload may
                             // differ between SIMD and scalar instructions)
                             let bits = |x: [f64; 3]| {
                                 x.map(|c| if c.is_nan() { u64::MAX } else { c.to_bits() })
                             };
-                            let got = |x: [Lanes; 3]| bits(x.map(|c| c.0[lane]));
+                            let at = |x: [Lanes; 3], l: usize| x.map(|c| c.0[l]);
                             let what =
                                 format!("Re {re} {law:?} {integrator:?} dt {dt} lane {lane}");
-                            assert_eq!(got(together.v), bits(alone.v), "{what}");
-                            assert_eq!(got(together.dx), bits(alone.dx), "{what}");
-                            assert_eq!(got(together.impulse), bits(alone.impulse), "{what}");
+                            let pairs = [
+                                (together.v, alone.v, scalar.v, vt),
+                                (together.dx, alone.dx, scalar.dx, vt * dt),
+                                (
+                                    together.impulse,
+                                    alone.impulse,
+                                    scalar.impulse,
+                                    m.sphere.mass() * vt,
+                                ),
+                            ];
+                            for (t, a, sc, scale) in pairs {
+                                assert_eq!(bits(at(t, lane)), bits(at(a, 0)), "{what}");
+                                for (g, w) in at(t, lane).into_iter().zip(sc) {
+                                    let close = (g - w).abs() <= 1e-12 * (w.abs() + scale);
+                                    assert!(close || (g.is_nan() && w.is_nan()), "{what}: {g} {w}");
+                                }
+                            }
                             checked += 1;
                         }
                     }
