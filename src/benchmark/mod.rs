@@ -13,11 +13,15 @@
 //!   cost of the algorithm and the memory hierarchy alone) and at the bench's thread count (which
 //!   adds the start-up of each parallel loop, a fixed cost per step that small boxes feel).
 //! * Memory per node and per particle (heap bytes actually held).
-//! * Optionally the peer: lbmpy's in-place D3Q19 kernel on 64³, alternated with the fast kernel
-//!   so that the ratio of medians comes from one run.
+//! * The in-place streaming limit ([`streaming`]): a read-modify-write sweep of 18 f64 arrays of
+//!   n³ at the bench's thread count, alternated with the fast kernel on 64³ and 128³, and the
+//!   kernel's fraction of it.
+//! * Optionally the peer: lbmpy's in-place D3Q19 kernels (MRT with Guo forcing, SRT) on 64³ and
+//!   128³, alternated with the fast kernel so that the ratios of medians come from one run.
 
 pub mod machine;
 pub mod peer;
+pub mod streaming;
 pub mod timing;
 
 use crate::cases::setup::{build_system, initial_positions};
@@ -133,8 +137,52 @@ pub struct BenchReport {
     /// Cost per node and particle against the box size: at one thread (where no start-up of
     /// parallel loops enters) and, if more, at the bench's thread count.
     pub flatness: Vec<Flatness>,
-    /// The peer comparison, if run.
-    pub peer: Option<PeerComparison>,
+    /// `streaming_limit[n]`: the fast kernel against the in-place streaming limit.
+    pub streaming_limit: BTreeMap<String, StreamingFigures>,
+    /// The peer comparisons (one per lbmpy variant and grid), if run.
+    pub peer: Option<Vec<PeerComparison>>,
+}
+
+/// The fast kernel against this machine's in-place streaming limit on one grid, alternated.
+#[derive(Clone, Debug, Serialize)]
+pub struct StreamingFigures {
+    /// Node updates per second (millions) of the in-place sweep of 18 arrays, median of rounds.
+    pub limit_mlups: f64,
+    /// The same in GB/s (one read and one write of 18 doubles per node).
+    pub limit_gb_per_s: f64,
+    /// The fast kernel without node values, median of rounds.
+    pub fast_mlups: f64,
+    /// `fast_mlups / limit_mlups`.
+    pub ratio: f64,
+    /// The sweep's MLUPS, one per round.
+    pub limit_rounds: Vec<f64>,
+    /// The kernel's MLUPS, one per round.
+    pub fast_rounds: Vec<f64>,
+}
+
+/// Grids of the streaming-limit comparison.
+pub const STREAMING_SIZES: [usize; 2] = [64, 128];
+
+/// Alternates the fast kernel (no node values) and the in-place sweep on `n³`.
+fn streaming_figures(fast: &dyn FluidKernel, n: usize, quick: bool) -> StreamingFigures {
+    let sampling = fluid_sampling(quick);
+    let (mut limit, mut kernel) = (Vec::new(), Vec::new());
+    for _ in 0..if quick { 1 } else { 3 } {
+        kernel.push(mlups(
+            n,
+            fluid_step_time(fast, n, false, sampling).median_ms,
+        ));
+        limit.push(mlups(n, streaming::sweep_time(n, sampling).median_ms));
+    }
+    let (l, k) = (timing::median(&limit), timing::median(&kernel));
+    StreamingFigures {
+        limit_mlups: l,
+        limit_gb_per_s: l * 1e6 * (2 * streaming::ARRAYS * 8) as f64 / 1e9,
+        fast_mlups: k,
+        ratio: k / l,
+        limit_rounds: limit,
+        fast_rounds: kernel,
+    }
 }
 
 /// Grids of the fluid benchmark.
@@ -318,6 +366,21 @@ pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> BenchRepor
         })
         .collect();
 
+    let streaming_limit: BTreeMap<String, StreamingFigures> = STREAMING_SIZES
+        .iter()
+        .map(|&n| {
+            let f = streaming_figures(fast.as_ref(), n, quick);
+            progress(&format!(
+                "streaming limit {n:>3}³: {:.1} MLUPS ({:.1} GB/s); fast kernel {:.1} MLUPS, {:.0}% of it",
+                f.limit_mlups,
+                f.limit_gb_per_s,
+                f.fast_mlups,
+                100.0 * f.ratio
+            ));
+            (n.to_string(), f)
+        })
+        .collect();
+
     let fluid_speedup = FLUID_SIZES
         .iter()
         .map(|n| {
@@ -407,8 +470,7 @@ pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> BenchRepor
     }
 
     let peer = options.peer.as_ref().map(|setup| {
-        let c = peer::compare(setup, fast.as_ref(), options.threads, quick, &mut progress);
-        c
+        peer::compare_all(setup, fast.as_ref(), options.threads, quick, &mut progress)
     });
 
     BenchReport {
@@ -418,6 +480,7 @@ pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> BenchRepor
         fluid,
         fluid_speedup,
         fluid_cliff,
+        streaming_limit,
         coupled,
         memory,
         flatness,
@@ -466,7 +529,14 @@ pub fn markdown(r: &BenchReport) -> String {
             f.mlups, f.mlups_no_node_values
         ));
     }
-    s.push_str("\n\n| coupled step | nodes | particles | ms/step | particle-steps/s | sort | grid | particles | spreading | sources | fluid |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+    s.push_str(&format!("\n\n| in-place streaming limit, {} thread(s) | sweep of 18 arrays, MLUPS (GB/s) | fast kernel, MLUPS | fast / limit |\n|---|---|---|---|\n", r.threads));
+    for (n, f) in &r.streaming_limit {
+        s.push_str(&format!(
+            "| {n}³ | {:.1} ({:.1}) | {:.1} | {:.2} |\n",
+            f.limit_mlups, f.limit_gb_per_s, f.fast_mlups, f.ratio
+        ));
+    }
+    s.push_str("\n| coupled step | nodes | particles | ms/step | particle-steps/s | sort | grid | particles | spreading | sources | fluid |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (name, f) in &r.coupled {
         s.push_str(&format!(
             "| {name} ({}) | {} | {} | {:.2} | {:.3e} |",

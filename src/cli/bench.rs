@@ -57,7 +57,8 @@ pub fn run_command(args: BenchArgs) -> ExitCode {
             Some(PeerSetup {
                 python: python.clone(),
                 script: args.peer_script.clone(),
-                n: 64,
+                // the issue #16 grids; the quick run the smaller alone
+                sizes: if args.quick { vec![64] } else { vec![64, 128] },
             })
         }
         None => None,
