@@ -114,13 +114,13 @@ fn sample_particle(
     volume: f64,
 ) -> FluidSample {
     let st = stencil(inp.grid, pos);
+    // corner by corner, each component's sum in corner order (written as whole-array
+    // updates, which the compiler turns into SIMD over the components)
     let mut acc = [0.0; PACKED];
     for corner in 0..8 {
-        let node = &packed[st.idx[corner]];
+        let node: &[f64; PACKED] = &packed[st.idx[corner]];
         let w = st.w[corner];
-        for q in 0..PACKED {
-            acc[q] += w * node[q];
-        }
+        acc = std::array::from_fn(|q| acc[q] + w * node[q]);
     }
     let mut sample = FluidSample {
         u: [acc[0], acc[1], acc[2]],

@@ -26,26 +26,27 @@ pub struct Stencil {
 #[inline]
 pub fn stencil(grid: &Grid, x: [f64; 3]) -> Stencil {
     let origin = grid.origin();
-    let mut base = [0isize; 3];
+    let (halo, alloc, n) = (grid.halo() as f64, grid.alloc(), grid.n());
+    // the base corner's allocated coordinates and the fractions, in f64: a float-to-integer
+    // conversion (saturating in Rust) per axis cost a tenth of the coupled step (issue #16)
+    let mut corner = [0.0; 3];
     let mut frac = [0.0; 3];
     for a in 0..3 {
         let local = x[a] - origin[a] as f64;
-        // truncation is the floor for the non-negative local coordinates of a wrapped
-        // position (a halo-adjacent position of a subdomain may be as low as −1)
-        let i0 = if local >= 0.0 {
-            (local as i64) as f64
-        } else {
-            local.floor()
-        };
-        base[a] = i0 as isize;
+        // the floor of the local coordinate (a halo-adjacent position of a subdomain may be
+        // as low as −1); `+ 0.0` turns the floor of −0.0 into +0.0, as truncating to an
+        // integer does, so `frac` keeps that sign too
+        let i0 = local.floor() + 0.0;
         frac[a] = local - i0;
+        corner[a] = i0 + halo;
     }
-    // the corner (dx, dy, dz) is `dx + dy·sy + dz·sz` beyond the base corner, and its weight
-    // the product over a of frac_a (d_a = 1) or 1 − frac_a (d_a = 0), multiplied in x, y, z order
-    let first = grid.index(base[0], base[1], base[2]);
     // the far corners must lie in the allocation (a position at or beyond L is not wrapped)
-    debug_assert!((0..3).all(|a| base[a] + 1 < (grid.n()[a] + grid.halo()) as isize));
-    let (sy, sz) = (grid.alloc()[0], grid.plane_len());
+    debug_assert!((0..3).all(|a| corner[a] >= 0.0 && corner[a] + 1.0 < (n[a] as f64 + 2.0 * halo)));
+    // the corner (dx, dy, dz) is `dx + dy·sy + dz·sz` beyond the base corner (whose index is
+    // formed exactly in f64: integers below 2^53), and its weight the product over a of
+    // frac_a (d_a = 1) or 1 − frac_a (d_a = 0), multiplied in x, y, z order
+    let first = ((corner[2] * alloc[1] as f64 + corner[1]) * alloc[0] as f64 + corner[0]) as usize;
+    let (sy, sz) = (alloc[0], grid.plane_len());
     let f: [[f64; 2]; 3] = std::array::from_fn(|a| [1.0 - frac[a], frac[a]]);
     let idx = std::array::from_fn(|k| first + (k & 1) + ((k >> 1) & 1) * sy + (k >> 2) * sz);
     let w = std::array::from_fn(|k| f[0][k & 1] * f[1][(k >> 1) & 1] * f[2][k >> 2]);
@@ -129,7 +130,47 @@ mod tests {
         (coord(n[0]), coord(n[1]), coord(n[2])).prop_map(|(x, y, z)| [x, y, z])
     }
 
+    /// The stencil by integer indexing, as `grid.index` addresses nodes: the f64 index of
+    /// [`stencil`] must give the same corners, and its fractions the same weights, bit for bit.
+    fn stencil_by_integers(g: &Grid, x: [f64; 3]) -> Stencil {
+        let local: [f64; 3] = std::array::from_fn(|a| x[a] - g.origin()[a] as f64);
+        let base: [isize; 3] = std::array::from_fn(|a| local[a].floor() as isize);
+        let frac: [f64; 3] = std::array::from_fn(|a| local[a] - base[a] as f64);
+        let f: [[f64; 2]; 3] = std::array::from_fn(|a| [1.0 - frac[a], frac[a]]);
+        Stencil {
+            idx: std::array::from_fn(|k| {
+                let d = [k & 1, (k >> 1) & 1, k >> 2].map(|d| d as isize);
+                g.index(base[0] + d[0], base[1] + d[1], base[2] + d[2])
+            }),
+            w: std::array::from_fn(|k| f[0][k & 1] * f[1][(k >> 1) & 1] * f[2][k >> 2]),
+        }
+    }
+
+    #[test]
+    fn a_negative_zero_coordinate_has_the_weights_of_zero() {
+        let g = grid();
+        let s = stencil(&g, [-0.0, 1.5, 2.0]);
+        let t = stencil_by_integers(&g, [0.0, 1.5, 2.0]);
+        assert_eq!(s.idx, t.idx);
+        // the x fraction keeps the sign of −0.0 − 0: −0.0; its weights are ±0 or the others
+        for k in 0..8 {
+            assert_eq!(s.w[k].abs().to_bits(), t.w[k].abs().to_bits());
+        }
+        // a subdomain's halo-adjacent position (local coordinate in [−1, 0))
+        let slab = Grid::z_slab([5, 4, 6], 2, 3);
+        let below = [1.25, 0.5, 1.75];
+        assert_eq!(stencil(&slab, below), stencil_by_integers(&slab, below));
+    }
+
     proptest! {
+        #[test]
+        fn corners_and_weights_are_those_of_integer_indexing(x in position()) {
+            let g = grid();
+            let (s, t) = (stencil(&g, x), stencil_by_integers(&g, x));
+            prop_assert_eq!(s.idx, t.idx);
+            prop_assert_eq!(s.w.map(f64::to_bits), t.w.map(f64::to_bits));
+        }
+
         #[test]
         fn weights_are_non_negative_and_sum_to_one(x in position()) {
             let s = stencil(&grid(), x);

@@ -165,13 +165,33 @@ impl Real for f64 {
     }
 }
 
-/// [`WIDTH`] values, one per particle of a batch.
+/// [`WIDTH`] values, one per particle of a batch (aligned as one AVX2 register).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C, align(32))]
 pub struct Lanes(pub [f64; WIDTH]);
 
-/// [`WIDTH`] truth values.
+/// [`WIDTH`] truth values, each all ones (true) or all zeros (false) in 64 bits: the form a
+/// SIMD comparison produces and a blend consumes, so masks stay in registers.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct LaneMask(pub [bool; WIDTH]);
+#[repr(C, align(32))]
+pub struct LaneMask([u64; WIDTH]);
+
+impl LaneMask {
+    /// The mask of `WIDTH` truth values.
+    #[inline(always)]
+    pub fn new(b: [bool; WIDTH]) -> Self {
+        Self(b.map(Self::bits))
+    }
+    /// Lane `i`'s truth value.
+    #[inline(always)]
+    pub fn lane(self, i: usize) -> bool {
+        self.0[i] != 0
+    }
+    #[inline(always)]
+    fn bits(b: bool) -> u64 {
+        (b as u64).wrapping_neg()
+    }
+}
 
 impl Lanes {
     #[inline(always)]
@@ -184,7 +204,9 @@ impl Lanes {
     }
     #[inline(always)]
     fn test(self, other: Self, f: impl Fn(f64, f64) -> bool) -> LaneMask {
-        LaneMask(std::array::from_fn(|i| f(self.0[i], other.0[i])))
+        LaneMask(std::array::from_fn(|i| {
+            LaneMask::bits(f(self.0[i], other.0[i]))
+        }))
     }
 }
 
@@ -240,11 +262,11 @@ impl Not for LaneMask {
 impl Mask for LaneMask {
     #[inline(always)]
     fn all(self) -> bool {
-        self.0.iter().all(|&m| m)
+        self.0.iter().fold(!0, |acc, &m| acc & m) != 0
     }
     #[inline(always)]
     fn any(self) -> bool {
-        self.0.iter().any(|&m| m)
+        self.0.iter().fold(0, |acc, &m| acc | m) != 0
     }
 }
 
@@ -256,7 +278,7 @@ impl Real for Lanes {
     }
     #[inline(always)]
     fn splat_mask(b: bool) -> LaneMask {
-        LaneMask([b; WIDTH])
+        LaneMask([LaneMask::bits(b); WIDTH])
     }
     #[inline(always)]
     fn sqrt(self) -> Self {
@@ -308,13 +330,14 @@ impl Real for Lanes {
     }
     #[inline(always)]
     fn is_finite(self) -> LaneMask {
-        LaneMask(self.0.map(f64::is_finite))
+        LaneMask(self.0.map(|x| LaneMask::bits(x.is_finite())))
     }
     #[inline(always)]
     fn select(mask: LaneMask, a: Self, b: Self) -> Self {
-        Self(std::array::from_fn(
-            |i| if mask.0[i] { a.0[i] } else { b.0[i] },
-        ))
+        // a bitwise blend: the bits of `a` where the mask is all ones, of `b` where zeros
+        Self(std::array::from_fn(|i| {
+            f64::from_bits((a.0[i].to_bits() & mask.0[i]) | (b.0[i].to_bits() & !mask.0[i]))
+        }))
     }
     #[inline(always)]
     fn max_lane(self) -> f64 {
@@ -366,15 +389,23 @@ mod tests {
             let eq: [bool; WIDTH] = std::array::from_fn(|i| xs[i] == ys[i]);
             let le: [bool; WIDTH] = std::array::from_fn(|i| xs[i] <= ys[i]);
             let gt: [bool; WIDTH] = std::array::from_fn(|i| xs[i] > ys[i]);
-            assert_eq!(a.cmp_eq(b).0, eq);
-            assert_eq!(a.cmp_le(b).0, le);
-            assert_eq!(a.cmp_gt(b).0, gt);
-            assert_eq!(a.is_finite().0, xs.map(f64::is_finite));
+            assert_eq!(a.cmp_eq(b), LaneMask::new(eq));
+            assert_eq!(a.cmp_le(b), LaneMask::new(le));
+            assert_eq!(a.cmp_gt(b), LaneMask::new(gt));
+            assert_eq!(a.is_finite(), LaneMask::new(xs.map(f64::is_finite)));
+            let m = a.cmp_le(b);
+            for i in 0..WIDTH {
+                assert_eq!(m.lane(i), le[i]);
+            }
+            assert_eq!(m.any(), le.iter().any(|&t| t));
+            assert_eq!(m.all(), le.iter().all(|&t| t));
+            assert!(!(m & !m).any());
+            assert!((m | !m).all());
             assert_eq!(
                 b.max_lane(),
                 ys.iter().copied().fold(f64::NEG_INFINITY, f64::max)
             );
         }
-        assert!(LaneMask([true; WIDTH]).all() && !(!LaneMask([true; WIDTH])).any());
+        assert!(LaneMask::new([true; WIDTH]).all() && !(!LaneMask::new([true; WIDTH])).any());
     }
 }
