@@ -7,11 +7,7 @@
 //!   stencil walk reads one or two cache lines per corner instead of ten arrays.
 //! * Particles are advanced in fixed chunks on the thread pool; per-chunk sums are combined in
 //!   chunk order.
-//! * Distribution to the grid runs by slabs of `SLAB` cell planes: slab `k` writes its planes
-//!   `kS .. kS + S` and a private copy of plane `kS + S`, so all slabs run in parallel; the
-//!   copies are then added plane by plane. Each step a counting sort assigns the particles to
-//!   the slab of their current cell; within a slab they are taken in storage order. A node's
-//!   sum is thus formed the same way whether the slab below is on this subdomain or another.
+//! * Distribution to the grid runs by slabs of cell planes ([`super::slab_spreading`]).
 //!
 //! Chunks, slabs and orders are fixed independently of the number of threads, so results are
 //! bit-identical for any thread count. They differ from the reference loop at round-off level
@@ -19,7 +15,7 @@
 
 use super::decomposition::{Faces, Halo};
 use super::grid_ops::{pack_node_fields, PackInputs, PACKED};
-use super::mapping::{stencil, Stencil};
+use super::mapping::stencil;
 use super::self_interaction::SelfInteraction;
 use crate::fluid::fast::SimdLevel;
 use crate::fluid::simd::simd_variants;
@@ -34,36 +30,32 @@ use rayon::prelude::*;
 /// Steps between two sorts of the particles by cell.
 pub const SORT_INTERVAL: u64 = 64;
 /// Particles per work chunk.
-const CHUNK: usize = 512;
+pub(super) const CHUNK: usize = 512;
 /// Fewest particles for which moving them is worth a parallel loop (a few ns each).
 pub(crate) const PARALLEL_MIN_MOVES: usize = 32_768;
-/// Fewest particles for which spreading them is worth parallel slabs (tens of ns each).
-const PARALLEL_MIN_SPREADS: usize = 4096;
-/// Cell planes per distribution slab.
-const SLAB: usize = 2;
 
 /// Work buffers of the fast path.
 #[derive(Clone, Debug, Default)]
 pub struct FastParticles {
     /// Instruction-set level of the chunk and spreading code (`None`: the CPU's widest).
-    level: Option<SimdLevel>,
-    packed: Vec<[f64; PACKED]>,
-    dx: Vec<[f64; 3]>,
+    pub(super) level: Option<SimdLevel>,
+    pub(super) packed: Vec<[f64; PACKED]>,
+    pub(super) dx: Vec<[f64; 3]>,
     /// Each particle's `F_G` of the step (summed by slab, [`Self::slab_sums`]).
-    gravity: Vec<[f64; 3]>,
-    slab_of: Vec<u32>,
-    slab_order: Vec<u32>,
-    slab_start: Vec<usize>,
+    pub(super) gravity: Vec<[f64; 3]>,
+    pub(super) slab_of: Vec<u32>,
+    pub(super) slab_order: Vec<u32>,
+    pub(super) slab_start: Vec<usize>,
     /// Each slab's private copy of the plane it shares with the next (see `distribute`).
-    tops: Vec<f64>,
+    pub(super) tops: Vec<f64>,
+    /// The same for a vector distribution.
+    pub(super) vector_tops: Vec<[f64; 4]>,
+    /// A vector distribution's target, `[x, y, z, 0]` per allocated node (zero between calls).
+    pub(super) interleaved: Vec<[f64; 4]>,
     /// On a slab of a decomposition: each particle's place in the one list of all ranks'
     /// particles, ascending in storage order (empty on a whole box).
-    keys: Vec<u64>,
+    pub(super) keys: Vec<u64>,
 }
-
-/// One slab's part of a distribution: its index, the allocated index where its planes start,
-/// its planes of each target field, and its private copies of the plane above.
-type SlabPiece<'a> = (usize, usize, Vec<&'a mut [f64]>, Vec<&'a mut [f64]>);
 
 /// Doubles per migrating particle: position, velocity, fluid force, id, order key.
 const MIGRANT: usize = 11;
@@ -218,65 +210,13 @@ simd_variants! {
     }
 }
 
-/// One slab's share of [`FastParticles::distribute`]: its particles in order, and the
-/// allocated index `lo` where its piece of the target fields starts. Corners beyond the piece
-/// (`len` values) lie on the plane it shares with the next slab, which it writes to a plane
-/// of its own (`top`, added by the caller afterwards).
-struct SlabSpread<'a, V> {
-    grid: &'a Grid,
-    particles: &'a Particles,
-    order: &'a [u32],
-    value: &'a V,
-    lo: usize,
-    len: usize,
-}
-
-/// Adds each particle's `value` with the weights of Eq. (18) to the slab's pieces `fields`,
-/// or to `top` for corners on the next slab's first plane.
-#[inline(always)]
-fn spread_slab<const K: usize, V: Fn(usize) -> [f64; K]>(
-    s: &SlabSpread<V>,
-    fields: &mut [&mut [f64]],
-    top: &mut [&mut [f64]],
-) {
-    for &p in s.order {
-        let p = p as usize;
-        let st: Stencil = stencil(s.grid, s.particles.position(p));
-        let v = (s.value)(p);
-        for c in 0..8 {
-            let idx = st.idx[c] - s.lo;
-            if idx < s.len {
-                for q in 0..K {
-                    fields[q][idx] += st.w[c] * v[q];
-                }
-            } else {
-                for q in 0..K {
-                    top[q][idx - s.len] += st.w[c] * v[q];
-                }
-            }
-        }
-    }
-}
-
-simd_variants! {
-    /// [`spread_slab`] compiled for each instruction-set level (the same operations, no
-    /// product and sum fused, so the same bits at every level).
-    spread_variants [const K: usize, V: Fn(usize) -> [f64; K]] (
-        s: &SlabSpread<V>,
-        f: &mut [&mut [f64]],
-        t: &mut [&mut [f64]],
-    ) {
-        baseline: spread_slab(s, f, t),
-        avx2: spread_slab(s, f, t),
-        avx512: spread_slab(s, f, t),
-    }
-}
-
 impl FastParticles {
     /// Bytes of heap memory held: `(per-node buffers, per-particle buffers)`.
     pub fn heap_bytes(&self) -> (usize, usize) {
         let grid = self.packed.capacity() * std::mem::size_of::<[f64; PACKED]>()
             + self.tops.capacity() * 8
+            + (self.vector_tops.capacity() + self.interleaved.capacity())
+                * std::mem::size_of::<[f64; 4]>()
             + self.slab_start.capacity() * std::mem::size_of::<usize>();
         let particles = (self.dx.capacity() + self.gravity.capacity())
             * std::mem::size_of::<[f64; 3]>()
@@ -455,34 +395,6 @@ impl FastParticles {
         Ok(())
     }
 
-    /// Per slab, in slab order: `[Σ F_G (3), Σ I/Δt received by the particles (3), 1 if a
-    /// velocity is not finite]` over its particles in storage order (after [`Self::bucket`]
-    /// at the positions of the step's start). Added in slab order over all ranks, these are
-    /// the step's sums on any decomposition.
-    pub fn slab_sums(&self, particles: &Particles) -> Vec<[f64; 7]> {
-        let slabs = self.slab_start.len() - 1;
-        let (order, starts, fg) = (&self.slab_order, &self.slab_start, &self.gravity);
-        let sum = |k: usize| {
-            let mut acc = [0.0; 7];
-            for &p in &order[starts[k]..starts[k + 1]] {
-                let p = p as usize;
-                for a in 0..3 {
-                    acc[a] += fg[p][a];
-                    acc[3 + a] -= particles.fluid_force[a][p];
-                    if !particles.v[a][p].is_finite() {
-                        acc[6] = 1.0;
-                    }
-                }
-            }
-            acc
-        };
-        if particles.len() < PARALLEL_MIN_SPREADS {
-            (0..slabs).map(sum).collect()
-        } else {
-            (0..slabs).into_par_iter().map(sum).collect()
-        }
-    }
-
     /// Packs `[u*, ω, D_t u, φ_p]` per allocated node, computing ω and D_t u on the way
     /// ([`pack_node_fields`]); [`Self::advance`] samples from it.
     pub fn pack(&mut self, grid: &Grid, inputs: &PackInputs, halo: &Halo) {
@@ -598,137 +510,6 @@ impl FastParticles {
             chunks.into_iter().for_each(work);
         } else {
             chunks.into_par_iter().for_each(work);
-        }
-    }
-
-    /// Assigns the particles to the slabs of their current cells (counting sort, storage order
-    /// kept within a slab); [`Self::distribute`] and [`Self::slab_sums`] read it. The slab of each particle is found in parallel chunks; the counting
-    /// and placing, integer work in storage order, on the calling thread.
-    pub fn bucket(&mut self, grid: &Grid, particles: &Particles) {
-        let nz = grid.n()[2];
-        let slabs = nz.div_ceil(SLAB);
-        let origin = grid.origin()[2] as f64;
-        let z = &particles.x[2];
-        // positions lie in [0, L): truncation is the floor
-        let slab_of = |p: usize| ((((z[p] - origin) as usize).min(nz - 1)) / SLAB) as u32;
-        self.slab_of.resize(particles.len(), 0);
-        let find = |(c, out): (usize, &mut [u32])| {
-            for (k, s) in out.iter_mut().enumerate() {
-                *s = slab_of(c * CHUNK + k);
-            }
-        };
-        if particles.len() < PARALLEL_MIN_MOVES {
-            self.slab_of.chunks_mut(CHUNK).enumerate().for_each(find);
-        } else {
-            self.slab_of
-                .par_chunks_mut(CHUNK)
-                .enumerate()
-                .for_each(find);
-        }
-        let mut count = vec![0usize; slabs + 1];
-        for &s in &self.slab_of {
-            count[s as usize + 1] += 1;
-        }
-        for k in 0..slabs {
-            count[k + 1] += count[k];
-        }
-        self.slab_start = count.clone();
-        self.slab_order.resize(particles.len(), 0);
-        let mut next = count;
-        for (p, &s) in self.slab_of.iter().enumerate() {
-            let k = s as usize;
-            self.slab_order[next[k]] = p as u32;
-            next[k] += 1;
-        }
-    }
-
-    /// Adds `value(p)` (K components) with the weights of Eq. (18) at each particle's current
-    /// position to the K fields `targets` (one array each, in the grid's layout).
-    ///
-    /// Slab `k` (cell planes `kS .. kS + S`) adds its particles, in storage order, to its own
-    /// planes `kS .. kS + S` and to a private copy of plane `kS + S`, which it shares with the
-    /// next slab; all slabs run at once, then each copy is added onto its plane. The last
-    /// slab's shared plane is the top halo plane, which the caller folds: a node's value is
-    /// therefore the sum over its own slab's particles plus one sum from the slab below,
-    /// whether that slab is on this subdomain or the one below it.
-    pub fn distribute<const K: usize>(
-        &mut self,
-        grid: &Grid,
-        particles: &Particles,
-        value: impl Fn(usize) -> [f64; K] + Sync,
-        targets: [&mut [f64]; K],
-    ) {
-        debug_assert_eq!(self.slab_order.len(), particles.len(), "bucket first");
-        let level = self.level();
-        let plane = grid.plane_len();
-        let halo = grid.halo();
-        let nz = grid.n()[2];
-        let slabs = self.slab_start.len() - 1;
-        let order = &self.slab_order;
-        let starts = &self.slab_start;
-        // the private copies of the shared planes: K planes per slab but the last
-        let shared = slabs - 1;
-        self.tops.clear();
-        self.tops.resize(shared * K * plane, 0.0);
-        let mut tops: Vec<&mut [f64]> = self.tops.chunks_mut(plane).collect();
-        let mut targets = targets;
-        // the disjoint plane ranges [kS, kS + S) (the last slab's up to the top halo plane)
-        let mut pieces: Vec<SlabPiece> = Vec::new();
-        let mut rest: Vec<&mut [f64]> = targets.iter_mut().map(|t| &mut **t).collect();
-        let mut consumed = 0;
-        for k in 0..slabs {
-            let lo = (k * SLAB + halo) * plane;
-            let hi = if k + 1 == slabs {
-                (nz + halo + 1) * plane
-            } else {
-                lo + SLAB * plane
-            };
-            let mut mine = Vec::with_capacity(K);
-            let mut remaining = Vec::with_capacity(K);
-            for t in rest {
-                let (_, tail) = t.split_at_mut(lo - consumed);
-                let (piece, after) = tail.split_at_mut(hi - lo);
-                mine.push(piece);
-                remaining.push(after);
-            }
-            rest = remaining;
-            consumed = hi;
-            let top: Vec<&mut [f64]> = if k < shared {
-                tops.drain(..K).collect()
-            } else {
-                Vec::new()
-            };
-            pieces.push((k, lo, mine, top));
-        }
-        let spread =
-            |(k, lo, fields, top): &mut (usize, usize, Vec<&mut [f64]>, Vec<&mut [f64]>)| {
-                let slab = SlabSpread {
-                    grid,
-                    particles,
-                    order: &order[starts[*k]..starts[*k + 1]],
-                    value: &value,
-                    lo: *lo,
-                    len: fields[0].len(),
-                };
-                // SAFETY: as in `advance`
-                unsafe { spread_variants::run(level, &slab, fields, top) };
-            };
-        if particles.len() < PARALLEL_MIN_SPREADS {
-            pieces.iter_mut().for_each(spread);
-        } else {
-            pieces.par_iter_mut().for_each(spread);
-        }
-        // each private copy onto the first plane of the next slab
-        let add = |pair: &mut [SlabPiece]| {
-            let (below, above) = pair.split_at_mut(1);
-            for (field, top) in above[0].2.iter_mut().zip(&below[0].3) {
-                for (f, t) in field[..plane].iter_mut().zip(top.iter()) {
-                    *f += *t;
-                }
-            }
-        };
-        for k in 0..shared {
-            add(&mut pieces[k..k + 2]);
         }
     }
 }

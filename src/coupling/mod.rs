@@ -12,6 +12,7 @@ pub mod mapping;
 pub mod mpi_ranks;
 pub mod saved_state;
 pub mod self_interaction;
+pub mod slab_spreading;
 pub mod system;
 pub mod thread_ranks;
 pub mod volume_fraction;

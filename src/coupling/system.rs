@@ -269,7 +269,7 @@ impl CoupledSystem {
         let mut phi_p = ScalarField::filled(&grid, 0.0);
         let volume = model.sphere.volume();
         fast.bucket(&grid, &particles);
-        fast.distribute(&grid, &particles, |_| [volume], [&mut phi_p.data]);
+        fast.distribute_scalar(&grid, &particles, |_| volume, &mut phi_p.data);
         halo.fold(&grid, &mut [&mut phi_p.data]);
         halo.fill(&grid, &mut [&mut phi_p.data]);
         let zero_v = VectorField::filled(&grid, [0.0; 3]);
@@ -609,7 +609,7 @@ impl CoupledSystem {
             if two_way {
                 let ff = &self.particles.fluid_force;
                 let [fx, fy, fz] = &mut w.force.comp;
-                self.fast.distribute(
+                self.fast.distribute_vector(
                     grid,
                     &self.particles,
                     |p| [ff[0][p], ff[1][p], ff[2][p]],
@@ -674,7 +674,7 @@ impl CoupledSystem {
         w.phi_next.data.fill(0.0);
         self.fast.bucket(grid, &self.particles);
         self.fast
-            .distribute(grid, &self.particles, |_| [volume], [&mut w.phi_next.data]);
+            .distribute_scalar(grid, &self.particles, |_| volume, &mut w.phi_next.data);
         w.halo.fold(grid, &mut [&mut w.phi_next.data]);
         w.halo.fill(grid, &mut [&mut w.phi_next.data]);
         pt.spreading += lap(&mut clock);

@@ -6,7 +6,7 @@ use crate::fluid::{Grid, ScalarField, VectorField};
 
 // φ_p itself, `φ_p(x_j) = Σ_p w_j(x_p) V_p / V_l` with the weights of Eq. (18) and
 // `V_l = h³ = 1` (Sec. II.B), is spread by both paths of the coupled step with
-// `FastParticles::distribute` and folded by `Halo::fold` (one summation order on any
+// `FastParticles::distribute_scalar` and folded by `Halo::fold` (one summation order on any
 // decomposition).
 
 /// What Eq. (7) is evaluated from over one step.
@@ -86,7 +86,7 @@ mod tests {
         let mut phi = ScalarField::filled(&grid, 0.0);
         let mut fast = FastParticles::default();
         fast.bucket(&grid, &particles);
-        fast.distribute(&grid, &particles, |_| [0.01], [&mut phi.data]);
+        fast.distribute_scalar(&grid, &particles, |_| 0.01, &mut phi.data);
         let halo = Halo::new(&grid, None);
         halo.fold(&grid, &mut [&mut phi.data]);
         halo.fill(&grid, &mut [&mut phi.data]);

@@ -1,0 +1,382 @@
+//! Distribution of the particles' values to the grid with the weights of Eq. (18), by slabs
+//! of `SLAB` cell planes (issue #16's fast path; the reference loop spreads particle by
+//! particle with [`super::mapping::Stencil`]).
+//!
+//! Slab `k` writes its planes `kS .. kS + S` and a private copy of plane `kS + S`, so all slabs
+//! run in parallel; the copies are then added plane by plane. Each step a counting sort assigns
+//! the particles to the slab of their current cell; within a slab they are taken in storage
+//! order. A node's sum is thus formed the same way whether the slab below is on this subdomain
+//! or another, and for any thread count. A vector is spread as one `[x, y, z, 0]` per node
+//! (one 4-wide update and one cache line per corner instead of three), then added to its three
+//! arrays: into zeroed arrays, each component gets the bits of a spread into its own array.
+
+use super::fast_particles::{FastParticles, CHUNK, PARALLEL_MIN_MOVES};
+use super::mapping::{stencil, Stencil};
+use crate::fluid::simd::simd_variants;
+use crate::fluid::Grid;
+use crate::particles::Particles;
+use rayon::prelude::*;
+
+/// Fewest particles for which spreading them is worth parallel slabs (tens of ns each).
+pub(super) const PARALLEL_MIN_SPREADS: usize = 4096;
+/// Cell planes per distribution slab.
+pub(super) const SLAB: usize = 2;
+
+/// One plane of the interleaved buffer and the same plane of the three target arrays.
+type PlaneParts<'a> = (&'a mut [[f64; 4]], [&'a mut [f64]; 3]);
+
+/// What a node of a distribution target holds: a scalar (φ_p), or the three components of a
+/// vector with a zero, interleaved so that a corner's update is one 4-wide operation and one
+/// cache line instead of three (issue #16).
+pub trait NodeValue: Copy + Default + Send + Sync {
+    /// `self += w · v`, component by component (the same product and sum per component as a
+    /// scalar field's, so the same bits).
+    fn add_weighted(&mut self, w: f64, v: &Self);
+    /// `self += other`, component by component.
+    fn add(&mut self, other: &Self);
+    /// The work buffer of the private copies of the shared planes for this node type.
+    fn tops(buffers: &mut FastParticles) -> &mut Vec<Self>;
+}
+
+impl NodeValue for f64 {
+    #[inline(always)]
+    fn add_weighted(&mut self, w: f64, v: &f64) {
+        *self += w * v;
+    }
+    #[inline(always)]
+    fn add(&mut self, other: &f64) {
+        *self += other;
+    }
+    fn tops(buffers: &mut FastParticles) -> &mut Vec<f64> {
+        &mut buffers.tops
+    }
+}
+
+impl NodeValue for [f64; 4] {
+    #[inline(always)]
+    fn add_weighted(&mut self, w: f64, v: &[f64; 4]) {
+        for q in 0..4 {
+            self[q] += w * v[q];
+        }
+    }
+    #[inline(always)]
+    fn add(&mut self, other: &[f64; 4]) {
+        for q in 0..4 {
+            self[q] += other[q];
+        }
+    }
+    fn tops(buffers: &mut FastParticles) -> &mut Vec<[f64; 4]> {
+        &mut buffers.vector_tops
+    }
+}
+
+/// One slab's share of [`FastParticles::distribute_scalar`] / [`FastParticles::distribute_vector`]:
+/// its particles in order, and the allocated index `lo` where its piece of the target starts.
+/// Corners beyond the piece (`len` nodes) lie on the plane it shares with the next slab, which
+/// it writes to a plane of its own (`top`, added by the caller afterwards).
+struct SlabSpread<'a, V> {
+    grid: &'a Grid,
+    particles: &'a Particles,
+    order: &'a [u32],
+    value: &'a V,
+    lo: usize,
+    len: usize,
+}
+
+/// Adds each particle's `value` with the weights of Eq. (18) to the slab's piece `field`, or
+/// to `top` for corners on the next slab's first plane.
+#[inline(always)]
+fn spread_slab<E: NodeValue, V: Fn(usize) -> E>(s: &SlabSpread<V>, field: &mut [E], top: &mut [E]) {
+    for &p in s.order {
+        let p = p as usize;
+        let st: Stencil = stencil(s.grid, s.particles.position(p));
+        let v = (s.value)(p);
+        for c in 0..8 {
+            let idx = st.idx[c] - s.lo;
+            if idx < s.len {
+                field[idx].add_weighted(st.w[c], &v);
+            } else {
+                top[idx - s.len].add_weighted(st.w[c], &v);
+            }
+        }
+    }
+}
+
+simd_variants! {
+    /// [`spread_slab`] compiled for each instruction-set level (the same operations, no
+    /// product and sum fused, so the same bits at every level).
+    spread_variants [E: NodeValue, V: Fn(usize) -> E] (
+        s: &SlabSpread<V>,
+        f: &mut [E],
+        t: &mut [E],
+    ) {
+        baseline: spread_slab(s, f, t),
+        avx2: spread_slab(s, f, t),
+        avx512: spread_slab(s, f, t),
+    }
+}
+
+impl FastParticles {
+    /// Per slab, in slab order: `[Σ F_G (3), Σ I/Δt received by the particles (3), 1 if a
+    /// velocity is not finite]` over its particles in storage order (after [`Self::bucket`]
+    /// at the positions of the step's start). Added in slab order over all ranks, these are
+    /// the step's sums on any decomposition.
+    pub fn slab_sums(&self, particles: &Particles) -> Vec<[f64; 7]> {
+        let slabs = self.slab_start.len() - 1;
+        let (order, starts, fg) = (&self.slab_order, &self.slab_start, &self.gravity);
+        let sum = |k: usize| {
+            let mut acc = [0.0; 7];
+            for &p in &order[starts[k]..starts[k + 1]] {
+                let p = p as usize;
+                for a in 0..3 {
+                    acc[a] += fg[p][a];
+                    acc[3 + a] -= particles.fluid_force[a][p];
+                    if !particles.v[a][p].is_finite() {
+                        acc[6] = 1.0;
+                    }
+                }
+            }
+            acc
+        };
+        if particles.len() < PARALLEL_MIN_SPREADS {
+            (0..slabs).map(sum).collect()
+        } else {
+            (0..slabs).into_par_iter().map(sum).collect()
+        }
+    }
+
+    /// Assigns the particles to the slabs of their current cells (counting sort, storage order
+    /// kept within a slab); [`Self::distribute`] and [`Self::slab_sums`] read it. The slab of each particle is found in parallel chunks; the counting
+    /// and placing, integer work in storage order, on the calling thread.
+    pub fn bucket(&mut self, grid: &Grid, particles: &Particles) {
+        let nz = grid.n()[2];
+        let slabs = nz.div_ceil(SLAB);
+        let origin = grid.origin()[2] as f64;
+        let z = &particles.x[2];
+        // positions lie in [0, L): truncation is the floor
+        let slab_of = |p: usize| ((((z[p] - origin) as usize).min(nz - 1)) / SLAB) as u32;
+        self.slab_of.resize(particles.len(), 0);
+        let find = |(c, out): (usize, &mut [u32])| {
+            for (k, s) in out.iter_mut().enumerate() {
+                *s = slab_of(c * CHUNK + k);
+            }
+        };
+        if particles.len() < PARALLEL_MIN_MOVES {
+            self.slab_of.chunks_mut(CHUNK).enumerate().for_each(find);
+        } else {
+            self.slab_of
+                .par_chunks_mut(CHUNK)
+                .enumerate()
+                .for_each(find);
+        }
+        let mut count = vec![0usize; slabs + 1];
+        for &s in &self.slab_of {
+            count[s as usize + 1] += 1;
+        }
+        for k in 0..slabs {
+            count[k + 1] += count[k];
+        }
+        self.slab_start = count.clone();
+        self.slab_order.resize(particles.len(), 0);
+        let mut next = count;
+        for (p, &s) in self.slab_of.iter().enumerate() {
+            let k = s as usize;
+            self.slab_order[next[k]] = p as u32;
+            next[k] += 1;
+        }
+    }
+
+    /// Adds `value(p)` with the weights of Eq. (18) at each particle's current position to the
+    /// scalar field `target` (one array in the grid's layout).
+    pub fn distribute_scalar(
+        &mut self,
+        grid: &Grid,
+        particles: &Particles,
+        value: impl Fn(usize) -> f64 + Sync,
+        target: &mut [f64],
+    ) {
+        self.distribute(grid, particles, value, target);
+    }
+
+    /// Adds `value(p)` with the weights of Eq. (18) at each particle's current position to the
+    /// three fields `targets`: spread as one array of `[x, y, z, 0]` per node (kept zero
+    /// between calls), then added component by component. Into zeroed targets (the coupled
+    /// step's force) each component gets the bits of a spread into its own array.
+    pub fn distribute_vector(
+        &mut self,
+        grid: &Grid,
+        particles: &Particles,
+        value: impl Fn(usize) -> [f64; 3] + Sync,
+        targets: [&mut [f64]; 3],
+    ) {
+        let len = grid.len();
+        let mut nodes = std::mem::take(&mut self.interleaved);
+        if nodes.len() != len {
+            nodes.clear();
+            nodes.resize(len, [0.0; 4]);
+        }
+        self.distribute(
+            grid,
+            particles,
+            |p| {
+                let v = value(p);
+                [v[0], v[1], v[2], 0.0]
+            },
+            &mut nodes,
+        );
+        // onto the targets, leaving the buffer zero; by planes on the pool
+        let plane = grid.plane_len();
+        let [tx, ty, tz] = targets;
+        let work: Vec<PlaneParts> = nodes
+            .chunks_mut(plane)
+            .zip(
+                tx.chunks_mut(plane)
+                    .zip(ty.chunks_mut(plane))
+                    .zip(tz.chunks_mut(plane)),
+            )
+            .map(|(n, ((x, y), z))| (n, [x, y, z]))
+            .collect();
+        let unpack = |(n, [x, y, z]): PlaneParts| {
+            for (i, node) in n.iter_mut().enumerate() {
+                x[i] += node[0];
+                y[i] += node[1];
+                z[i] += node[2];
+                *node = [0.0; 4];
+            }
+        };
+        if particles.len() < PARALLEL_MIN_SPREADS {
+            work.into_iter().for_each(unpack);
+        } else {
+            work.into_par_iter().for_each(unpack);
+        }
+        self.interleaved = nodes;
+    }
+
+    /// Adds `value(p)` with the weights of Eq. (18) at each particle's current position to
+    /// `target` (one node value per allocated node, in the grid's layout).
+    ///
+    /// Slab `k` (cell planes `kS .. kS + S`) adds its particles, in storage order, to its own
+    /// planes `kS .. kS + S` and to a private copy of plane `kS + S`, which it shares with the
+    /// next slab; all slabs run at once, then each copy is added onto its plane. The last
+    /// slab's shared plane is the top halo plane, which the caller folds: a node's value is
+    /// therefore the sum over its own slab's particles plus one sum from the slab below,
+    /// whether that slab is on this subdomain or the one below it.
+    fn distribute<E: NodeValue>(
+        &mut self,
+        grid: &Grid,
+        particles: &Particles,
+        value: impl Fn(usize) -> E + Sync,
+        target: &mut [E],
+    ) {
+        debug_assert_eq!(self.slab_order.len(), particles.len(), "bucket first");
+        let level = self.level();
+        let plane = grid.plane_len();
+        let halo = grid.halo();
+        let nz = grid.n()[2];
+        let slabs = self.slab_start.len() - 1;
+        // the private copies of the shared planes: one plane per slab but the last
+        let shared = slabs - 1;
+        let mut tops_buffer = std::mem::take(E::tops(self));
+        tops_buffer.clear();
+        tops_buffer.resize(shared * plane, E::default());
+        let order = &self.slab_order;
+        let starts = &self.slab_start;
+        let mut tops = tops_buffer.chunks_mut(plane);
+        // the disjoint plane ranges [kS, kS + S) (the last slab's up to the top halo plane)
+        let mut pieces: Vec<(usize, usize, &mut [E], &mut [E])> = Vec::with_capacity(slabs);
+        let (_, mut rest) = target.split_at_mut(halo * plane);
+        for k in 0..slabs {
+            let lo = (k * SLAB + halo) * plane;
+            let hi = if k + 1 == slabs {
+                (nz + halo + 1) * plane
+            } else {
+                lo + SLAB * plane
+            };
+            let (mine, after) = rest.split_at_mut(hi - lo);
+            rest = after;
+            let top: &mut [E] = if k < shared {
+                tops.next().expect("one private plane per shared plane")
+            } else {
+                &mut []
+            };
+            pieces.push((k, lo, mine, top));
+        }
+        let spread = |(k, lo, field, top): &mut (usize, usize, &mut [E], &mut [E])| {
+            let slab = SlabSpread {
+                grid,
+                particles,
+                order: &order[starts[*k]..starts[*k + 1]],
+                value: &value,
+                lo: *lo,
+                len: field.len(),
+            };
+            // SAFETY: as in `advance`
+            unsafe { spread_variants::run(level, &slab, field, top) };
+        };
+        if particles.len() < PARALLEL_MIN_SPREADS {
+            pieces.iter_mut().for_each(spread);
+        } else {
+            pieces.par_iter_mut().for_each(spread);
+        }
+        // each private copy onto the first plane of the next slab
+        for k in 0..shared {
+            let (below, above) = pieces.split_at_mut(k + 1);
+            for (f, t) in above[0].2[..plane].iter_mut().zip(below[k].3.iter()) {
+                f.add(t);
+            }
+        }
+        drop(pieces);
+        *E::tops(self) = tops_buffer;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A vector spread through the interleaved buffer gives each component the bits of a
+    /// scalar spread of that component into a zeroed array (the coupled step's use), adds to
+    /// what the targets held, and leaves the buffer zero for the next call (a second call adds
+    /// the same values again: exactly twice the first).
+    #[test]
+    fn a_vector_spread_equals_three_scalar_spreads_bit_for_bit() {
+        let grid = Grid::periodic_box([6, 5, 7]);
+        // enough particles for parallel slabs, on and between nodes and next to the seam
+        let pos: Vec<[f64; 3]> = (0..6000)
+            .map(|p| {
+                let t = p as f64;
+                [(t * 1.37) % 6.0, (t * 2.71) % 5.0, (t * 0.913) % 7.0]
+            })
+            .collect();
+        let particles = Particles::at_rest(&pos, [6.0, 5.0, 7.0]);
+        let value = |p: usize| {
+            let t = p as f64;
+            [(t * 0.7).sin(), 1e-3 * (t * 1.3).cos(), -1.0 / (1.0 + t)]
+        };
+        let mut fast = FastParticles::default();
+        fast.bucket(&grid, &particles);
+        let start = vec![0.0; grid.len()];
+        let mut scalar = [start.clone(), start.clone(), start.clone()];
+        for (a, target) in scalar.iter_mut().enumerate() {
+            fast.distribute_scalar(&grid, &particles, |p| value(p)[a], target);
+        }
+        let mut vector = [start.clone(), start.clone(), start];
+        for round in 0..2 {
+            let [x, y, z] = &mut vector;
+            fast.distribute_vector(&grid, &particles, value, [x, y, z]);
+            if round == 0 {
+                for a in 0..3 {
+                    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&vector[a]), bits(&scalar[a]), "component {a}");
+                }
+            }
+        }
+        // the second call added the spread once more
+        for a in 0..3 {
+            for i in 0..grid.len() {
+                assert_eq!(vector[a][i], 2.0 * scalar[a][i], "component {a}, node {i}");
+            }
+        }
+        assert!(fast.interleaved.iter().all(|n| *n == [0.0; 4]));
+    }
+}
