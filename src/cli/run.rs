@@ -93,9 +93,7 @@ pub fn run(args: RunArgs, cli_threads: Option<usize>) -> ExitCode {
     match result {
         Ok(RunOutcome::Completed(summary)) => {
             let w = &summary.window;
-            let pm = |e: &crate::statistics::series::SeriesEstimate| {
-                format!("{:.5} ± {:.5}", e.mean, e.stderr)
-            };
+            let pm = |e: &crate::statistics::series::SeriesEstimate| e.mean_pm_stderr(5);
             let xi = w.correlation.as_ref().map_or(String::new(), |c| {
                 format!(
                     ", xi/separation = {} (horizontal), {} (vertical)",
@@ -106,7 +104,7 @@ pub fn run(args: RunArgs, cli_threads: Option<usize>) -> ExitCode {
                 )
             });
             let text = format!(
-                "{} steps ({} in this process, {:.1} s, {:.0} steps/s); from {} tau_s, {} samples (±: block-averaging standard error): <V_par>/V_t = {}, dV_par/V_t = {}, dV_perp/V_t = {}{xi}; results in {}",
+                "{} steps ({} in this process, {:.1} s, {:.0} steps/s); from {} tau_s, {} samples (±: block-averaging standard error, *: no plateau, a lower bound): <V_par>/V_t = {}, dV_par/V_t = {}, dV_perp/V_t = {}{xi}; results in {}",
                 summary.steps,
                 summary.steps_this_process,
                 summary.wall_s,

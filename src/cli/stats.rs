@@ -88,9 +88,9 @@ pub fn run(args: StatsArgs) -> ExitCode {
         );
         for (name, e) in stats.estimates() {
             outln!(
-                "  {name:<20} {:>10.5} ± {:.5}   tau_int {:>6.2}{}",
+                "  {name:<20} {:>10.5} ± {}   tau_int {:>6.2}{}",
                 e.mean,
-                e.stderr,
+                e.stderr_text(5),
                 e.correlation_time,
                 if e.converged {
                     ""

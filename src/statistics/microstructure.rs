@@ -85,7 +85,9 @@ pub fn pair_distribution(
     let n = positions.len();
     let dr = r_max / bins as f64;
     let reach = r_max.max(0.5 * slab);
-    let cells = ((box_len / reach).floor() as usize).max(1);
+    // cells of half the reach, so that the 5³ cells visited cover 2.5³ reaches³ (not 3³)
+    const SUB: usize = 2;
+    let cells = ((box_len / reach * SUB as f64).floor() as usize).max(1);
     let cell_of =
         |x: f64| ((x.rem_euclid(box_len) / box_len * cells as f64) as usize).min(cells - 1);
     let mut members: Vec<Vec<usize>> = vec![Vec::new(); cells * cells * cells];
@@ -93,10 +95,22 @@ pub fn pair_distribution(
         members[(cell_of(x[2]) * cells + cell_of(x[1])) * cells + cell_of(x[0])].push(j);
     }
     let half = 0.5 * slab;
-    let image = |d: f64| d - box_len * (d / box_len).round();
-    // with fewer than three cells per side every pair is visited through every cell
-    let offsets: Vec<isize> = if cells >= 3 {
-        vec![-1, 0, 1]
+    // the minimum image `d − L·round(d/L)` for |d| < L, where round(d/L) is −1, 0 or 1: the
+    // same bits without a library call per component (a tenth of a paper-size run's end)
+    let image = |d: f64| {
+        let q = d / box_len;
+        if q >= 0.5 {
+            d - box_len
+        } else if q <= -0.5 {
+            d + box_len
+        } else {
+            d
+        }
+    };
+    // with fewer than 2·SUB + 1 cells per side every pair is visited through every cell
+    let all = cells < 2 * SUB + 1;
+    let offsets: Vec<isize> = if !all {
+        (-(SUB as isize)..=SUB as isize).collect()
     } else {
         (0..cells as isize).collect()
     };
@@ -115,7 +129,7 @@ pub fn pair_distribution(
                 for &oy in &offsets {
                     for &ox in &offsets {
                         let w = |c: usize, o: isize| {
-                            if cells >= 3 {
+                            if !all {
                                 (c as isize + o).rem_euclid(cells as isize) as usize
                             } else {
                                 o as usize

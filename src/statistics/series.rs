@@ -44,6 +44,34 @@ pub struct SeriesEstimate {
     pub independent_samples: f64,
 }
 
+impl SeriesEstimate {
+    /// The standard error with `decimals` digits, or `n/a` where the series is too short for
+    /// block averaging (fewer than [`MIN_BLOCKS`] samples): never a bare NaN in a summary.
+    pub fn stderr_text(&self, decimals: usize) -> String {
+        if self.stderr.is_finite() {
+            format!("{:.d$}", self.stderr, d = decimals)
+        } else {
+            format!("n/a ({} samples, fewer than {MIN_BLOCKS})", self.samples)
+        }
+    }
+
+    /// `mean ± stderr` with `decimals` digits for a printed summary ([`Self::stderr_text`]),
+    /// marked `*` (a lower bound) where the blocks reach no plateau.
+    pub fn mean_pm_stderr(&self, decimals: usize) -> String {
+        let star = if self.converged || !self.stderr.is_finite() {
+            ""
+        } else {
+            "*"
+        };
+        format!(
+            "{:.d$} ± {}{star}",
+            self.mean,
+            self.stderr_text(decimals),
+            d = decimals
+        )
+    }
+}
+
 fn mean_var(x: &[f64]) -> (f64, f64) {
     let n = x.len() as f64;
     let mean = x.iter().sum::<f64>() / n;
@@ -167,5 +195,28 @@ mod tests {
         assert_eq!(e.correlation_time, 0.0);
         assert_eq!(e.independent_samples, 256.0);
         assert_eq!(e.mean, 0.0);
+    }
+
+    /// A series too short for block averaging prints its error as `n/a` with the sample
+    /// count, never NaN; a long white-noise series prints the error with no `*`, and an
+    /// estimate without a plateau is starred.
+    #[test]
+    fn printed_errors_are_never_nan() {
+        let short = block_average(&[1.0, 2.0, 3.0]);
+        assert!(short.stderr.is_nan());
+        assert_eq!(
+            short.mean_pm_stderr(3),
+            format!("2.000 ± n/a (3 samples, fewer than {MIN_BLOCKS})")
+        );
+        let long = block_average(&ar1_series(0.0, 4096, 5));
+        assert!(long.converged);
+        let text = long.mean_pm_stderr(4);
+        assert!(!text.contains("NaN") && !text.ends_with('*'), "{text}");
+        assert_eq!(text, format!("{:.4} ± {:.4}", long.mean, long.stderr));
+        let cut = SeriesEstimate {
+            converged: false,
+            ..long
+        };
+        assert_eq!(cut.mean_pm_stderr(4), format!("{text}*"));
     }
 }
