@@ -101,6 +101,11 @@ pub enum LiftModel {
     /// result is the limit ε → ∞, and for ε of order one and below the lift falls steeply
     /// (and turns negative below ε ≈ 0.19).
     MclaughlinMei,
+    /// Saffman–Mei (the default's closure) with its component along gravity removed by the
+    /// particle model ([`crate::particles::motion::ParticleModel`]): a diagnostic of issue #17,
+    /// not a physical closure, that keeps the lift's lateral drift and drops its push along
+    /// gravity, to separate what each does to the mean settling velocity.
+    SaffmanMeiLateral,
     /// No lift.
     Off,
 }

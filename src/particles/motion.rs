@@ -90,6 +90,21 @@ impl ParticleModel {
         self.sphere.gravity_force(self.g, phi)
     }
 
+    /// The lift closure `F_L` (Table I) at `slip` and `omega`; with
+    /// [`LiftModel::SaffmanMeiLateral`] (issue #17's diagnostic) its component along `g` is
+    /// removed, `F_L − (F_L·ĝ)ĝ`, which with `g` along an axis zeroes that component exactly.
+    #[inline(always)]
+    fn lift_force<T: Real>(&self, slip: [T; 3], omega: [T; 3]) -> [T; 3] {
+        let fl = self.sphere.lift_force(slip, omega, &self.options);
+        let g2: f64 = self.g.iter().map(|c| c * c).sum();
+        if self.options.lift != super::closures::LiftModel::SaffmanMeiLateral || g2 == 0.0 {
+            return fl;
+        }
+        let ghat = self.g.map(|c| c / g2.sqrt());
+        let along = fl[0] * ghat[0] + fl[1] * ghat[1] + fl[2] * ghat[2];
+        std::array::from_fn(|k| fl[k] - along * ghat[k])
+    }
+
     /// The volume fraction of the drag's hindrance `g(φ)`: the particle's (Table I) or the
     /// domain's (`hindrance_volume_fraction`, issue #17).
     #[inline(always)]
@@ -130,7 +145,7 @@ impl ParticleModel {
         let fd = self
             .sphere
             .drag_force(slip, self.hindrance_phi(sample), &self.options);
-        let fl = self.sphere.lift_force(slip, sample.omega, &self.options);
+        let fl = self.lift_force(slip, sample.omega);
         let m = self.effective_mass();
         std::array::from_fn(|k| (fixed[k] + fd[k] + fl[k]) / m)
     }
@@ -234,7 +249,7 @@ impl ParticleModel {
         sample: &FluidSample<T>,
     ) -> ([T; 3], T) {
         let slip = sub(sample.u, v);
-        let lift = self.sphere.lift_force(slip, sample.omega, &self.options);
+        let lift = self.lift_force(slip, sample.omega);
         let k = self.sphere.drag_factor_with(pre, norm(slip), &self.options);
         (lift, k)
     }
@@ -317,6 +332,53 @@ mod tests {
             phi_domain: 0.0,
             options,
         }
+    }
+
+    /// `lift = "saffman_mei_lateral"` (issue #17's diagnostic): the default's lift with its
+    /// component along gravity removed — exactly zero along z for g along −z with the lateral
+    /// components' bits kept, orthogonal to a tilted g to round-off, and the removed part the
+    /// full lift's projection on ĝ; and a step with it differs from the default's only through
+    /// the vertical lift (the same horizontal velocity bit for bit under Stokes drag).
+    #[test]
+    fn lateral_lift_drops_the_component_along_gravity() {
+        use crate::particles::closures::LiftModel;
+        let mut m = model(0.05);
+        let vt = 0.125 / 1000.0;
+        let (slip, omega) = ([0.9 * vt, 0.2 * vt, 0.3 * vt], [1e-6, 3e-6, 0.0]);
+        let full = m.sphere.lift_force(slip, omega, &m.options);
+        let size = full.iter().map(|c| c * c).sum::<f64>().sqrt();
+        assert!(
+            full[2].abs() > 0.2 * size,
+            "the test lift has a vertical part: {full:?}"
+        );
+        let default = m;
+        m.options.lift = LiftModel::SaffmanMeiLateral;
+        let lateral = m.lift_force(slip, omega);
+        assert_eq!(lateral, [full[0], full[1], 0.0]);
+        let g = m.g[2].abs();
+        m.g = [0.3 * g, -0.4 * g, -0.8 * g];
+        let tilted = m.lift_force(slip, omega);
+        let gn = m.g.iter().map(|c| c * c).sum::<f64>().sqrt();
+        let ghat = m.g.map(|c| c / gn);
+        let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        assert!(dot(tilted, ghat).abs() < 1e-15 * size);
+        for k in 0..3 {
+            let rebuilt = tilted[k] + dot(full, ghat) * ghat[k];
+            assert!((rebuilt - full[k]).abs() < 1e-15 * size, "component {k}");
+        }
+        // one step from rest in a sheared sample: the vertical lift is what differs
+        m.g = default.g;
+        let sample = FluidSample {
+            u: [0.1 * vt, 0.0, 0.0],
+            omega,
+            accel: [0.0; 3],
+            phi: 0.0,
+        };
+        let v0 = [0.0, 0.0, -vt];
+        let a = default.advance(Integrator::Exponential, v0, &sample, 1.0);
+        let b = m.advance(Integrator::Exponential, v0, &sample, 1.0);
+        assert_eq!([a.v[0], a.v[1]], [b.v[0], b.v[1]]);
+        assert_ne!(a.v[2], b.v[2]);
     }
 
     /// `hindrance_volume_fraction = "domain_average"` (issue #17): the drag's g(φ) takes the

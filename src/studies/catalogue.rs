@@ -512,6 +512,11 @@ pub fn study(name: &str, preset: Preset) -> Result<Study, String> {
                     "lift_mclaughlin",
                     Box::new(|c| c.physics.closures.lift = LiftModel::MclaughlinMei),
                 ),
+                // a diagnostic, not a closure: the lift's lateral drift without its push along g
+                (
+                    "lift_lateral",
+                    Box::new(|c| c.physics.closures.lift = LiftModel::SaffmanMeiLateral),
+                ),
                 (
                     "lift_oseen_filtered",
                     Box::new(|c| c.physics.closures.lift_vorticity = LiftVorticity::OseenFiltered),
