@@ -111,6 +111,9 @@ pub struct Flatness {
     pub max_over_min_per_node: f64,
     /// The same for the time per particle.
     pub max_over_min_per_particle: f64,
+    /// Largest over smallest time per node over `L/d_p` = 100–400, the range of issue #16's
+    /// target (the smallest box, 13³ nodes, is dominated by the pool's wake-ups).
+    pub max_over_min_per_node_100_to_400: f64,
 }
 
 /// Everything `sedlbm bench` measured.
@@ -225,10 +228,16 @@ pub fn mlups(n: usize, ms: f64) -> f64 {
 
 /// The coupled system of the paper's base case with `L/d_p` changed.
 pub fn base_case_system(l_over_dp: f64) -> CoupledSystem {
-    let inputs = CaseInputs {
+    base_case_system_with(l_over_dp, false)
+}
+
+/// The same with the self-interaction correction on or off (issue #16's second target).
+pub fn base_case_system_with(l_over_dp: f64, self_correction: bool) -> CoupledSystem {
+    let mut inputs = CaseInputs {
         l_over_dp,
         ..CaseInputs::paper_base()
     };
+    inputs.coupling.self_correction = self_correction;
     let case = derive(&inputs).expect("the base case is valid");
     build_system(&inputs, &case, &initial_positions(&inputs, &case))
 }
@@ -320,6 +329,11 @@ fn flatness_table(
         threads,
         max_over_min_per_node: ratio_spread(rows.iter().map(|r| r.ns_per_node)),
         max_over_min_per_particle: ratio_spread(rows.iter().map(|r| r.ns_per_particle)),
+        max_over_min_per_node_100_to_400: ratio_spread(
+            rows.iter()
+                .filter(|r| r.l_over_dp >= 100.0)
+                .map(|r| r.ns_per_node),
+        ),
         rows,
     }
 }
@@ -402,8 +416,12 @@ pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> BenchRepor
     // whole sort intervals, so the amortised sort is included
     let sort = crate::coupling::fast_particles::SORT_INTERVAL as usize;
     let multiple = if quick { 16 } else { sort };
-    for (name, l_over_dp) in [("base", 200.0), ("quarter", 128.0)] {
-        let system = base_case_system(l_over_dp);
+    for (name, l_over_dp, correction) in [
+        ("base", 200.0, false),
+        ("base_self_correction", 200.0, true),
+        ("quarter", 128.0, false),
+    ] {
+        let system = base_case_system_with(l_over_dp, correction);
         let f = coupled_figures(
             system,
             l_over_dp,
@@ -565,8 +583,11 @@ pub fn markdown(r: &BenchReport) -> String {
             ));
         }
         s.push_str(&format!(
-            "\nLargest / smallest cost per node, {} thread(s): {:.2}; per particle: {:.2}.\n\n",
-            table.threads, table.max_over_min_per_node, table.max_over_min_per_particle
+            "\nLargest / smallest cost per node, {} thread(s): {:.2}; per particle: {:.2}; per node over L/d_p = 100–400 (issue #16's range): {:.2}.\n\n",
+            table.threads,
+            table.max_over_min_per_node,
+            table.max_over_min_per_particle,
+            table.max_over_min_per_node_100_to_400
         ));
     }
     if let Some(p) = &r.peer {
