@@ -86,8 +86,9 @@ impl SelfInteraction {
     /// The motion correction at horizontal cell position `(s_x, s_y)` (bilinear in the table).
     pub fn motion_correction(&self, s: [f64; 2]) -> [[f64; 3]; 3] {
         let t = (COLUMN_TABLE - 1) as f64;
-        let pos = s.map(|v| (v.rem_euclid(1.0) * t).min(t));
-        let i0 = pos.map(|p| (p.floor() as usize).min(COLUMN_TABLE - 2));
+        // truncation is the floor of `pos` ≥ 0: the same bits without a library floor call
+        let pos = s.map(|v| (cell_fraction(v) * t).min(t));
+        let i0 = pos.map(|p| (p as usize).min(COLUMN_TABLE - 2));
         let f = [pos[0] - i0[0] as f64, pos[1] - i0[1] as f64];
         let at = |i: usize, j: usize| self.motion[j * COLUMN_TABLE + i];
         let mut m = [[0.0; 3]; 3];
@@ -168,6 +169,18 @@ impl SelfInteraction {
             sample.u[a] -= (0..3).map(|b| m[a][b] * own_force[b]).sum::<f64>();
         }
         sample.phi -= volume * st.self_overlap();
+    }
+}
+
+/// `v.rem_euclid(1.0)`, the fraction of a coordinate within its cell, with the same bits: for
+/// `0 ≤ v < 2^53` (positions lie in `[0, L)`) `v − trunc(v)` is exact, without the library's
+/// `fmod` call per component (with `floor`, ~15% of a corrected step; issue #16).
+#[inline]
+fn cell_fraction(v: f64) -> f64 {
+    if (0.0..9.0e15).contains(&v) {
+        v - (v as i64) as f64
+    } else {
+        v.rem_euclid(1.0)
     }
 }
 
@@ -604,6 +617,34 @@ mod tests {
             "{} vs {predicted}",
             r16 - r32
         );
+    }
+
+    /// The cell fraction has `rem_euclid(1)`'s bits: integers, −0.0, fractions next to 1,
+    /// large and negative coordinates, and a sweep of positions in a box.
+    #[test]
+    fn cell_fraction_is_rem_euclid_bit_for_bit() {
+        let mut values = vec![
+            0.0,
+            -0.0,
+            1.0,
+            7.0,
+            0.999_999_999_999_999_9,
+            1.0 - f64::EPSILON,
+            49.999_999_999_999_99,
+            1e15 + 0.5,
+            -0.25,
+            -3.75,
+            f64::MIN_POSITIVE,
+        ];
+        values.extend((0..20_000).map(|k| k as f64 * 0.002_503_7));
+        for v in values {
+            assert_eq!(
+                cell_fraction(v).to_bits(),
+                v.rem_euclid(1.0).to_bits(),
+                "{v}"
+            );
+        }
+        assert!(cell_fraction(f64::NAN).is_nan());
     }
 
     #[test]
