@@ -310,7 +310,8 @@ impl FastParticles {
                 lo: *lo,
                 len: field.len(),
             };
-            // SAFETY: as in `advance`
+            // SAFETY: `level` is detected or checked against this CPU (`set_level`), as in
+            // `FastParticles::advance`
             unsafe { spread_variants::run(level, &slab, field, top) };
         };
         if particles.len() < PARALLEL_MIN_SPREADS {
