@@ -96,8 +96,11 @@ impl ParticleModel {
     #[inline(always)]
     fn lift_force<T: Real>(&self, slip: [T; 3], omega: [T; 3]) -> [T; 3] {
         let fl = self.sphere.lift_force(slip, omega, &self.options);
+        if self.options.lift != super::closures::LiftModel::SaffmanMeiLateral {
+            return fl;
+        }
         let g2: f64 = self.g.iter().map(|c| c * c).sum();
-        if self.options.lift != super::closures::LiftModel::SaffmanMeiLateral || g2 == 0.0 {
+        if g2 == 0.0 {
             return fl;
         }
         let ghat = self.g.map(|c| c / g2.sqrt());
