@@ -127,18 +127,29 @@ impl SelfInteraction {
     }
 
     /// The static self-mobility at a stencil, `Σ_jk w_j w_k R_loc(x_j − x_k)`.
+    ///
+    /// The trilinear weights factor over the axes, `w_j = Π_a f_a(d_ja)` with `f_a(0) = 1 − s_a`,
+    /// `f_a(1) = s_a`, so the 64 pairs' weight at offset `r = d_j − d_k` is `Π_a c_a(r_a)` with
+    /// `c_a(0) = f_a(0)² + f_a(1)²` and `c_a(±1) = f_a(0) f_a(1)`: a sum over the 27 offsets
+    /// instead of the 64 pairs (issue #16: 9% of a corrected step; equal to the pair sum to
+    /// round-off, `factored_mobility_equals_the_pair_sum`). The axis factors are the stencil's
+    /// marginal weights (the sums of `w` over the corners with `d_a = 0` and with `d_a = 1`).
     pub fn static_mobility(&self, st: &Stencil) -> [[f64; 3]; 3] {
+        let w = &st.w;
+        let marginal = |bit: usize| {
+            let far: f64 = (0..8).filter(|k| k & bit != 0).map(|k| w[k]).sum();
+            let near: f64 = (0..8).filter(|k| k & bit == 0).map(|k| w[k]).sum();
+            // c(−1), c(0), c(+1)
+            [near * far, near * near + far * far, near * far]
+        };
+        let c = [marginal(1), marginal(2), marginal(4)];
         let mut m = [[0.0; 3]; 3];
-        for j in 0..8 {
-            for k in 0..8 {
-                let dj = corner(j);
-                let dk = corner(k);
-                let r = self.response([dj[0] - dk[0], dj[1] - dk[1], dj[2] - dk[2]]);
-                let w = st.w[j] * st.w[k];
-                for a in 0..3 {
-                    for b in 0..3 {
-                        m[a][b] += w * r[a][b];
-                    }
+        // the offsets in the order of `response`: dz, then dy, then dx, each from −1 to 1
+        for (i, r) in self.response.iter().enumerate() {
+            let weight = c[2][i / 9] * c[1][(i / 3) % 3] * c[0][i % 3];
+            for a in 0..3 {
+                for b in 0..3 {
+                    m[a][b] += weight * r[a][b];
                 }
             }
         }
@@ -184,6 +195,8 @@ fn cell_fraction(v: f64) -> f64 {
     }
 }
 
+/// The offset of stencil corner `k` from the base corner (the explicit pair sum's, in tests).
+#[cfg(test)]
 fn corner(k: usize) -> [i32; 3] {
     [(k & 1) as i32, ((k >> 1) & 1) as i32, ((k >> 2) & 1) as i32]
 }
@@ -645,6 +658,51 @@ mod tests {
             );
         }
         assert!(cell_fraction(f64::NAN).is_nan());
+    }
+
+    /// The factored sum over the 27 offsets equals the explicit sum over the 64 corner pairs
+    /// `Σ_jk w_j w_k R(d_j − d_k)` to round-off, on and off nodes and next to cell edges.
+    #[test]
+    fn factored_mobility_equals_the_pair_sum() {
+        let params = SchemeParams::paper(0.1);
+        let si = SelfInteraction::calibrate(&params, 8, 0.0, 1.0);
+        let grid = Grid::periodic_box([8, 8, 8]);
+        let pair_sum = |st: &Stencil| {
+            let mut m = [[0.0; 3]; 3];
+            for j in 0..8 {
+                for k in 0..8 {
+                    let (dj, dk) = (corner(j), corner(k));
+                    let r = si.response([dj[0] - dk[0], dj[1] - dk[1], dj[2] - dk[2]]);
+                    for a in 0..3 {
+                        for b in 0..3 {
+                            m[a][b] += st.w[j] * st.w[k] * r[a][b];
+                        }
+                    }
+                }
+            }
+            m
+        };
+        let scale = si.response([0, 0, 0])[0][0];
+        for x in [
+            [2.0, 3.0, 4.0],
+            [2.3, 3.6, 4.1],
+            [0.5, 0.5, 0.5],
+            [7.999_999, 0.000_001, 3.25],
+            [1.9, 5.1, 6.73],
+        ] {
+            let st = stencil(&grid, x);
+            let (f, p) = (si.static_mobility(&st), pair_sum(&st));
+            for a in 0..3 {
+                for b in 0..3 {
+                    assert!(
+                        (f[a][b] - p[a][b]).abs() < 1e-14 * scale,
+                        "x = {x:?}, [{a}][{b}]: {} vs {}",
+                        f[a][b],
+                        p[a][b]
+                    );
+                }
+            }
+        }
     }
 
     #[test]
