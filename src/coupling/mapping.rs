@@ -27,8 +27,9 @@ pub struct Stencil {
 pub fn stencil(grid: &Grid, x: [f64; 3]) -> Stencil {
     let origin = grid.origin();
     let (halo, alloc, n) = (grid.halo() as f64, grid.alloc(), grid.n());
-    // the base corner's allocated coordinates and the fractions, in f64: a float-to-integer
-    // conversion (saturating in Rust) per axis cost a tenth of the coupled step (issue #16)
+    // the base corner's allocated coordinates and the fractions, in f64, with one
+    // float-to-integer conversion (saturating in Rust) for the index instead of one per axis
+    // (issue #16; the gain measured within the machine's noise, the bits unchanged)
     let mut corner = [0.0; 3];
     let mut frac = [0.0; 3];
     for a in 0..3 {

@@ -4,8 +4,9 @@
 //!
 //! Every arithmetic operation of [`Lanes`] and `sqrt` is the same IEEE operation lane by lane,
 //! in loops the compiler turns into SIMD instructions; the transcendental functions are the
-//! lane-wise polynomials of [`super::lane_math`] (within 2 ulps of the C library's, which the
-//! `f64` path calls; issue #16). Rust never contracts a product and a sum into a fused
+//! lane-wise polynomials of [`super::lane_math`] (against the C library's, which the `f64` path
+//! calls: `exp` and `expm1` within 2 ulps, `ln` within 1, `powf` within `2 + 2|e ln x|`; issue
+//! #16). Rust never contracts a product and a sum into a fused
 //! multiply-add, and each lane is a pure function of its own inputs, so a particle gets the
 //! same bits in any lane of any batch, at any instruction-set level.
 //! Branches become masks: a formula with two branches evaluates both and selects per lane.
