@@ -30,6 +30,7 @@ use crate::coupling::{CoupledSystem, PhaseTimes};
 use crate::fluid::{
     kernel_by_name, FluidKernel, FluidLattice, Forcing, Grid, SchemeParams, YBoundary,
 };
+use crate::particles::closures::LiftVorticity;
 use machine::Machine;
 use peer::{PeerComparison, PeerSetup};
 use serde::Serialize;
@@ -133,7 +134,7 @@ pub struct BenchReport {
     /// multiple of 8 nodes: the grids where arrays packed back to back would share their
     /// offsets within a page. Each beside the grid of [`FLUID_SIZES`] two nodes larger.
     pub fluid_cliff: BTreeMap<String, FluidFigures>,
-    /// `coupled["base" | "quarter" | "base_reference"]`.
+    /// `coupled["base" | "base_self_correction" | "base_oseen_filtered" | "quarter" | "base_reference"]`.
     pub coupled: BTreeMap<String, CoupledFigures>,
     /// Memory per node and per particle.
     pub memory: Memory,
@@ -228,16 +229,34 @@ pub fn mlups(n: usize, ms: f64) -> f64 {
 
 /// The coupled system of the paper's base case with `L/d_p` changed.
 pub fn base_case_system(l_over_dp: f64) -> CoupledSystem {
-    base_case_system_with(l_over_dp, false)
+    base_case_variant(l_over_dp, BaseVariant::Default)
 }
 
-/// The same with the self-interaction correction on or off (issue #16's second target).
-pub fn base_case_system_with(l_over_dp: f64, self_correction: bool) -> CoupledSystem {
+/// The readings the coupled bench times besides the default.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BaseVariant {
+    /// The paper's readings (the defaults).
+    Default,
+    /// `self_correction = true` (issue #16's second target).
+    SelfCorrection,
+    /// `lift_vorticity = "oseen_filtered"`, issue #17's reading for Fig. 6a (a spectral filter
+    /// per step).
+    OseenFilteredLift,
+}
+
+/// The base case's system with `L/d_p` changed and one reading changed.
+pub fn base_case_variant(l_over_dp: f64, variant: BaseVariant) -> CoupledSystem {
     let mut inputs = CaseInputs {
         l_over_dp,
         ..CaseInputs::paper_base()
     };
-    inputs.coupling.self_correction = self_correction;
+    match variant {
+        BaseVariant::Default => {}
+        BaseVariant::SelfCorrection => inputs.coupling.self_correction = true,
+        BaseVariant::OseenFilteredLift => {
+            inputs.closures.lift_vorticity = LiftVorticity::OseenFiltered
+        }
+    }
     let case = derive(&inputs).expect("the base case is valid");
     build_system(&inputs, &case, &initial_positions(&inputs, &case))
 }
@@ -416,12 +435,13 @@ pub fn run(options: &BenchOptions, mut progress: impl FnMut(&str)) -> BenchRepor
     // whole sort intervals, so the amortised sort is included
     let sort = crate::coupling::fast_particles::SORT_INTERVAL as usize;
     let multiple = if quick { 16 } else { sort };
-    for (name, l_over_dp, correction) in [
-        ("base", 200.0, false),
-        ("base_self_correction", 200.0, true),
-        ("quarter", 128.0, false),
+    for (name, l_over_dp, variant) in [
+        ("base", 200.0, BaseVariant::Default),
+        ("base_self_correction", 200.0, BaseVariant::SelfCorrection),
+        ("base_oseen_filtered", 200.0, BaseVariant::OseenFilteredLift),
+        ("quarter", 128.0, BaseVariant::Default),
     ] {
-        let system = base_case_system_with(l_over_dp, correction);
+        let system = base_case_variant(l_over_dp, variant);
         let f = coupled_figures(
             system,
             l_over_dp,

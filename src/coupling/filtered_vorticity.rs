@@ -12,7 +12,7 @@
 //! In Fourier space on the periodic box: `ω̂(k) = i s(k) × û(k) G(k)`, with `s_a = sin k_a`
 //! the symbol of the central differences that the unfiltered vorticity uses (so σ = 0 gives it
 //! back to round-off) and `G = exp(−|k|²σ²/2)`. The transforms are rustfft's, one axis at a
-//! time in a fixed order, on one thread: the result is the same on any thread count.
+//! time in a fixed order, each line alone: the result is the same on any thread count.
 
 use crate::fluid::{Grid, VectorField};
 use rayon::prelude::*;
@@ -27,6 +27,11 @@ pub struct VorticityFilter {
     sigma: f64,
     plans: [Arc<dyn Fft<f64>>; 3],
     inverse: [Arc<dyn Fft<f64>>; 3],
+    /// `sin k_a` at each wave number of axis `a`: the central difference's symbol.
+    sines: [Vec<f64>; 3],
+    /// `G(k)/N` at each wave vector (x fastest): the Gaussian with the inverse transform's
+    /// normalisation, computed once (it depends on the box and σ only).
+    gauss: Vec<f64>,
 }
 
 impl std::fmt::Debug for VorticityFilter {
@@ -38,15 +43,42 @@ impl std::fmt::Debug for VorticityFilter {
     }
 }
 
+/// The wave number of Fourier index `m` on an axis of `n` nodes, in (−π, π].
+fn wave_number(m: usize, n: usize) -> f64 {
+    let m = if m <= n / 2 {
+        m as f64
+    } else {
+        m as f64 - n as f64
+    };
+    2.0 * std::f64::consts::PI * m / n as f64
+}
+
 impl VorticityFilter {
     /// A filter of width `sigma` (lattice units) for a periodic box of `n` nodes per axis.
     pub fn new(n: [usize; 3], sigma: f64) -> Self {
         let mut planner = FftPlanner::new();
+        let [nx, ny, nz] = n;
+        let waves = n.map(|m| (0..m).map(|i| wave_number(i, m)).collect::<Vec<_>>());
+        let norm = 1.0 / (nx * ny * nz) as f64;
+        let mut gauss = Vec::with_capacity(nx * ny * nz);
+        for z in 0..nz {
+            for y in 0..ny {
+                for x in 0..nx {
+                    let k = [waves[0][x], waves[1][y], waves[2][z]];
+                    gauss.push(
+                        (-0.5 * sigma * sigma * (k[0] * k[0] + k[1] * k[1] + k[2] * k[2])).exp()
+                            * norm,
+                    );
+                }
+            }
+        }
         Self {
             n,
             sigma,
             plans: n.map(|m| planner.plan_fft_forward(m)),
             inverse: n.map(|m| planner.plan_fft_inverse(m)),
+            sines: waves.map(|w| w.iter().map(|k| k.sin()).collect()),
+            gauss,
         }
     }
 
@@ -55,105 +87,148 @@ impl VorticityFilter {
         self.sigma
     }
 
-    /// In-place transform of `data` (x fastest) along every axis. The lines of an axis are
-    /// independent and each is transformed alone, so spreading them over threads changes no
-    /// bit.
-    fn transform(&self, data: &mut [Complex<f64>], plans: &[Arc<dyn Fft<f64>>; 3]) {
+    /// In-place transform of `data` (x fastest) along every axis, with `scratch` of the same
+    /// length. Each line is transformed alone by the axis's plan (rustfft transforms a buffer
+    /// of several lines line by line), whatever the thread that takes it, so the result does
+    /// not depend on the thread count.
+    fn transform(
+        &self,
+        data: &mut [Complex<f64>],
+        scratch: &mut [Complex<f64>],
+        plans: &[Arc<dyn Fft<f64>>; 3],
+    ) {
         let [nx, ny, nz] = self.n;
-        // x: contiguous lines
-        data.par_chunks_mut(nx)
-            .for_each(|line| plans[0].process(line));
-        // y: lines with stride nx inside each z-plane
-        data.par_chunks_mut(nx * ny).for_each(|plane| {
-            let mut line = vec![Complex::new(0.0, 0.0); ny];
-            for x in 0..nx {
-                for (y, v) in line.iter_mut().enumerate() {
-                    *v = plane[y * nx + x];
+        let plane = nx * ny;
+        // x: contiguous lines, a z-plane of them per task
+        data.par_chunks_mut(plane).for_each(|p| plans[0].process(p));
+        // y: each z-plane transposed into x-major lines, transformed, transposed back
+        data.par_chunks_mut(plane)
+            .zip(scratch.par_chunks_mut(plane))
+            .for_each(|(p, t)| {
+                for y in 0..ny {
+                    for x in 0..nx {
+                        t[x * ny + y] = p[y * nx + x];
+                    }
                 }
-                plans[1].process(&mut line);
-                for (y, v) in line.iter().enumerate() {
-                    plane[y * nx + x] = *v;
+                plans[1].process(t);
+                for y in 0..ny {
+                    for x in 0..nx {
+                        p[y * nx + x] = t[x * ny + y];
+                    }
                 }
+            });
+        // z: the columns gathered into `scratch` (column c at c·nz), a y-row of them per
+        // task, transformed, and scattered back plane by plane
+        {
+            let data = &*data;
+            scratch
+                .par_chunks_mut(nx * nz)
+                .enumerate()
+                .for_each(|(y, t)| {
+                    for x in 0..nx {
+                        let c = y * nx + x;
+                        for z in 0..nz {
+                            t[x * nz + z] = data[z * plane + c];
+                        }
+                    }
+                    plans[2].process(t);
+                });
+        }
+        let scratch = &*scratch;
+        data.par_chunks_mut(plane).enumerate().for_each(|(z, p)| {
+            for (c, v) in p.iter_mut().enumerate() {
+                *v = scratch[c * nz + z];
             }
         });
-        // z: columns gathered, transformed, scattered back
-        let plane = nx * ny;
-        let columns: Vec<Vec<Complex<f64>>> = (0..plane)
-            .into_par_iter()
-            .map(|c| {
-                let mut line: Vec<Complex<f64>> = (0..nz).map(|z| data[z * plane + c]).collect();
-                plans[2].process(&mut line);
-                line
-            })
-            .collect();
-        for (c, line) in columns.iter().enumerate() {
-            for (z, v) in line.iter().enumerate() {
-                data[z * plane + c] = *v;
-            }
-        }
     }
 
     /// The filtered vorticity of `u` at the interior nodes into `out` (halos untouched).
+    ///
+    /// The fields are real, so two of them share one complex transform: `Z = F[u_x + i u_y]`
+    /// gives `û_x = (Z(k) + Z(−k)*)/2` and `û_y = (Z(k) − Z(−k)*)/(2i)`, and the inverse of
+    /// `ω̂_x + i ω̂_y` is `ω_x + i ω_y`: four transforms instead of six.
     pub fn vorticity(&self, grid: &Grid, u: &VectorField, out: &mut VectorField) {
         let [nx, ny, nz] = self.n;
         assert_eq!(grid.n(), self.n, "the filter belongs to another box");
-        let total = nx * ny * nz;
-        let mut hat: Vec<Vec<Complex<f64>>> = (0..3)
-            .map(|a| {
-                let mut d = vec![Complex::new(0.0, 0.0); total];
-                for z in 0..nz {
-                    for y in 0..ny {
-                        for x in 0..nx {
-                            let i = grid.interior_index(x, y, z);
-                            d[(z * ny + y) * nx + x] = Complex::new(u.comp[a][i], 0.0);
-                        }
-                    }
-                }
-                self.transform(&mut d, &self.plans);
-                d
-            })
-            .collect();
-        let wave = |m: usize, n: usize| {
-            let m = if m <= n / 2 {
-                m as f64
-            } else {
-                m as f64 - n as f64
-            };
-            2.0 * std::f64::consts::PI * m / n as f64
-        };
-        let norm = 1.0 / total as f64;
-        let mut omega: Vec<Vec<Complex<f64>>> = vec![vec![Complex::new(0.0, 0.0); total]; 3];
-        for z in 0..nz {
-            for y in 0..ny {
-                for x in 0..nx {
-                    let j = (z * ny + y) * nx + x;
-                    let k = [wave(x, nx), wave(y, ny), wave(z, nz)];
-                    let g = (-0.5
-                        * self.sigma
-                        * self.sigma
-                        * (k[0] * k[0] + k[1] * k[1] + k[2] * k[2]))
-                        .exp()
-                        * norm;
-                    let s = k.map(|v| Complex::new(0.0, v.sin()));
-                    let uh = [hat[0][j], hat[1][j], hat[2][j]];
-                    // ω = i s × û
-                    omega[0][j] = (s[1] * uh[2] - s[2] * uh[1]) * g;
-                    omega[1][j] = (s[2] * uh[0] - s[0] * uh[2]) * g;
-                    omega[2][j] = (s[0] * uh[1] - s[1] * uh[0]) * g;
-                }
-            }
-        }
-        hat.clear();
-        for (a, w) in omega.iter_mut().enumerate() {
-            self.transform(w, &self.inverse);
-            for z in 0..nz {
+        let plane = nx * ny;
+        let total = plane * nz;
+        let zero = Complex::new(0.0, 0.0);
+        let mut scratch = vec![zero; total];
+        // z = u_x + i u_y and w = u_z, x fastest
+        let mut z_hat = vec![zero; total];
+        let mut w_hat = vec![zero; total];
+        z_hat
+            .par_chunks_mut(plane)
+            .zip(w_hat.par_chunks_mut(plane))
+            .enumerate()
+            .for_each(|(z, (pz, pw))| {
                 for y in 0..ny {
                     for x in 0..nx {
-                        out.comp[a][grid.interior_index(x, y, z)] = w[(z * ny + y) * nx + x].re;
+                        let i = grid.interior_index(x, y, z);
+                        pz[y * nx + x] = Complex::new(u.comp[0][i], u.comp[1][i]);
+                        pw[y * nx + x] = Complex::new(u.comp[2][i], 0.0);
                     }
                 }
-            }
-        }
+            });
+        self.transform(&mut z_hat, &mut scratch, &self.plans);
+        self.transform(&mut w_hat, &mut scratch, &self.plans);
+        // ω̂ = i s × û G/N: ω̂_x + i ω̂_y into `xy_hat`, ω̂_z over ŵ (node-local there)
+        let mut xy_hat = vec![zero; total];
+        let [sx, sy, sz] = &self.sines;
+        let z_hat = &z_hat;
+        let i_unit = Complex::new(0.0, 1.0);
+        xy_hat
+            .par_chunks_mut(plane)
+            .zip(w_hat.par_chunks_mut(plane))
+            .zip(self.gauss.par_chunks(plane))
+            .enumerate()
+            .for_each(|(z, ((pxy, pw), g))| {
+                let zm = (nz - z) % nz;
+                for y in 0..ny {
+                    let ym = (ny - y) % ny;
+                    for x in 0..nx {
+                        let xm = (nx - x) % nx;
+                        let j = y * nx + x;
+                        let zk = z_hat[z * plane + j];
+                        let zc = z_hat[(zm * ny + ym) * nx + xm].conj();
+                        let ux = (zk + zc) * 0.5;
+                        let uy = (zk - zc) * Complex::new(0.0, -0.5);
+                        let uz = pw[j];
+                        let s = [sx[x], sy[y], sz[z]];
+                        // i s × û, each component times G/N
+                        let wx = (uz * s[1] - uy * s[2]) * i_unit * g[j];
+                        let wy = (ux * s[2] - uz * s[0]) * i_unit * g[j];
+                        let wz = (uy * s[0] - ux * s[1]) * i_unit * g[j];
+                        pxy[j] = wx + wy * i_unit;
+                        pw[j] = wz;
+                    }
+                }
+            });
+        self.transform(&mut xy_hat, &mut scratch, &self.inverse);
+        self.transform(&mut w_hat, &mut scratch, &self.inverse);
+        let (xy_hat, w_hat) = (&xy_hat, &w_hat);
+        let alloc_plane = grid.plane_len();
+        let halo = grid.halo();
+        let [ox, oy, oz] = &mut out.comp;
+        ox.par_chunks_mut(alloc_plane)
+            .zip(oy.par_chunks_mut(alloc_plane))
+            .zip(oz.par_chunks_mut(alloc_plane))
+            .enumerate()
+            .for_each(|(zp, ((px, py), pz))| {
+                let Some(z) = zp.checked_sub(halo).filter(|&z| z < nz) else {
+                    return;
+                };
+                let base = zp * alloc_plane;
+                for y in 0..ny {
+                    for x in 0..nx {
+                        let i = grid.interior_index(x, y, z) - base;
+                        let j = (z * ny + y) * nx + x;
+                        px[i] = xy_hat[j].re;
+                        py[i] = xy_hat[j].im;
+                        pz[i] = w_hat[j].re;
+                    }
+                }
+            });
     }
 }
 
@@ -207,6 +282,38 @@ mod tests {
                 w.comp[1][i]
             );
             assert!(w.comp[0][i].abs() < 1e-18 && w.comp[2][i].abs() < 1e-18);
+        }
+    }
+
+    /// The transforms split lines over threads, never a line: one and three workers give the
+    /// same bits.
+    #[test]
+    fn filtered_vorticity_does_not_depend_on_the_thread_count() {
+        let grid = Grid::periodic_box([14, 9, 11]);
+        let u = VectorField::from_fn(&grid, |x| {
+            let [a, b, c] = x.map(|v| v as f64);
+            [
+                (0.4 * a * b).sin(),
+                (0.3 * c + a).cos(),
+                (0.9 * b - c).sin(),
+            ]
+        });
+        let filter = VorticityFilter::new(grid.n(), 1.7);
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("a pool");
+            let mut w = VectorField::filled(&grid, [0.0; 3]);
+            pool.install(|| filter.vorticity(&grid, &u, &mut w));
+            w
+        };
+        let (one, three) = (run(1), run(3));
+        for a in 0..3 {
+            assert!(one.comp[a]
+                .iter()
+                .zip(three.comp[a].iter())
+                .all(|(p, q)| p.to_bits() == q.to_bits()));
         }
     }
 }
