@@ -41,7 +41,7 @@ pub const KEYS: &[KeyDoc] = &[
     KeyDoc { key: "physics.closures.gravity_mixture", values: "\"local\" | \"domain_average\"", doc: "phi of the mixture density in F_G (App. B: local)" },
     KeyDoc { key: "physics.closures.hindrance_volume_fraction", values: "\"local\" | \"domain_average\"", doc: "phi of the drag hindrance g(phi): the particle's (Table I) or the domain's" },
     KeyDoc { key: "physics.closures.fluid_acceleration", values: "\"material\" | \"local\" | \"zero\"", doc: "D_t u in F_S and F_A: material derivative, its local part, or zero" },
-    KeyDoc { key: "physics.closures.lift_vorticity", values: "\"grid\" | \"oseen_filtered\"", doc: "vorticity the lift samples: the grid's (the paper), or Gaussian-filtered at the Oseen length nu/V_t (issue #17; whole boxes only)" },
+    KeyDoc { key: "physics.closures.lift_vorticity", values: "\"grid\" | \"oseen_filtered\"", doc: "vorticity the lift samples: the grid's (the paper), or Gaussian-filtered at the Oseen length nu/V_t (issue #17)" },
     KeyDoc { key: "numerics.steps_per_stokes", values: ">= 1", doc: "time steps per Stokes time tau_s = r_p/V_t (1000 in the paper): sets V_t (Mach number sqrt(3) V_t) and nu = V_t d_p/Re_p (tau = 1/2 + 3 nu) in lattice units, and the particle response time in steps; counts outside 10-1000 (timestep/* verifies them) are warned about" },
     KeyDoc { key: "numerics.kernel", values: "\"fast\" | \"reference\"", doc: "fluid kernel: the fast path or the explicit reference (equal to round-off)" },
     KeyDoc { key: "numerics.threads", values: "integer >= 1, optional", doc: "worker threads (default: all cores; --threads overrides); results do not depend on it" },

@@ -92,10 +92,6 @@ pub fn build_rank_system(
     if inputs.closures.lift_vorticity == LiftVorticity::OseenFiltered
         && inputs.closures.lift != LiftModel::Off
     {
-        assert!(
-            size == 1,
-            "lift_vorticity = \"oseen_filtered\" filters over the whole box: it runs on one rank only"
-        );
         // the Oseen length ν/V_t, in lattice units
         system.vorticity_filter = Some(VorticityFilter::new([n; 3], case.nu / case.v_t));
     }

@@ -408,22 +408,13 @@ impl FastParticles {
         );
     }
 
-    /// Replaces the vorticity of the packed node values by `omega` (interior nodes), the halo
-    /// as copies of the interior nodes it images (`pairs`: a whole box).
-    pub fn overwrite_vorticity(
-        &mut self,
-        grid: &Grid,
-        omega: &crate::fluid::VectorField,
-        pairs: &[(usize, usize)],
-    ) {
-        for x in grid.interior() {
-            let i = grid.interior_index(x[0], x[1], x[2]);
+    /// Replaces the vorticity of the packed node values by `omega` at every allocated node
+    /// (its halo filled, as the packed values' own).
+    pub fn overwrite_vorticity(&mut self, omega: &crate::fluid::VectorField) {
+        for (i, node) in self.packed.iter_mut().enumerate() {
             for a in 0..3 {
-                self.packed[i][3 + a] = omega.comp[a][i];
+                node[3 + a] = omega.comp[a][i];
             }
-        }
-        for &(dst, src) in pairs {
-            self.packed[dst] = self.packed[src];
         }
     }
 

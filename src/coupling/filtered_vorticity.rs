@@ -142,14 +142,80 @@ impl VorticityFilter {
         });
     }
 
-    /// The filtered vorticity of `u` at the interior nodes into `out` (halos untouched).
+    /// The filtered vorticity of `u` at the interior nodes into `out` (halos untouched): a
+    /// whole box.
+    pub fn vorticity(&self, grid: &Grid, u: &VectorField, out: &mut VectorField) {
+        assert_eq!(grid.n(), self.n, "the filter belongs to another box");
+        let (xy, w) = self.filtered(|x, y, z| {
+            let i = grid.interior_index(x, y, z);
+            [u.comp[0][i], u.comp[1][i], u.comp[2][i]]
+        });
+        unpack(grid, 0, &xy, &w, out);
+    }
+
+    /// The same on the slab of `rank` in a z-decomposition of the box (`bounds` as
+    /// [`crate::coupling::decomposition::slab_bounds`]), with `all_gather` the communicator's
+    /// (every rank's values in rank order, on every rank; collective). Every rank gathers the
+    /// whole u* (three doubles per node) and transforms the whole box, the same transforms in
+    /// the same order as on one rank, so the bits do not depend on the rank count; it keeps its
+    /// own planes. (A distributed transform would divide the work; at the paper's 50³ the
+    /// filter is a few milliseconds per rank.)
+    pub fn vorticity_on_slab(
+        &self,
+        grid: &Grid,
+        u: &VectorField,
+        out: &mut VectorField,
+        bounds: &[usize],
+        rank: usize,
+        all_gather: impl FnOnce(&[f64]) -> Vec<f64>,
+    ) {
+        let [nx, ny, nz] = self.n;
+        let (z0, z1) = (bounds[rank], bounds[rank + 1]);
+        assert!(
+            grid.global() == self.n
+                && grid.n() == [nx, ny, z1 - z0]
+                && grid.origin()[2] == z0
+                && bounds.last() == Some(&nz),
+            "the filter belongs to another box or decomposition"
+        );
+        let plane = nx * ny;
+        // this slab's u*: component by component, each plane by plane, x fastest
+        let mut local = Vec::with_capacity(3 * plane * (z1 - z0));
+        for comp in &u.comp {
+            for z in 0..z1 - z0 {
+                for y in 0..ny {
+                    for x in 0..nx {
+                        local.push(comp[grid.interior_index(x, y, z)]);
+                    }
+                }
+            }
+        }
+        let all = all_gather(&local);
+        assert_eq!(all.len(), 3 * plane * nz, "every rank sends its slab");
+        // where plane z of component a lies in `all`
+        let rank_of: Vec<usize> = (0..nz)
+            .map(|z| bounds.partition_point(|&b| b <= z) - 1)
+            .collect();
+        let (xy, w) = self.filtered(|x, y, z| {
+            let r = rank_of[z];
+            let (lo, hi) = (bounds[r], bounds[r + 1]);
+            let first = 3 * plane * lo + (z - lo) * plane + y * nx + x;
+            [0, 1, 2].map(|a| all[first + a * (hi - lo) * plane])
+        });
+        unpack(grid, z0, &xy, &w, out);
+    }
+
+    /// The filtered vorticity of the field `sample(x, y, z) = u` of the whole box:
+    /// `(ω_x + i ω_y, ω_z + i·0)` at every node of the box, x fastest.
     ///
     /// The fields are real, so two of them share one complex transform: `Z = F[u_x + i u_y]`
     /// gives `û_x = (Z(k) + Z(−k)*)/2` and `û_y = (Z(k) − Z(−k)*)/(2i)`, and the inverse of
     /// `ω̂_x + i ω̂_y` is `ω_x + i ω_y`: four transforms instead of six.
-    pub fn vorticity(&self, grid: &Grid, u: &VectorField, out: &mut VectorField) {
+    fn filtered(
+        &self,
+        sample: impl Fn(usize, usize, usize) -> [f64; 3] + Sync,
+    ) -> (Vec<Complex<f64>>, Vec<Complex<f64>>) {
         let [nx, ny, nz] = self.n;
-        assert_eq!(grid.n(), self.n, "the filter belongs to another box");
         let plane = nx * ny;
         let total = plane * nz;
         let zero = Complex::new(0.0, 0.0);
@@ -164,9 +230,9 @@ impl VorticityFilter {
             .for_each(|(z, (pz, pw))| {
                 for y in 0..ny {
                     for x in 0..nx {
-                        let i = grid.interior_index(x, y, z);
-                        pz[y * nx + x] = Complex::new(u.comp[0][i], u.comp[1][i]);
-                        pw[y * nx + x] = Complex::new(u.comp[2][i], 0.0);
+                        let u = sample(x, y, z);
+                        pz[y * nx + x] = Complex::new(u[0], u[1]);
+                        pw[y * nx + x] = Complex::new(u[2], 0.0);
                     }
                 }
             });
@@ -206,30 +272,36 @@ impl VorticityFilter {
             });
         self.transform(&mut xy_hat, &mut scratch, &self.inverse);
         self.transform(&mut w_hat, &mut scratch, &self.inverse);
-        let (xy_hat, w_hat) = (&xy_hat, &w_hat);
-        let alloc_plane = grid.plane_len();
-        let halo = grid.halo();
-        let [ox, oy, oz] = &mut out.comp;
-        ox.par_chunks_mut(alloc_plane)
-            .zip(oy.par_chunks_mut(alloc_plane))
-            .zip(oz.par_chunks_mut(alloc_plane))
-            .enumerate()
-            .for_each(|(zp, ((px, py), pz))| {
-                let Some(z) = zp.checked_sub(halo).filter(|&z| z < nz) else {
-                    return;
-                };
-                let base = zp * alloc_plane;
-                for y in 0..ny {
-                    for x in 0..nx {
-                        let i = grid.interior_index(x, y, z) - base;
-                        let j = (z * ny + y) * nx + x;
-                        px[i] = xy_hat[j].re;
-                        py[i] = xy_hat[j].im;
-                        pz[i] = w_hat[j].re;
-                    }
-                }
-            });
+        (xy_hat, w_hat)
     }
+}
+
+/// Writes the box's planes `z0 .. z0 + grid.n()[2]` of the filtered vorticity (`xy`, `w` as
+/// [`VorticityFilter::filtered`] returns them) at `grid`'s interior nodes.
+fn unpack(grid: &Grid, z0: usize, xy: &[Complex<f64>], w: &[Complex<f64>], out: &mut VectorField) {
+    let [nx, ny, nz] = grid.n();
+    let alloc_plane = grid.plane_len();
+    let halo = grid.halo();
+    let [ox, oy, oz] = &mut out.comp;
+    ox.par_chunks_mut(alloc_plane)
+        .zip(oy.par_chunks_mut(alloc_plane))
+        .zip(oz.par_chunks_mut(alloc_plane))
+        .enumerate()
+        .for_each(|(zp, ((px, py), pz))| {
+            let Some(z) = zp.checked_sub(halo).filter(|&z| z < nz) else {
+                return;
+            };
+            let base = zp * alloc_plane;
+            for y in 0..ny {
+                for x in 0..nx {
+                    let i = grid.interior_index(x, y, z) - base;
+                    let j = ((z0 + z) * ny + y) * nx + x;
+                    px[i] = xy[j].re;
+                    py[i] = xy[j].im;
+                    pz[i] = w[j].re;
+                }
+            }
+        });
 }
 
 #[cfg(test)]
@@ -314,6 +386,65 @@ mod tests {
                 .iter()
                 .zip(three.comp[a].iter())
                 .all(|(p, q)| p.to_bits() == q.to_bits()));
+        }
+    }
+
+    /// On the slabs of three ranks (planes 0–1, 2–5, 6–7), each with the others' slabs from a
+    /// gather in rank order, every interior node gets the whole box's bits.
+    #[test]
+    fn slabs_get_the_whole_box_bits() {
+        let global = [12, 10, 8];
+        let bounds = [0, 2, 6, 8];
+        let field = |x: [usize; 3]| {
+            let [a, b, c] = x.map(|v| v as f64);
+            [
+                (0.4 * a * b).sin(),
+                (0.3 * c + a).cos(),
+                (0.9 * b - c).sin(),
+            ]
+        };
+        let whole_grid = Grid::periodic_box(global);
+        let filter = VorticityFilter::new(global, 1.9);
+        let mut whole = VectorField::filled(&whole_grid, [0.0; 3]);
+        filter.vorticity(
+            &whole_grid,
+            &VectorField::from_fn(&whole_grid, field),
+            &mut whole,
+        );
+        let slabs: Vec<Grid> = (0..3)
+            .map(|r| Grid::z_slab(global, bounds[r], bounds[r + 1] - bounds[r]))
+            .collect();
+        // what each rank sends: component by component, plane by plane, x fastest
+        let gathered: Vec<f64> = slabs
+            .iter()
+            .flat_map(|g| {
+                (0..3).flat_map(move |a| {
+                    (0..g.n()[2]).flat_map(move |z| {
+                        (0..g.n()[1]).flat_map(move |y| {
+                            (0..g.n()[0]).map(move |x| field(g.global_coordinates([x, y, z]))[a])
+                        })
+                    })
+                })
+            })
+            .collect();
+        for (r, g) in slabs.iter().enumerate() {
+            let u = VectorField::from_fn(g, field);
+            let mut w = VectorField::filled(g, [0.0; 3]);
+            filter.vorticity_on_slab(g, &u, &mut w, &bounds, r, |local| {
+                let start = 3 * 12 * 10 * bounds[r];
+                assert_eq!(local, &gathered[start..start + local.len()]);
+                gathered.clone()
+            });
+            for x in g.interior() {
+                let [gx, gy, gz] = g.global_coordinates(x);
+                let (i, k) = (
+                    g.interior_index(x[0], x[1], x[2]),
+                    whole_grid.interior_index(gx, gy, gz),
+                );
+                for a in 0..3 {
+                    assert_eq!(w.comp[a][i].to_bits(), whole.comp[a][k].to_bits());
+                }
+            }
         }
     }
 }

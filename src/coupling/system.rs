@@ -219,7 +219,7 @@ pub struct CoupledSystem {
     pub phase_times: PhaseTimes,
     pub(super) work: Work,
     fast: FastParticles,
-    /// The filter of the lift's vorticity (`lift_vorticity = "oseen_filtered"`; whole boxes).
+    /// The filter of the lift's vorticity (`lift_vorticity = "oseen_filtered"`).
     pub vorticity_filter: Option<VorticityFilter>,
     /// A steady body-force density on the fluid, on this system's grid, added to the
     /// particles' force density every step (a sustained shear for the verification of the
@@ -556,10 +556,21 @@ impl CoupledSystem {
         // the lift's vorticity filtered at the Oseen length, where asked for
         if let Some(filter) = &self.vorticity_filter {
             let mut omega = VectorField::filled(grid, [0.0; 3]);
-            filter.vorticity(grid, &w.u_star, &mut omega);
+            match &w.halo.comm {
+                Some(comm) => filter.vorticity_on_slab(
+                    grid,
+                    &w.u_star,
+                    &mut omega,
+                    &w.halo.bounds,
+                    comm.rank(),
+                    |local| w.halo.all_gather(local),
+                ),
+                None => filter.vorticity(grid, &w.u_star, &mut omega),
+            }
             if fast {
-                self.fast
-                    .overwrite_vorticity(grid, &omega, &w.halo.fill_pairs);
+                w.halo
+                    .fill(grid, &mut omega.comp.each_mut().map(|c| c.as_mut_slice()));
+                self.fast.overwrite_vorticity(&omega);
             } else if let Some(r) = &mut w.reference_fields {
                 r.vorticity = omega;
                 w.halo.fill(

@@ -120,12 +120,6 @@ pub fn run_on_ranks(
     let root = rank == 0;
     if ranks > 1 {
         crate::coupling::decomposition::slab_bounds(case.nodes_per_side, ranks)?;
-        let c = &file.physics.closures;
-        if c.lift_vorticity == crate::particles::closures::LiftVorticity::OseenFiltered
-            && c.lift != crate::particles::closures::LiftModel::Off
-        {
-            return Err("physics.closures.lift_vorticity = \"oseen_filtered\" filters over the whole box and runs on one rank only".into());
-        }
     }
     // one rank probes the folder (their probes would share a name); all stop if it fails
     let writable = if root {

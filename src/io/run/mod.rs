@@ -649,17 +649,12 @@ pub fn run_on_thread_ranks(
 
 /// Why `file` cannot run on `size > 1` ranks, if it cannot.
 fn decomposable(file: &CaseFile, case: &LatticeCase, size: usize) -> Result<(), String> {
-    use crate::particles::closures::{LiftModel, LiftVorticity};
     crate::coupling::decomposition::slab_bounds(case.nodes_per_side, size)?;
     if file.numerics.kernel != "fast" {
         return Err(format!(
             "numerics.kernel = \"{}\": a run on ranks steps the fast kernel (set numerics.kernel = \"fast\")",
             file.numerics.kernel
         ));
-    }
-    let c = &file.physics.closures;
-    if c.lift_vorticity == LiftVorticity::OseenFiltered && c.lift != LiftModel::Off {
-        return Err("physics.closures.lift_vorticity = \"oseen_filtered\" filters over the whole box and runs on one rank only".into());
     }
     Ok(())
 }

@@ -13,6 +13,9 @@
 //! plus one sum from the slab below, on this rank or the one below; and the particles of a
 //! slab are taken in the order of the one list of all particles (order keys, kept through
 //! migration and sorting).
+//!
+//! `determinism/ranks/oseen_filtered/3` repeats it with the Oseen-filtered lift, whose filter
+//! needs the whole box: every rank gathers u* and transforms the whole box as one rank does.
 
 use crate::cases::setup::{build_rank_system, initial_positions};
 use crate::cases::{derive, CaseInputs, LatticeCase, PlacementKind};
@@ -142,16 +145,54 @@ pub fn differing(a: &EndState, b: &EndState) -> usize {
     n
 }
 
-/// The quick-suite case: one row per rank count.
+/// Steps of the comparison with the Oseen-filtered lift.
+const FILTERED_STEPS: usize = 200;
+
+/// `determinism/ranks/oseen_filtered/3`: the same comparison with
+/// `lift_vorticity = "oseen_filtered"` (issue #17's reading for Fig. 6a), whose filter
+/// transforms the whole box: 24³ nodes (`L/d_p = 96`), 3000 particles, on 3 ranks of 8 planes.
+pub fn filtered_inputs() -> CaseInputs {
+    let mut i = CaseInputs {
+        l_over_dp: 96.0,
+        particles: Some(3000),
+        ..inputs()
+    };
+    i.closures.lift_vorticity = crate::particles::closures::LiftVorticity::OseenFiltered;
+    i
+}
+
+/// The quick-suite cases: one row per rank count, and the filtered lift's row.
 pub fn cases() -> Vec<Case> {
+    let filtered = "determinism/ranks/oseen_filtered".to_string();
+    let filtered_row = format!("{filtered}/3");
+    let filtered_case = Case::new(
+        filtered,
+        vec![filtered_row.clone()],
+        Suite::Quick,
+        move |_| {
+            let inputs = filtered_inputs();
+            let case = derive(&inputs).expect("a valid case");
+            let whole = run_on_ranks(&inputs, &case, 1, FILTERED_STEPS);
+            let split = run_on_ranks(&inputs, &case, 3, FILTERED_STEPS);
+            vec![Row::within(
+            filtered_row.clone(),
+            &format!("doubles differing from 1 rank after {FILTERED_STEPS} steps with the Oseen-filtered lift, 24^3 nodes, 3000 particles (x, V, force; u at every node; +1 if the state hash differs)"),
+            differing(&whole, &split) as f64,
+            0.0,
+            0.0,
+        )
+        .with_kernel("fast")]
+        },
+    );
     let name = "determinism/ranks".to_string();
     let ids: Vec<String> = [2, 4].iter().map(|r| format!("{name}/{r}")).collect();
     let rows = ids.clone();
-    vec![Case::new(name, ids, Suite::Quick, move |_| {
-        let inputs = inputs();
-        let case = derive(&inputs).expect("a valid case");
-        let whole = run_on_ranks(&inputs, &case, 1, STEPS);
-        [2, 4]
+    vec![
+        Case::new(name, ids, Suite::Quick, move |_| {
+            let inputs = inputs();
+            let case = derive(&inputs).expect("a valid case");
+            let whole = run_on_ranks(&inputs, &case, 1, STEPS);
+            [2, 4]
             .iter()
             .zip(&rows)
             .map(|(&ranks, id)| {
@@ -166,5 +207,7 @@ pub fn cases() -> Vec<Case> {
                 .with_kernel("fast")
             })
             .collect()
-    })]
+        }),
+        filtered_case,
+    ]
 }
