@@ -355,3 +355,78 @@ fn a_closed_pipe_ends_the_printing_commands_quietly() {
     );
     std::fs::remove_dir_all(&root).unwrap();
 }
+
+/// `sedlbm stats A B C`: each run's window statistics are those of `sedlbm stats` on the run
+/// alone, and over the runs the mean of the window means, their sample standard deviation and
+/// its `1/√N` (three synthetic series whose window means are 0.9, 1.0 and 1.2 V_t:
+/// mean 1.03333, s = 0.152753).
+#[test]
+fn stats_over_realisations_is_the_mean_and_spread_of_the_window_means() {
+    let root = scratch("realisations");
+    let dirs: Vec<PathBuf> = [0.9, 1.0, 1.2]
+        .iter()
+        .enumerate()
+        .map(|(k, level)| {
+            let dir = root.join(format!("seed{}", k + 1));
+            std::fs::create_dir_all(&dir).unwrap();
+            let mut csv = String::from(
+                "t_over_tau_s,v_par_over_vt,v_perp_over_vt,dv_par_over_vt,dv_perp_over_vt\n",
+            );
+            for i in 0..200 {
+                // a zero-mean wiggle of period 8 samples on the level
+                let w = [0.01, 0.02, 0.01, 0.0, -0.01, -0.02, -0.01, 0.0][i % 8];
+                let t = i as f64;
+                csv.push_str(&format!("{t},{},{w},{},{}\n", level + w, 0.3 + w, 0.1 - w));
+            }
+            std::fs::write(dir.join("timeseries.csv"), csv).unwrap();
+            dir
+        })
+        .collect();
+    let json = |args: &[&Path]| {
+        let out = Command::new(BIN)
+            .arg("stats")
+            .args(args)
+            .args(["--from", "0", "--to", "199", "--json"])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    let paths: Vec<&Path> = dirs.iter().map(|d| d.as_path()).collect();
+    let all = json(&paths);
+    for (k, dir) in paths.iter().enumerate() {
+        let alone = json(&[dir]);
+        assert_eq!(all["runs"][k]["v_par_over_vt"], alone["v_par_over_vt"]);
+        assert_eq!(
+            all["runs"][k]["dv_par_over_v_par"],
+            alone["dv_par_over_v_par"]
+        );
+    }
+    let over = &all["over_runs"]["v_par_over_vt"];
+    let get = |f: &str| over[f].as_f64().unwrap();
+    assert_eq!(over["runs"], 3);
+    assert!((get("mean") - 3.1 / 3.0).abs() < 1e-12, "{over}");
+    let s = ((0.9f64 - 3.1 / 3.0).powi(2)
+        + (1.0f64 - 3.1 / 3.0).powi(2)
+        + (1.2f64 - 3.1 / 3.0).powi(2))
+        / 2.0;
+    assert!((get("spread") - s.sqrt()).abs() < 1e-12, "{over}");
+    assert!(
+        (get("stderr") - s.sqrt() / 3f64.sqrt()).abs() < 1e-12,
+        "{over}"
+    );
+    // a folder without a time series is an error naming it, not a panic
+    let missing = Command::new(BIN)
+        .arg("stats")
+        .arg(&dirs[0])
+        .arg(root.join("nothing"))
+        .output()
+        .unwrap();
+    assert_eq!(missing.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("nothing"));
+    std::fs::remove_dir_all(&root).unwrap();
+}

@@ -8,6 +8,7 @@
 
 pub mod correlation;
 pub mod microstructure;
+pub mod realisations;
 pub mod series;
 pub mod slice;
 pub mod window;
