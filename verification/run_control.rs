@@ -419,6 +419,33 @@ fn stats_over_realisations_is_the_mean_and_spread_of_the_window_means() {
         (get("stderr") - s.sqrt() / 3f64.sqrt()).abs() < 1e-12,
         "{over}"
     );
+    // the same folder twice, or runs averaged over other windows, are refused
+    for (extra, expect) in [
+        (vec!["--from", "0", "--to", "199"], "same run folder"),
+        (vec![], "give --from and --to"),
+    ] {
+        let other = if extra.is_empty() {
+            // a shorter series: its default window (its second half) is another
+            let short = root.join("short");
+            std::fs::create_dir_all(&short).unwrap();
+            let csv = std::fs::read_to_string(dirs[1].join("timeseries.csv")).unwrap();
+            let lines: Vec<&str> = csv.lines().take(101).collect();
+            std::fs::write(short.join("timeseries.csv"), lines.join("\n") + "\n").unwrap();
+            short
+        } else {
+            dirs[0].clone()
+        };
+        let out = Command::new(BIN)
+            .arg("stats")
+            .arg(&dirs[0])
+            .arg(&other)
+            .args(&extra)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(expect), "{err}");
+    }
     // a folder without a time series is an error naming it, not a panic
     let missing = Command::new(BIN)
         .arg("stats")

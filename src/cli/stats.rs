@@ -89,7 +89,7 @@ pub fn run(args: StatsArgs) -> ExitCode {
         .iter()
         .map(|d| window(d, args.from, args.to))
         .collect();
-    let windows = match windows {
+    let windows = match windows.and_then(|w| same_window(&args.dirs, w)) {
         Ok(w) => w,
         Err(e) => {
             eprintln!("error: {e}");
@@ -102,6 +102,38 @@ pub fn run(args: StatsArgs) -> ExitCode {
         print_realisations(&args.dirs, &windows, args.json);
     }
     ExitCode::SUCCESS
+}
+
+/// Realisations are averaged over one window: the same folder twice, or windows that start or
+/// end at other times (runs of other lengths without `--from`/`--to`, or sampled at other
+/// times), are refused.
+fn same_window(dirs: &[PathBuf], windows: Vec<Window>) -> Result<Vec<Window>, String> {
+    let mut seen = std::collections::BTreeMap::new();
+    for d in dirs {
+        let key = d.canonicalize().unwrap_or_else(|_| d.clone());
+        if let Some(first) = seen.insert(key, d) {
+            return Err(format!(
+                "{} and {} are the same run folder: each realisation once",
+                first.display(),
+                d.display()
+            ));
+        }
+    }
+    let w0 = &windows[0];
+    for (d, w) in dirs.iter().zip(&windows).skip(1) {
+        if (w.from - w0.from).abs() > 1e-9 || (w.to - w0.to).abs() > 1e-9 {
+            return Err(format!(
+                "{} averages from {} to {} tau_s, {} from {} to {}: give --from and --to inside every run's series",
+                dirs[0].display(),
+                w0.from,
+                w0.to,
+                d.display(),
+                w.from,
+                w.to
+            ));
+        }
+    }
+    Ok(windows)
 }
 
 fn print_one(w: &Window, json: bool) {

@@ -157,9 +157,11 @@ impl VorticityFilter {
     /// [`crate::coupling::decomposition::slab_bounds`]), with `all_gather` the communicator's
     /// (every rank's values in rank order, on every rank; collective). Every rank gathers the
     /// whole u* (three doubles per node) and transforms the whole box, the same transforms in
-    /// the same order as on one rank, so the bits do not depend on the rank count; it keeps its
-    /// own planes. (A distributed transform would divide the work; at the paper's 50³ the
-    /// filter is a few milliseconds per rank.)
+    /// the same order as on one rank, so the bits do not depend on the rank count (on ranks of
+    /// one CPU kind: rustfft picks its SIMD code at run time); it keeps its own planes. Every
+    /// rank thus repeats the whole box's work and holds about 12 doubles per node of the whole
+    /// box: at the paper's 50³ the filter adds about 9 ms to a 24 ms step (2 threads); a
+    /// distributed transform would divide it for large boxes.
     pub fn vorticity_on_slab(
         &self,
         grid: &Grid,
@@ -354,6 +356,29 @@ mod tests {
                 w.comp[1][i]
             );
             assert!(w.comp[0][i].abs() < 1e-18 && w.comp[2][i].abs() < 1e-18);
+        }
+        // waves along y and z (G of each axis): u = U [sin(k_y y), sin(k_z z), 0] gives
+        // ω_x = −U sin k_z cos(k_z z) G(k_z), ω_y = 0, ω_z = −U sin k_y cos(k_y y) G(k_y)
+        let (ky, kz) = (
+            2.0 * std::f64::consts::PI / 10.0,
+            2.0 * std::f64::consts::PI / 8.0,
+        );
+        let waves = VectorField::from_fn(&grid, |x| {
+            [
+                1e-3 * (ky * x[1] as f64).sin(),
+                1e-3 * (kz * x[2] as f64).sin(),
+                0.0,
+            ]
+        });
+        VorticityFilter::new(grid.n(), sigma).vorticity(&grid, &waves, &mut w);
+        let gauss = |k: f64| (-0.5 * k * k * sigma * sigma).exp();
+        for x in grid.interior() {
+            let i = grid.interior_index(x[0], x[1], x[2]);
+            let wx = -1e-3 * kz.sin() * (kz * x[2] as f64).cos() * gauss(kz);
+            let wz = -1e-3 * ky.sin() * (ky * x[1] as f64).cos() * gauss(ky);
+            assert!((w.comp[0][i] - wx).abs() < 1e-17, "{} {wx}", w.comp[0][i]);
+            assert!(w.comp[1][i].abs() < 1e-18);
+            assert!((w.comp[2][i] - wz).abs() < 1e-17, "{} {wz}", w.comp[2][i]);
         }
     }
 
