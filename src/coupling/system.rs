@@ -17,7 +17,7 @@
 //! 6. the uniform compensating force (Sec. III, [`Compensation`]; by default recomputed so that
 //!    the total momentum is conserved exactly) and one fluid step with `f`, `F_c` and `f^φ`.
 
-use super::decomposition::{Communicator, Halo};
+use super::decomposition::{Communicator, Faces, Halo};
 use super::fast_particles::{FastParticles, ParticleInputs};
 use super::filtered_vorticity::VorticityFilter;
 use super::grid_ops::{for_rows_mut, plane_sums_rows_mut, vorticity_and_acceleration, PackInputs};
@@ -568,8 +568,13 @@ impl CoupledSystem {
                 None => filter.vorticity(grid, &w.u_star, &mut omega),
             }
             if fast {
-                w.halo
-                    .fill(grid, &mut omega.comp.each_mut().map(|c| c.as_mut_slice()));
+                // as the packed values: the x, y halo, and on a slab the top z-halo plane only
+                // (all a stencil reads beyond its slab)
+                let mut comps = omega.comp.each_mut().map(|c| c.as_mut_slice());
+                for c in comps.iter_mut() {
+                    crate::coupling::mapping::fill_halo(c, &w.halo.fill_pairs);
+                }
+                w.halo.fill_planes(grid, 1, &mut comps, Faces::Top);
                 self.fast.overwrite_vorticity(&omega);
             } else if let Some(r) = &mut w.reference_fields {
                 r.vorticity = omega;
