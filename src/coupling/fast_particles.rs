@@ -14,8 +14,8 @@
 //! (the order of the sums that distribute the particles' forces differs).
 
 use super::decomposition::{Faces, Halo};
-use super::grid_ops::{pack_node_fields, PackInputs, PACKED};
-use super::mapping::stencil;
+use super::grid_ops::{pack_node_fields, packed_flat_mut, PackInputs, PackedNode, PACKED};
+use super::mapping::{stencil, Stencil};
 use super::self_interaction::SelfInteraction;
 use crate::fluid::fast::SimdLevel;
 use crate::fluid::simd::simd_variants;
@@ -39,7 +39,7 @@ pub(crate) const PARALLEL_MIN_MOVES: usize = 32_768;
 pub struct FastParticles {
     /// Instruction-set level of the chunk and spreading code (`None`: the CPU's widest).
     pub(super) level: Option<SimdLevel>,
-    pub(super) packed: Vec<[f64; PACKED]>,
+    pub(super) packed: Vec<PackedNode>,
     pub(super) dx: Vec<[f64; 3]>,
     /// Each particle's `F_G` of the step (summed by slab, [`Self::slab_sums`]).
     pub(super) gravity: Vec<[f64; 3]>,
@@ -95,25 +95,72 @@ struct ChunkOutputs<'a> {
     fluid_force: [&'a mut [f64]; 3],
 }
 
+/// Eq. (17) over the packed node values: each value's sum over the 8 corners, in corner order,
+/// starting from zero (the scalar form, for any instruction set).
+#[inline(always)]
+fn gather_scalar(packed: &[PackedNode], st: &Stencil) -> [f64; PACKED] {
+    let mut acc = [0.0; PACKED];
+    for corner in 0..8 {
+        let node = &packed[st.idx[corner]].0;
+        let w = st.w[corner];
+        acc = std::array::from_fn(|q| acc[q] + w * node[q]);
+    }
+    acc
+}
+
+/// [`gather_scalar`] as three 4-wide AVX2 vectors per corner (issue #16): the same products and
+/// sums in the same order, unfused, so the same bits, in a third of the instructions (left to
+/// itself the compiler splits the sums into ten scalar chains).
+///
+/// # Safety
+/// The CPU supports AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn gather_avx2(packed: &[PackedNode], st: &Stencil) -> [f64; PACKED] {
+    use std::arch::x86_64::{
+        _mm256_add_pd, _mm256_load_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_setzero_pd,
+        _mm256_store_pd,
+    };
+    let mut acc = [_mm256_setzero_pd(); 3];
+    for corner in 0..8 {
+        let node = &packed[st.idx[corner]];
+        let w = _mm256_set1_pd(st.w[corner]);
+        for (v, part) in acc.iter_mut().enumerate() {
+            // SAFETY: `PackedNode` is 32-byte aligned and holds 3·4 doubles
+            let values = unsafe { _mm256_load_pd(node.0.as_ptr().add(4 * v)) };
+            *part = _mm256_add_pd(*part, _mm256_mul_pd(w, values));
+        }
+    }
+    let mut out = PackedNode::default();
+    for (v, part) in acc.into_iter().enumerate() {
+        // SAFETY: as above
+        unsafe { _mm256_store_pd(out.0.as_mut_ptr().add(4 * v), part) };
+    }
+    out.0
+}
+
 /// What particle `p` sees of the fluid: Eq. (17) over the packed node values, with the
 /// self-interaction correction if applied (`own`: the force it gave the fluid last step).
+/// `AVX2`: gather with [`gather_avx2`] (only where the CPU has it; the same bits).
 #[inline(always)]
-fn sample_particle(
+fn sample_particle<const AVX2: bool>(
     inp: &ParticleInputs,
-    packed: &[[f64; PACKED]],
+    packed: &[PackedNode],
     pos: [f64; 3],
     own: [f64; 3],
     volume: f64,
 ) -> FluidSample {
     let st = stencil(inp.grid, pos);
-    // corner by corner, each component's sum in corner order (written as whole-array
-    // updates, which the compiler turns into SIMD over the components)
-    let mut acc = [0.0; PACKED];
-    for corner in 0..8 {
-        let node: &[f64; PACKED] = &packed[st.idx[corner]];
-        let w = st.w[corner];
-        acc = std::array::from_fn(|q| acc[q] + w * node[q]);
-    }
+    #[cfg(target_arch = "x86_64")]
+    let acc = if AVX2 {
+        // SAFETY: `AVX2` is set only in the variants compiled for, and run on, AVX2 CPUs
+        unsafe { gather_avx2(packed, &st) }
+    } else {
+        gather_scalar(packed, &st)
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let acc = gather_scalar(packed, &st);
     let mut sample = FluidSample {
         u: [acc[0], acc[1], acc[2]],
         omega: [acc[3], acc[4], acc[5]],
@@ -137,9 +184,9 @@ fn sample_particle(
 /// batch is padded with copies of its last particle, whose results are dropped); the sums run
 /// over the particles in storage order.
 #[inline(always)]
-fn advance_chunk(
+fn advance_chunk<const AVX2: bool>(
     inp: &ParticleInputs,
-    packed: &[[f64; PACKED]],
+    packed: &[PackedNode],
     x: &[PlacedArray; 3],
     out: ChunkOutputs,
     volume: f64,
@@ -162,7 +209,8 @@ fn advance_chunk(
             let k = batch + lane.min(filled - 1);
             let p = first + k;
             let own = [f[0][k], f[1][k], f[2][k]];
-            let one = sample_particle(inp, packed, [x[0][p], x[1][p], x[2][p]], own, volume);
+            let one =
+                sample_particle::<AVX2>(inp, packed, [x[0][p], x[1][p], x[2][p]], own, volume);
             for a in 0..3 {
                 sample.u[a].0[lane] = one.u[a];
                 sample.omega[a].0[lane] = one.omega[a];
@@ -198,22 +246,22 @@ simd_variants! {
     /// at every level (no product and sum are fused), so this only chooses the register width.
     chunk_variants ['a, 'b] (
         inp: &'a ParticleInputs<'a>,
-        packed: &'a [[f64; PACKED]],
+        packed: &'a [PackedNode],
         x: &'a [PlacedArray; 3],
         out: ChunkOutputs<'b>,
         volume: f64,
         dt: f64,
     ) -> ParticleSums {
-        baseline: advance_chunk(inp, packed, x, out, volume, dt),
-        avx2: advance_chunk(inp, packed, x, out, volume, dt),
-        avx512: advance_chunk(inp, packed, x, out, volume, dt),
+        baseline: advance_chunk::<false>(inp, packed, x, out, volume, dt),
+        avx2: advance_chunk::<true>(inp, packed, x, out, volume, dt),
+        avx512: advance_chunk::<true>(inp, packed, x, out, volume, dt),
     }
 }
 
 impl FastParticles {
     /// Bytes of heap memory held: `(per-node buffers, per-particle buffers)`.
     pub fn heap_bytes(&self) -> (usize, usize) {
-        let grid = self.packed.capacity() * std::mem::size_of::<[f64; PACKED]>()
+        let grid = self.packed.capacity() * std::mem::size_of::<PackedNode>()
             + self.tops.capacity() * 8
             + (self.vector_tops.capacity() + self.interleaved.capacity())
                 * std::mem::size_of::<[f64; 4]>()
@@ -403,7 +451,7 @@ impl FastParticles {
         halo.fill_planes(
             grid,
             PACKED,
-            &mut [self.packed.as_flattened_mut()],
+            &mut [packed_flat_mut(&mut self.packed)],
             Faces::Top,
         );
     }
@@ -413,7 +461,7 @@ impl FastParticles {
     pub fn overwrite_vorticity(&mut self, omega: &crate::fluid::VectorField) {
         for (i, node) in self.packed.iter_mut().enumerate() {
             for a in 0..3 {
-                node[3 + a] = omega.comp[a][i];
+                node.0[3 + a] = omega.comp[a][i];
             }
         }
     }
@@ -501,6 +549,50 @@ impl FastParticles {
             chunks.into_iter().for_each(work);
         } else {
             chunks.into_par_iter().for_each(work);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The AVX2 stencil walk gives the scalar walk's bits for every packed value (issue #16:
+    /// the same unfused products and sums in the same order), on values of mixed signs and
+    /// magnitudes and stencils with zero weights.
+    #[test]
+    fn vector_gather_equals_the_scalar_gather_bit_for_bit() {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if !std::arch::is_x86_feature_detected!("avx2") {
+                return;
+            }
+            let grid = Grid::periodic_box([5, 4, 6]);
+            let packed: Vec<PackedNode> = (0..grid.len())
+                .map(|i| {
+                    PackedNode(std::array::from_fn(|q| {
+                        let t = (i * PACKED + q) as f64;
+                        (t * 0.731).sin() * 10f64.powi((q as i32 % 7) - 3)
+                    }))
+                })
+                .collect();
+            let positions = [
+                [0.0, 0.0, 0.0],
+                [4.999, 3.5, 5.25],
+                [2.0, 1.0, 3.0],
+                [1.3, 2.7, 0.123_456_789],
+            ];
+            for x in positions {
+                let st = stencil(&grid, x);
+                let scalar = gather_scalar(&packed, &st);
+                // SAFETY: AVX2 was detected above
+                let vector = unsafe { gather_avx2(&packed, &st) };
+                assert_eq!(
+                    scalar.map(f64::to_bits),
+                    vector.map(f64::to_bits),
+                    "at {x:?}"
+                );
+            }
         }
     }
 }

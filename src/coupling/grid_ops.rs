@@ -198,8 +198,25 @@ fn node_gradients(
     (w, acc)
 }
 
-/// Values packed per node for the fast particle path: `u*, ω, D_t u` (3 each) and `φ_p`.
-pub const PACKED: usize = 10;
+/// Values packed per node for the fast particle path: `u*, ω, D_t u` (3 each), `φ_p` and two
+/// zeros, so that a node is three 4-wide SIMD vectors (issue #16: the stencil walk then adds
+/// whole vectors per corner instead of ten scalars).
+pub const PACKED: usize = 12;
+
+/// One node's packed values, aligned so that each of its three 4-wide vectors lies within one
+/// cache line.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C, align(32))]
+pub struct PackedNode(pub [f64; PACKED]);
+
+/// The packed values as one flat array (`PACKED` per node), e.g. for a halo exchange.
+pub fn packed_flat_mut(nodes: &mut [PackedNode]) -> &mut [f64] {
+    // SAFETY: `PackedNode` is `repr(C)` around `[f64; PACKED]`, whose size (96 bytes) is a
+    // multiple of its alignment (32): no padding, so `len` nodes are `len·PACKED` doubles
+    unsafe {
+        std::slice::from_raw_parts_mut(nodes.as_mut_ptr().cast::<f64>(), nodes.len() * PACKED)
+    }
+}
 
 /// What [`pack_node_fields`] reads.
 pub struct PackInputs<'a> {
@@ -220,8 +237,8 @@ pub struct PackInputs<'a> {
 /// `[u*, ω, D_t u, φ_p]` for every allocated node in one pass over the interior (the same
 /// arithmetic as [`vorticity_and_acceleration`], written where the particles read it), then
 /// the halo as copies of the interior nodes it images.
-pub fn pack_node_fields(grid: &Grid, inp: &PackInputs, packed: &mut Vec<[f64; PACKED]>) {
-    packed.resize(grid.len(), [0.0; PACKED]);
+pub fn pack_node_fields(grid: &Grid, inp: &PackInputs, packed: &mut Vec<PackedNode>) {
+    packed.resize(grid.len(), PackedNode::default());
     let [nx, ny, nz] = grid.n();
     let (h, plane) = (grid.halo(), grid.plane_len());
     let advective = inp.acceleration == FluidAcceleration::Material;
@@ -229,7 +246,7 @@ pub fn pack_node_fields(grid: &Grid, inp: &PackInputs, packed: &mut Vec<[f64; PA
     let u_prev = inp
         .u_prev
         .filter(|_| inp.acceleration != FluidAcceleration::Zero);
-    let work = |(zi, out): (usize, &mut [[f64; PACKED]])| {
+    let work = |(zi, out): (usize, &mut [PackedNode])| {
         if zi < h || zi >= nz + h {
             return;
         }
@@ -241,7 +258,7 @@ pub fn pack_node_fields(grid: &Grid, inp: &PackInputs, packed: &mut Vec<[f64; PA
                 let prev = u_prev.map(|p| [0, 1, 2].map(|a| p.comp[a][i]));
                 let (w, acc) = node_gradients(&st, x, prev, advective, inp.dt);
                 let u = [0, 1, 2].map(|a| inp.u.comp[a][i]);
-                out[i - zi * plane] = [
+                out[i - zi * plane] = PackedNode([
                     u[0],
                     u[1],
                     u[2],
@@ -252,7 +269,9 @@ pub fn pack_node_fields(grid: &Grid, inp: &PackInputs, packed: &mut Vec<[f64; PA
                     acc[1],
                     acc[2],
                     inp.phi.data[i],
-                ];
+                    0.0,
+                    0.0,
+                ]);
             }
         }
     };
@@ -342,19 +361,26 @@ mod tests {
                     acc.comp[1][i],
                     acc.comp[2][i],
                     phi.data[i],
+                    0.0,
+                    0.0,
                 ];
                 assert_eq!(
-                    packed[i].map(f64::to_bits),
+                    packed[i].0.map(f64::to_bits),
                     want.map(f64::to_bits),
                     "{mode:?} node {i}"
                 );
                 checked += 1;
             }
             assert!(checked > grid.interior_len());
+            assert_eq!(
+                packed.as_ptr() as usize % 32,
+                0,
+                "nodes on 32-byte boundaries"
+            );
             if mode == FluidAcceleration::Zero {
-                assert!(packed.iter().all(|p| p[6..9] == [0.0; 3]));
+                assert!(packed.iter().all(|p| p.0[6..9] == [0.0; 3]));
             } else {
-                assert!(packed.iter().any(|p| p[6] != 0.0));
+                assert!(packed.iter().any(|p| p.0[6] != 0.0));
             }
         }
     }
