@@ -3,8 +3,9 @@
 //!
 //! * Every `SORT_INTERVAL` steps the particles are reordered by cell (a stable sort of the
 //!   cell index), so that consecutive particles sample neighbouring nodes.
-//! * What the closures need from the fluid is packed per node, `[u*, ω, D_t u, φ_p]`, so one
-//!   stencil walk reads one or two cache lines per corner instead of ten arrays.
+//! * What the closures need from the fluid is packed per node, `[u*, ω, D_t u, φ_p, 0, 0]` (96
+//!   bytes on a 32-byte boundary), so one stencil walk reads two cache lines per corner instead
+//!   of ten arrays, as three 4-wide vectors with AVX2.
 //! * Particles are advanced in fixed chunks on the thread pool; per-chunk sums are combined in
 //!   chunk order.
 //! * Distribution to the grid runs by slabs of cell planes ([`super::slab_spreading`]).

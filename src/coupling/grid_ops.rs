@@ -209,6 +209,9 @@ pub const PACKED: usize = 12;
 #[repr(C, align(32))]
 pub struct PackedNode(pub [f64; PACKED]);
 
+// the flat view below relies on a node being exactly `PACKED` doubles
+const _: () = assert!(std::mem::size_of::<PackedNode>() == PACKED * 8);
+
 /// The packed values as one flat array (`PACKED` per node), e.g. for a halo exchange.
 pub fn packed_flat_mut(nodes: &mut [PackedNode]) -> &mut [f64] {
     // SAFETY: `PackedNode` is `repr(C)` around `[f64; PACKED]`, whose size (96 bytes) is a
