@@ -5,6 +5,7 @@
 
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
+use std::collections::VecDeque;
 use std::io::IsTerminal;
 use std::time::{Duration, Instant};
 
@@ -37,8 +38,45 @@ pub struct Status {
 }
 
 impl Status {
-    fn eta_s(&self) -> f64 {
-        (self.steps - self.step) as f64 / self.steps_per_s.max(1e-12)
+    /// Seconds to the end at `rate` steps per second.
+    fn eta_s(&self, rate: f64) -> f64 {
+        (self.steps - self.step) as f64 / rate.max(1e-12)
+    }
+}
+
+/// The stepping rate over the last [`RecentRate::HORIZON`]: on a shared machine the rate since
+/// the start of a long run lags behind a change of load by hours, and so would its ETA.
+#[derive(Clone, Debug, Default)]
+pub struct RecentRate {
+    /// `(time, completed steps)`, at least [`RecentRate::SPACING`] apart, oldest first.
+    marks: VecDeque<(Instant, u64)>,
+}
+
+impl RecentRate {
+    /// How far back the rate looks.
+    pub const HORIZON: Duration = Duration::from_secs(120);
+    /// Spacing of the marks kept.
+    const SPACING: Duration = Duration::from_secs(1);
+    /// Shortest span over which a rate is given.
+    const MIN_SPAN: Duration = Duration::from_secs(10);
+
+    /// Records that `step` steps were complete at `now`; returns the rate over the last
+    /// [`Self::HORIZON`] (steps per second), once the marks span at least 10 s.
+    pub fn record(&mut self, now: Instant, step: u64) -> Option<f64> {
+        if self
+            .marks
+            .back()
+            .is_none_or(|&(t, _)| now.duration_since(t) >= Self::SPACING)
+        {
+            self.marks.push_back((now, step));
+        }
+        // keep one mark at or beyond the horizon so that the span covers it
+        while self.marks.len() > 2 && now.duration_since(self.marks[1].0) >= Self::HORIZON {
+            self.marks.pop_front();
+        }
+        let &(t0, s0) = self.marks.front()?;
+        let span = now.duration_since(t0);
+        (span >= Self::MIN_SPAN && step >= s0).then(|| (step - s0) as f64 / span.as_secs_f64())
     }
 }
 
@@ -49,6 +87,7 @@ pub struct Progress {
     last_line: Option<Instant>,
     every: Duration,
     label: String,
+    recent: RecentRate,
 }
 
 impl Progress {
@@ -65,6 +104,7 @@ impl Progress {
             last_line: None,
             every: Duration::from_secs(30),
             label: String::new(),
+            recent: RecentRate::default(),
         }
     }
 
@@ -90,8 +130,12 @@ impl Progress {
     }
 
     /// Reports the status (throttled: the bar redraws itself at most ~20 times a second, plain
-    /// lines come every 30 s and at the end, JSON lines every 5 s and at the end).
+    /// lines come every 30 s and at the end, JSON lines every 5 s and at the end). The rate
+    /// shown and the ETA are those of the last two minutes ([`RecentRate`]; the rate since the
+    /// start until that much has run); JSON lines carry both rates.
     pub fn update(&mut self, s: &Status) {
+        let recent = self.recent.record(Instant::now(), s.step);
+        let rate = recent.unwrap_or(s.steps_per_s);
         let sample = match s.last {
             Some((v, dv)) => format!("<V_par>/V_t = {v:.4}, dV_par/V_t = {dv:.4}"),
             None => "no sample yet".to_string(),
@@ -99,8 +143,8 @@ impl Progress {
         let text = format!(
             "t = {:.1} tau_s, {:.0} steps/s, ETA {}, {sample}",
             s.t_stokes,
-            s.steps_per_s,
-            human(s.eta_s())
+            rate,
+            human(s.eta_s(rate))
         );
         let due = |last: &mut Option<Instant>, every: Duration| {
             let now = Instant::now();
@@ -135,7 +179,7 @@ impl Progress {
                 if due(&mut self.last_line, Duration::from_secs(5)) {
                     json_line(
                         json!({"event": "progress", "step": s.step, "steps": s.steps, "t_over_tau_s": s.t_stokes,
-                               "steps_per_s": s.steps_per_s, "eta_s": s.eta_s(),
+                               "steps_per_s": s.steps_per_s, "steps_per_s_recent": recent, "eta_s": s.eta_s(rate),
                                "v_par_over_vt": s.last.map(|l| l.0), "dv_par_over_vt": s.last.map(|l| l.1)}),
                     );
                 }
@@ -184,5 +228,43 @@ fn human(s: f64) -> String {
         0..=59 => format!("{s}s"),
         60..=3599 => format!("{}m{:02}s", s / 60, s % 60),
         _ => format!("{}h{:02}m", s / 3600, (s % 3600) / 60),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// After a slow start (10 steps/s for 10 minutes, another job on the machine) and two and a
+    /// half minutes at 30 steps/s, the recent rate is 30 (the rate since the start: 14) —
+    /// the ETA follows the machine's present speed; no rate before 10 s of marks.
+    #[test]
+    fn the_recent_rate_forgets_a_slow_start() {
+        let t0 = Instant::now();
+        let mut rate = RecentRate::default();
+        let mut step = 0;
+        let mut last = None;
+        for second in 0..=750u64 {
+            if second > 0 {
+                step += if second <= 600 { 10 } else { 30 };
+            }
+            last = rate.record(t0 + Duration::from_secs(second), step);
+            if second < 10 {
+                assert_eq!(last, None, "at {second} s");
+            }
+            if second == 300 {
+                assert_eq!(last, Some(10.0));
+            }
+        }
+        assert_eq!(last, Some(30.0));
+        assert!(rate.marks.len() <= 122, "{} marks", rate.marks.len());
+        let since_start = step as f64 / 750.0;
+        assert_eq!(since_start, 14.0);
+        // marks closer than a second apart are not kept
+        let mut dense = RecentRate::default();
+        for k in 0..100u64 {
+            dense.record(t0 + Duration::from_millis(10 * k), k);
+        }
+        assert_eq!(dense.marks.len(), 1);
     }
 }
