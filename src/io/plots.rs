@@ -3,9 +3,12 @@
 //! paper's Fig. 4), histograms of the particle velocities at the end of the run (cf. Fig. 3) and
 //! the time-averaged correlation of δV_∥ (cf. Fig. 10), the velocity field on the mid-plane at
 //! the end (cf. Fig. 2),
-//! all in the zero-volume-flux frame. They are made from the files of the run folder
-//! (`timeseries.csv`, `velocities.csv`), so `sedlbm plot DIR` redoes them at any time.
+//! all in the zero-volume-flux frame; and the microstructure (issue #17 item 5): `S(2π/L)` and
+//! the sub-box number variance over time, and the final pair distributions. They are made from
+//! the files of the run folder (`timeseries.csv`, `velocities.csv`, `microstructure_series.csv`,
+//! `pair_distribution.csv`), so `sedlbm plot DIR` redoes them at any time.
 
+use crate::statistics::microstructure::VARIANCE_PREFIX;
 use crate::statistics::slice::{mid_plane, PlaneField};
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
@@ -40,13 +43,18 @@ fn register_font() {
     });
 }
 
-/// Columns of a CSV file with a header line (the run folder's `timeseries.csv`, ...).
+/// Columns of a CSV file with a header line (the run folder's `timeseries.csv`, ...); lines
+/// that start with `#` are comments.
 pub fn read_columns(path: &Path, wanted: &[&str]) -> Result<Vec<Vec<f64>>, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut lines = text.lines();
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.starts_with('#'));
     let header: Vec<&str> = lines
         .next()
         .ok_or_else(|| format!("{}: empty", path.display()))?
+        .1
         .split(',')
         .collect();
     let index: Vec<usize> = wanted
@@ -59,13 +67,13 @@ pub fn read_columns(path: &Path, wanted: &[&str]) -> Result<Vec<Vec<f64>>, Strin
         })
         .collect::<Result<_, _>>()?;
     let mut cols = vec![Vec::new(); wanted.len()];
-    for (n, line) in lines.enumerate() {
+    for (n, line) in lines {
         let fields: Vec<&str> = line.split(',').collect();
         for (c, &i) in index.iter().enumerate() {
             let v = fields
                 .get(i)
                 .and_then(|f| f.parse::<f64>().ok())
-                .ok_or_else(|| format!("{}: line {}: bad value", path.display(), n + 2))?;
+                .ok_or_else(|| format!("{}: line {}: bad value", path.display(), n + 1))?;
             cols[c].push(v);
         }
     }
@@ -317,6 +325,104 @@ fn correlation<DB: DrawingBackend>(
     area.present().map_err(|e| e.to_string())
 }
 
+/// Floor of the plotted `log10 S(2π/L)`: a structure factor of exactly zero (a perfect
+/// lattice) is drawn there instead of at minus infinity.
+const LOG_S_FLOOR: f64 = -8.0;
+
+/// The microstructure over time (`microstructure_series.csv`; issue #17 item 5): `log10
+/// S(2π/L)` along x, y, z (0 for a random suspension; a horizontally ordered, hyperuniform one
+/// falls far below), and the sub-box number variance over Poisson's per subdivision `q` (1 for
+/// random positions). `cols[0]` is the time, `cols[1..4]` S along x, y, z, then one column per
+/// `labels` entry.
+fn microstructure_series<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    cols: &[Vec<f64>],
+    labels: &[String],
+) -> Result<(), String> {
+    let area = page(
+        root,
+        "sedlbm: microstructure over time (random positions: 0 and 1)",
+    )?;
+    let panels = area.split_evenly((2, 1));
+    let log_s: Vec<Vec<f64>> = cols[1..4]
+        .iter()
+        .map(|c| c.iter().map(|&v| v.log10().max(LOG_S_FLOOR)).collect())
+        .collect();
+    line_panel(
+        &panels[0],
+        &cols[0],
+        "t / tau_s",
+        "log10 S(2 pi / L)",
+        &[
+            ("along x", &log_s[0], BLUE),
+            ("along y", &log_s[1], GREEN),
+            ("along z (gravity)", &log_s[2], RED),
+        ],
+    )?;
+    let palette = [BLUE, GREEN, RED, MAGENTA, CYAN, BLACK];
+    let series: Vec<Series> = labels
+        .iter()
+        .zip(&cols[4..])
+        .enumerate()
+        .map(|(k, (l, c))| (l.as_str(), c.as_slice(), palette[k % palette.len()]))
+        .collect();
+    line_panel(
+        &panels[1],
+        &cols[0],
+        "t / tau_s",
+        "number variance / Poisson",
+        &series,
+    )?;
+    area.present().map_err(|e| e.to_string())
+}
+
+/// The final pair distributions (`pair_distribution.csv`): isotropic, and of the pairs within a
+/// slab of one separation thick, horizontal and vertical; `cols` = r, g, g_h, g_v, with r in
+/// units of `unit` (one separation where the file names its slab, else the lattice spacing).
+fn pair_distribution<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    cols: &[Vec<f64>],
+    unit: (f64, &str),
+) -> Result<(), String> {
+    let area = page(root, "sedlbm: pair distribution of the final positions")?;
+    let r: Vec<f64> = cols[0].iter().map(|&r| r / unit.0).collect();
+    let one = vec![1.0; r.len()];
+    line_panel(
+        &area,
+        &r,
+        unit.1,
+        "g(r)",
+        &[
+            ("isotropic", &cols[1], BLACK),
+            ("horizontal (x, y)", &cols[2], BLUE),
+            ("vertical (gravity)", &cols[3], RED),
+            ("random", &one, RGBColor(150, 150, 150)),
+        ],
+    )?;
+    area.present().map_err(|e| e.to_string())
+}
+
+/// The separation `n^{-1/3} L` that `pair_distribution.csv` names as its slab thickness.
+fn pair_slab(path: &Path) -> Option<f64> {
+    let text = std::fs::read_to_string(path).ok()?;
+    text.lines()
+        .find_map(|l| l.strip_prefix("# slab thickness "))
+        .and_then(|rest| rest.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .filter(|v: &f64| v.is_finite() && *v > 0.0)
+}
+
+/// The sub-box columns of `microstructure_series.csv` (one per subdivision the run used).
+fn variance_columns(path: &Path) -> Result<Vec<String>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let header = text.lines().next().unwrap_or("");
+    Ok(header
+        .split(',')
+        .filter(|h| h.starts_with(VARIANCE_PREFIX))
+        .map(str::to_string)
+        .collect())
+}
+
 /// One panel of the mid-plane field: an arrow per occupied cell of `field` (in the x–z plane,
 /// pointing along the velocity, so a settling particle's arrow points down), coloured by its
 /// magnitude over `scale` on a viridis scale from 0 to `top`, with a colour bar.
@@ -474,7 +580,9 @@ fn nodes_per_side(dir: &Path) -> Option<usize> {
 
 /// Makes `timeseries.{png,svg}` and, where `velocities.csv` and `correlation.csv` exist,
 /// `histogram.{png,svg}`, `mid_plane.{png,svg}` (with the run's `summary.json`) and
-/// `correlation.{png,svg}` in `dir`; returns the files written.
+/// `correlation.{png,svg}` in `dir`; where the microstructure files exist,
+/// `microstructure_series.{png,svg}` and `pair_distribution.{png,svg}`; returns the
+/// files written.
 pub fn plot_run(dir: &Path) -> Result<Vec<PathBuf>, String> {
     register_font();
     let mut written = Vec::new();
@@ -510,6 +618,37 @@ pub fn plot_run(dir: &Path) -> Result<Vec<PathBuf>, String> {
     if corr.exists() {
         let c = read_columns(&corr, &["r_over_separation", "c_horizontal", "c_vertical"])?;
         written.extend(both!(dir.join("correlation"), correlation, &c));
+    }
+    let series = dir.join("microstructure_series.csv");
+    if series.exists() {
+        let names = variance_columns(&series)?;
+        let mut wanted = vec!["t_over_tau_s", "s_k1_x", "s_k1_y", "s_k1_z"];
+        wanted.extend(names.iter().map(String::as_str));
+        let m = read_columns(&series, &wanted)?;
+        // a run stopped before its first sample has the header only
+        if !m[0].is_empty() {
+            let labels: Vec<String> = names
+                .iter()
+                .map(|n| format!("q = {} sub-boxes per side", &n[VARIANCE_PREFIX.len()..]))
+                .collect();
+            written.extend(both!(
+                dir.join("microstructure_series"),
+                microstructure_series,
+                &m,
+                &labels
+            ));
+        }
+    }
+    let pairs = dir.join("pair_distribution.csv");
+    if pairs.exists() {
+        let g = read_columns(&pairs, &["r", "g", "g_horizontal", "g_vertical"])?;
+        let unit = pair_slab(&pairs).map_or((1.0, "r / h"), |s| (s, "r / separation"));
+        written.extend(both!(
+            dir.join("pair_distribution"),
+            pair_distribution,
+            &g,
+            unit
+        ));
     }
     Ok(written)
 }

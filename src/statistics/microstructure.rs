@@ -195,12 +195,15 @@ pub fn subdivisions(n: usize) -> Vec<usize> {
         .collect()
 }
 
+/// Prefix of the sub-box number variance's names, followed by the subdivision `q`.
+pub const VARIANCE_PREFIX: &str = "number_variance_over_poisson_q";
+
 /// Header of the microstructure time series of `n` particles (`microstructure_series.csv`):
 /// time, `S(2π/L)` along x, y, z, and the number variance over Poisson per subdivision.
 pub fn series_header(n: usize) -> String {
     let mut h = String::from("t_over_tau_s,s_k1_x,s_k1_y,s_k1_z");
     for q in subdivisions(n) {
-        h.push_str(&format!(",number_variance_over_poisson_q{q}"));
+        h.push_str(&format!(",{VARIANCE_PREFIX}{q}"));
     }
     h
 }
@@ -240,7 +243,7 @@ pub fn microstructure_csv(positions: &[[f64; 3]], box_len: f64) -> (String, Stri
     }
     for q in subdivisions(n) {
         summary.push_str(&format!(
-            "number_variance_over_poisson_q{q},{}\n",
+            "{VARIANCE_PREFIX}{q},{}\n",
             number_variance_ratio(positions, box_len, q)
         ));
     }

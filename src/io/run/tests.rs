@@ -34,6 +34,8 @@ fn ranks_write_the_folder_of_one_process() {
         "vtk/particles_000000050.vtp",
         "fluid.pvd",
         "timeseries.png",
+        "microstructure_series.png",
+        "pair_distribution.png",
     ] {
         assert!(
             whole.contains_key(Path::new(name)),
