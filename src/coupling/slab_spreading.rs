@@ -146,8 +146,12 @@ impl FastParticles {
     }
 
     /// Assigns the particles to the slabs of their current cells (counting sort, storage order
-    /// kept within a slab); [`Self::distribute`] and [`Self::slab_sums`] read it. The slab of each particle is found in parallel chunks; the counting
-    /// and placing, integer work in storage order, on the calling thread.
+    /// kept within a slab); [`Self::distribute`] and [`Self::slab_sums`] read it. The slab of
+    /// each particle is found in parallel chunks; the counting and placing, integer work in
+    /// storage order, on the calling thread. The order is a function of the slabs alone
+    /// (`slab_of`), so where no particle's slab changed since the last call it is kept as it
+    /// is (issue #16: the step's first bucketing, at the positions where the last step's
+    /// volume spread bucketed them, then costs one comparison per particle).
     pub fn bucket(&mut self, grid: &Grid, particles: &Particles) {
         let nz = grid.n()[2];
         let slabs = nz.div_ceil(SLAB);
@@ -155,19 +159,35 @@ impl FastParticles {
         let z = &particles.x[2];
         // positions lie in [0, L): truncation is the floor
         let slab_of = |p: usize| ((((z[p] - origin) as usize).min(nz - 1)) / SLAB) as u32;
+        let same_particles = self.slab_of.len() == particles.len()
+            && self.slab_order.len() == particles.len()
+            && self.slab_start.len() == slabs + 1;
         self.slab_of.resize(particles.len(), 0);
+        // whether any slab in the chunk changed (every chunk is written: no short cut)
         let find = |(c, out): (usize, &mut [u32])| {
+            let mut changed = false;
             for (k, s) in out.iter_mut().enumerate() {
-                *s = slab_of(c * CHUNK + k);
+                let new = slab_of(c * CHUNK + k);
+                changed |= new != *s;
+                *s = new;
             }
+            changed
         };
-        if particles.len() < PARALLEL_MIN_MOVES {
-            self.slab_of.chunks_mut(CHUNK).enumerate().for_each(find);
+        let changed = if particles.len() < PARALLEL_MIN_MOVES {
+            self.slab_of
+                .chunks_mut(CHUNK)
+                .enumerate()
+                .map(find)
+                .fold(false, |a, b| a | b)
         } else {
             self.slab_of
                 .par_chunks_mut(CHUNK)
                 .enumerate()
-                .for_each(find);
+                .map(find)
+                .reduce(|| false, |a, b| a | b)
+        };
+        if same_particles && !changed {
+            return;
         }
         let mut count = vec![0usize; slabs + 1];
         for &s in &self.slab_of {
@@ -334,6 +354,63 @@ impl FastParticles {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The kept order after an unchanged bucketing, and the order after slabs changed, a
+    /// particle was added, or the storage order was permuted within slabs, are those of a
+    /// fresh bucketing of the same particles.
+    #[test]
+    fn a_kept_bucketing_is_a_fresh_one() {
+        let grid = Grid::periodic_box([4, 4, 9]);
+        let place = |n: usize, shift: f64| -> Vec<[f64; 3]> {
+            (0..n)
+                .map(|p| {
+                    let t = p as f64;
+                    [
+                        (t * 1.37) % 4.0,
+                        (t * 2.71) % 4.0,
+                        (t * 0.913 + shift) % 9.0,
+                    ]
+                })
+                .collect()
+        };
+        let fresh = |particles: &Particles| {
+            let mut f = FastParticles::default();
+            f.bucket(&grid, particles);
+            (f.slab_of, f.slab_order, f.slab_start)
+        };
+        let mut fast = FastParticles::default();
+        let mut check = |particles: &Particles, what: &str| {
+            fast.bucket(&grid, particles);
+            let kept = (
+                fast.slab_of.clone(),
+                fast.slab_order.clone(),
+                fast.slab_start.clone(),
+            );
+            assert_eq!(kept, fresh(particles), "{what}");
+        };
+        let base = place(5000, 0.0);
+        check(&Particles::at_rest(&base, [4.0, 4.0, 9.0]), "first");
+        check(&Particles::at_rest(&base, [4.0, 4.0, 9.0]), "unchanged");
+        check(
+            &Particles::at_rest(&place(5000, 0.3), [4.0, 4.0, 9.0]),
+            "moved",
+        );
+        check(
+            &Particles::at_rest(&place(5001, 0.3), [4.0, 4.0, 9.0]),
+            "one more",
+        );
+        // two particles of one slab swapped: no index changes its slab, and the kept order
+        // (indices in storage order per slab) is still the order
+        let mut swapped = place(5001, 0.3);
+        let same: Vec<usize> = (0..swapped.len())
+            .filter(|&p| (swapped[p][2] as usize) / SLAB == (swapped[0][2] as usize) / SLAB)
+            .collect();
+        swapped.swap(same[0], same[1]);
+        check(
+            &Particles::at_rest(&swapped, [4.0, 4.0, 9.0]),
+            "swapped within a slab",
+        );
+    }
 
     /// A vector spread through the interleaved buffer gives each component the bits of a
     /// scalar spread of that component into a zeroed array (the coupled step's use), adds to
