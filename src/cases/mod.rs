@@ -208,7 +208,7 @@ fn check(name: &'static str, value: f64, ok: bool, why: &str) -> Result<(), Case
 /// (`memory_figures_bound_a_built_system`).
 const HELD_BYTES_PER_NODE: f64 = 540.0;
 /// Heap bytes per particle held (the fast path's buffers included).
-const HELD_BYTES_PER_PARTICLE: f64 = 136.0;
+const HELD_BYTES_PER_PARTICLE: f64 = 139.0;
 /// Bytes per allocated node of a checkpoint's copy of the state (`saved_state.rs`: 30 doubles).
 const CHECKPOINT_BYTES_PER_NODE: f64 = 240.0;
 /// Bytes per particle of a checkpoint's copy (9 doubles and an id).
@@ -506,9 +506,10 @@ mod tests {
             assert_eq!(checkpoint_particle, CHECKPOINT_BYTES_PER_PARTICLE, "{name}");
         }
         // measured: 528 B per allocated node with the reference kernel at this 27³ allocation
-        // (the fast path's slab copies of the shared spreading planes add ~12), 134 B per
+        // (the fast path's slab copies of the shared spreading planes add ~12), 138 B per
         // particle (4 KiB of placement padding per array; each particle's F_G of the step is
-        // kept for the slab sums), 76 B per particle in a checkpoint
+        // kept for the slab sums, and the bucketing's chunk orders), 76 B per particle in a
+        // checkpoint
         let larger = held[0].max(held[1]);
         assert!(
             larger <= HELD_BYTES_PER_NODE && HELD_BYTES_PER_NODE <= 1.05 * larger,

@@ -47,6 +47,9 @@ pub struct FastParticles {
     pub(super) slab_of: Vec<u32>,
     pub(super) slab_order: Vec<u32>,
     pub(super) slab_start: Vec<usize>,
+    /// Each chunk's particles by slab, and each chunk's slab offsets (work of `bucket`).
+    pub(super) bucket_local: Vec<u32>,
+    pub(super) bucket_offsets: Vec<usize>,
     /// Each slab's private copy of the plane it shares with the next (see `distribute`).
     pub(super) tops: Vec<f64>,
     /// The same for a vector distribution.
@@ -270,7 +273,9 @@ impl FastParticles {
         let particles = (self.dx.capacity() + self.gravity.capacity())
             * std::mem::size_of::<[f64; 3]>()
             + self.keys.capacity() * 8
-            + (self.slab_order.capacity() + self.slab_of.capacity()) * std::mem::size_of::<u32>();
+            + (self.slab_order.capacity() + self.slab_of.capacity() + self.bucket_local.capacity())
+                * std::mem::size_of::<u32>()
+            + self.bucket_offsets.capacity() * std::mem::size_of::<usize>();
         (grid, particles)
     }
 

@@ -189,21 +189,86 @@ impl FastParticles {
         if same_particles && !changed {
             return;
         }
-        let mut count = vec![0usize; slabs + 1];
-        for &s in &self.slab_of {
-            count[s as usize + 1] += 1;
+        let n = particles.len();
+        let parallel = n >= PARALLEL_MIN_MOVES;
+        // a counting sort per chunk of CHUNK particles (their storage order kept within each
+        // slab), then each slab's range of the order filled from the chunks in chunk order:
+        // the storage order within each slab, as one counting sort over all particles
+        let width = slabs + 1;
+        let chunks = n.div_ceil(CHUNK);
+        let mut local = std::mem::take(&mut self.bucket_local);
+        local.resize(n, 0);
+        let mut offsets = std::mem::take(&mut self.bucket_offsets);
+        offsets.clear();
+        offsets.resize(chunks * width, 0);
+        let of = &self.slab_of;
+        let sort_chunk = |(c, (out, off)): (usize, (&mut [u32], &mut [usize]))| {
+            let first = c * CHUNK;
+            let slab = &of[first..first + out.len()];
+            for &s in slab {
+                off[s as usize + 1] += 1;
+            }
+            for k in 0..slabs {
+                off[k + 1] += off[k];
+            }
+            // `off[k]` runs up to the start of slab k + 1 as the chunk's particles are placed,
+            // and is set back after
+            for (j, &s) in slab.iter().enumerate() {
+                let k = s as usize;
+                out[off[k]] = (first + j) as u32;
+                off[k] += 1;
+            }
+            for k in (1..width).rev() {
+                off[k] = off[k - 1];
+            }
+            off[0] = 0;
+        };
+        if parallel {
+            local
+                .par_chunks_mut(CHUNK)
+                .zip(offsets.par_chunks_mut(width))
+                .enumerate()
+                .for_each(sort_chunk);
+        } else {
+            local
+                .chunks_mut(CHUNK)
+                .zip(offsets.chunks_mut(width))
+                .enumerate()
+                .for_each(sort_chunk);
         }
+        let mut start = vec![0usize; width];
         for k in 0..slabs {
-            count[k + 1] += count[k];
+            let in_slab: usize = (0..chunks)
+                .map(|c| offsets[c * width + k + 1] - offsets[c * width + k])
+                .sum();
+            start[k + 1] = start[k] + in_slab;
         }
-        self.slab_start = count.clone();
-        self.slab_order.resize(particles.len(), 0);
-        let mut next = count;
-        for (p, &s) in self.slab_of.iter().enumerate() {
-            let k = s as usize;
-            self.slab_order[next[k]] = p as u32;
-            next[k] += 1;
+        self.slab_order.resize(n, 0);
+        let mut ranges: Vec<&mut [u32]> = Vec::with_capacity(slabs);
+        let mut rest = self.slab_order.as_mut_slice();
+        for k in 0..slabs {
+            let (mine, after) = rest.split_at_mut(start[k + 1] - start[k]);
+            ranges.push(mine);
+            rest = after;
         }
+        let fill = |(k, out): (usize, &mut &mut [u32])| {
+            let mut at = 0;
+            for c in 0..chunks {
+                let base = c * CHUNK;
+                let piece =
+                    &local[base + offsets[c * width + k]..base + offsets[c * width + k + 1]];
+                out[at..at + piece.len()].copy_from_slice(piece);
+                at += piece.len();
+            }
+        };
+        if parallel {
+            ranges.par_iter_mut().enumerate().for_each(fill);
+        } else {
+            ranges.iter_mut().enumerate().for_each(fill);
+        }
+        self.slab_start = start;
+        self.bucket_local = local;
+        self.bucket_offsets = offsets;
     }
 
     /// Adds `value(p)` with the weights of Eq. (18) at each particle's current position to the
@@ -355,9 +420,10 @@ impl FastParticles {
 mod tests {
     use super::*;
 
-    /// The kept order after an unchanged bucketing, and the order after slabs changed, a
-    /// particle was added, or the storage order was permuted within slabs, are those of a
-    /// fresh bucketing of the same particles.
+    /// The bucketing is the particle indices stably sorted by slab, with each slab's start,
+    /// on the serial and the parallel path; so is the kept order after an unchanged bucketing,
+    /// and the order after slabs changed, a particle was added, or two particles of one slab
+    /// were swapped.
     #[test]
     fn a_kept_bucketing_is_a_fresh_one() {
         let grid = Grid::periodic_box([4, 4, 9]);
@@ -373,10 +439,22 @@ mod tests {
                 })
                 .collect()
         };
+        // the definition: the indices stably sorted by slab, and where each slab starts
         let fresh = |particles: &Particles| {
-            let mut f = FastParticles::default();
-            f.bucket(&grid, particles);
-            (f.slab_of, f.slab_order, f.slab_start)
+            let slab_of: Vec<u32> = particles.x[2]
+                .iter()
+                .map(|&z| (z as usize).min(8) as u32 / SLAB as u32)
+                .collect();
+            let mut order: Vec<u32> = (0..slab_of.len() as u32).collect();
+            order.sort_by_key(|&p| slab_of[p as usize]);
+            let mut start = vec![0usize; 9usize.div_ceil(SLAB) + 1];
+            for &s in &slab_of {
+                start[s as usize + 1] += 1;
+            }
+            for k in 1..start.len() {
+                start[k] += start[k - 1];
+            }
+            (slab_of, order, start)
         };
         let mut fast = FastParticles::default();
         let mut check = |particles: &Particles, what: &str| {
@@ -388,6 +466,17 @@ mod tests {
             );
             assert_eq!(kept, fresh(particles), "{what}");
         };
+        // more than PARALLEL_MIN_MOVES particles: the parallel chunks (and a last chunk that
+        // is not full)
+        let many = PARALLEL_MIN_MOVES + 1000;
+        check(
+            &Particles::at_rest(&place(many, 0.7), [4.0, 4.0, 9.0]),
+            "many",
+        );
+        check(
+            &Particles::at_rest(&place(many, 0.9), [4.0, 4.0, 9.0]),
+            "many, moved",
+        );
         let base = place(5000, 0.0);
         check(&Particles::at_rest(&base, [4.0, 4.0, 9.0]), "first");
         check(&Particles::at_rest(&base, [4.0, 4.0, 9.0]), "unchanged");
