@@ -508,8 +508,9 @@ mod tests {
         // measured: 528 B per allocated node with the reference kernel at this 27³ allocation
         // (the fast path's slab copies of the shared spreading planes add ~12), 138 B per
         // particle (4 KiB of placement padding per array; each particle's F_G of the step is
-        // kept for the slab sums, and the bucketing's chunk orders), 76 B per particle in a
-        // checkpoint
+        // kept for the slab sums, and the bucketing's chunk orders; its chunk offsets add
+        // (n_z/2 + 1)·8/512 B, 0.2 here, 4 at n_z = 512, inside the estimate's 10%), 76 B per
+        // particle in a checkpoint
         let larger = held[0].max(held[1]);
         assert!(
             larger <= HELD_BYTES_PER_NODE && HELD_BYTES_PER_NODE <= 1.05 * larger,
