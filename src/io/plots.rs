@@ -8,7 +8,7 @@
 //! the files of the run folder (`timeseries.csv`, `velocities.csv`, `microstructure_series.csv`,
 //! `pair_distribution.csv`), so `sedlbm plot DIR` redoes them at any time.
 
-use crate::statistics::microstructure::VARIANCE_PREFIX;
+use crate::statistics::microstructure::{SLAB_COMMENT, VARIANCE_PREFIX};
 use crate::statistics::slice::{mid_plane, PlaneField};
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
@@ -19,6 +19,8 @@ use std::sync::Once;
 /// Size of a plot in pixels (the mid-plane field is wider: two square panels).
 const SIZE: (u32, u32) = (960, 720);
 const FONT: &str = "sans-serif";
+/// Colours of the series of a panel, in order.
+const PALETTE: [RGBColor; 6] = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK];
 
 /// Draws with `$draw` into `$stem.png` and `$stem.svg` (the arguments after the drawing area
 /// are passed on); returns both paths or leaves the function with the error.
@@ -359,12 +361,11 @@ fn microstructure_series<DB: DrawingBackend>(
             ("along z (gravity)", &log_s[2], RED),
         ],
     )?;
-    let palette = [BLUE, GREEN, RED, MAGENTA, CYAN, BLACK];
     let series: Vec<Series> = labels
         .iter()
         .zip(&cols[4..])
         .enumerate()
-        .map(|(k, (l, c))| (l.as_str(), c.as_slice(), palette[k % palette.len()]))
+        .map(|(k, (l, c))| (l.as_str(), c.as_slice(), PALETTE[k % PALETTE.len()]))
         .collect();
     line_panel(
         &panels[1],
@@ -406,7 +407,7 @@ fn pair_distribution<DB: DrawingBackend>(
 fn pair_slab(path: &Path) -> Option<f64> {
     let text = std::fs::read_to_string(path).ok()?;
     text.lines()
-        .find_map(|l| l.strip_prefix("# slab thickness "))
+        .find_map(|l| l.strip_prefix(SLAB_COMMENT))
         .and_then(|rest| rest.split_whitespace().next())
         .and_then(|v| v.parse().ok())
         .filter(|v: &f64| v.is_finite() && *v > 0.0)
@@ -697,9 +698,8 @@ fn draw_points<DB: DrawingBackend>(
     let (x0, x1) = range(&[&xs]);
     let (y0, y1) = range(&[&ys]);
     let mut chart = axes(&area, (x0, x1), (y0, y1), x_desc, y_desc)?;
-    let palette = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK];
     for (k, (name, pts)) in groups.iter().enumerate() {
-        let color = palette[k % palette.len()];
+        let color = PALETTE[k % PALETTE.len()];
         let finite: Vec<&(f64, f64, f64)> = pts.iter().filter(|p| p.1.is_finite()).collect();
         chart
             .draw_series(finite.iter().map(|&&(x, y, e)| {
@@ -711,7 +711,7 @@ fn draw_points<DB: DrawingBackend>(
             .legend(move |(x, y)| Circle::new((x + 10, y), 4, color.filled()));
     }
     for (k, (name, pts)) in lines.iter().enumerate() {
-        let color = palette[k % palette.len()];
+        let color = PALETTE[k % PALETTE.len()];
         let mut pts = pts.clone();
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
         let style = color.mix(0.6).stroke_width(1);
@@ -723,4 +723,35 @@ fn draw_points<DB: DrawingBackend>(
     }
     legend(&mut chart)?;
     area.present().map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::statistics::microstructure::microstructure_csv;
+
+    /// `pair_distribution.csv` as a run writes it reads back through its comment line: the
+    /// slab thickness is the separation `L n^{-1/3}` (8 particles in a box of 6: 3), and the
+    /// columns are the rows that follow, as many as the file has bins.
+    #[test]
+    fn the_pair_distribution_file_reads_back() {
+        let positions: Vec<[f64; 3]> = (0..8)
+            .map(|p| [p & 1, (p >> 1) & 1, p >> 2].map(|b| 0.5 + 3.0 * b as f64))
+            .collect();
+        let (_, pairs) = microstructure_csv(&positions, 6.0);
+        let dir = std::env::temp_dir().join(format!("sedlbm-plots-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("pair_distribution.csv");
+        std::fs::write(&path, &pairs).unwrap();
+        let slab = pair_slab(&path).expect("the slab comment");
+        assert!((slab - 3.0).abs() < 1e-12, "{slab}");
+        let cols = read_columns(&path, &["r", "g"]).unwrap();
+        let rows = pairs.lines().count() - 2;
+        assert_eq!((cols[0].len(), cols[1].len()), (rows, rows));
+        // a bad value names its line in the file (comment lines counted)
+        std::fs::write(&path, "r,g\n# a comment\n0.5,1\n0.7,x\n").unwrap();
+        let err = read_columns(&path, &["r", "g"]).unwrap_err();
+        assert!(err.ends_with("line 4: bad value"), "{err}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

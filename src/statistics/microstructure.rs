@@ -195,6 +195,10 @@ pub fn subdivisions(n: usize) -> Vec<usize> {
         .collect()
 }
 
+/// Start of the comment line of `pair_distribution.csv` that gives its slab thickness (one
+/// separation `n^{-1/3} L`), followed by the value.
+pub const SLAB_COMMENT: &str = "# slab thickness ";
+
 /// Prefix of the sub-box number variance's names, followed by the subdivision `q`.
 pub const VARIANCE_PREFIX: &str = "number_variance_over_poisson_q";
 
@@ -251,7 +255,7 @@ pub fn microstructure_csv(positions: &[[f64; 3]], box_len: f64) -> (String, Stri
     let r_max = (0.5 * box_len).min(5.0 * separation);
     let g = pair_distribution(positions, box_len, r_max, 50, separation);
     let mut pairs = format!(
-        "r,g,g_horizontal,g_vertical\n# slab thickness {} (one separation n^(-1/3))\n",
+        "r,g,g_horizontal,g_vertical\n{SLAB_COMMENT}{} (one separation n^(-1/3))\n",
         g.slab
     );
     for b in 0..g.r.len() {
