@@ -16,8 +16,9 @@
 
 use super::decomposition::{Faces, Halo};
 use super::grid_ops::{pack_node_fields, packed_flat_mut, PackInputs, PackedNode, PACKED};
-use super::mapping::{stencil, Stencil};
+use super::mapping::{Stencil, StencilMap};
 use super::self_interaction::SelfInteraction;
+use super::slab_spreading::Interleaved;
 use crate::fluid::fast::SimdLevel;
 use crate::fluid::simd::simd_variants;
 use crate::fluid::Grid;
@@ -53,9 +54,9 @@ pub struct FastParticles {
     /// Each slab's private copy of the plane it shares with the next (see `distribute`).
     pub(super) tops: Vec<f64>,
     /// The same for a vector distribution.
-    pub(super) vector_tops: Vec<[f64; 4]>,
+    pub(super) vector_tops: Vec<Interleaved>,
     /// A vector distribution's target, `[x, y, z, 0]` per allocated node (zero between calls).
-    pub(super) interleaved: Vec<[f64; 4]>,
+    pub(super) interleaved: Vec<Interleaved>,
     /// On a slab of a decomposition: each particle's place in the one list of all ranks'
     /// particles, ascending in storage order (empty on a whole box).
     pub(super) keys: Vec<u64>,
@@ -150,12 +151,13 @@ unsafe fn gather_avx2(packed: &[PackedNode], st: &Stencil) -> [f64; PACKED] {
 #[inline(always)]
 fn sample_particle<const AVX2: bool>(
     inp: &ParticleInputs,
+    map: &StencilMap,
     packed: &[PackedNode],
     pos: [f64; 3],
     own: [f64; 3],
     volume: f64,
 ) -> FluidSample {
-    let st = stencil(inp.grid, pos);
+    let st = map.stencil(pos);
     #[cfg(target_arch = "x86_64")]
     let acc = if AVX2 {
         // SAFETY: `AVX2` is set only in the variants compiled for, and run on, AVX2 CPUs
@@ -205,6 +207,7 @@ fn advance_chunk<const AVX2: bool>(
     } = out;
     let mut sums = ParticleSums::default();
     let len = dx.len();
+    let map = StencilMap::new(inp.grid);
     for batch in (0..len).step_by(WIDTH) {
         let filled = (len - batch).min(WIDTH);
         let mut sample = FluidSample::<Lanes>::default();
@@ -213,8 +216,14 @@ fn advance_chunk<const AVX2: bool>(
             let k = batch + lane.min(filled - 1);
             let p = first + k;
             let own = [f[0][k], f[1][k], f[2][k]];
-            let one =
-                sample_particle::<AVX2>(inp, packed, [x[0][p], x[1][p], x[2][p]], own, volume);
+            let one = sample_particle::<AVX2>(
+                inp,
+                &map,
+                packed,
+                [x[0][p], x[1][p], x[2][p]],
+                own,
+                volume,
+            );
             for a in 0..3 {
                 sample.u[a].0[lane] = one.u[a];
                 sample.omega[a].0[lane] = one.omega[a];
@@ -268,7 +277,7 @@ impl FastParticles {
         let grid = self.packed.capacity() * std::mem::size_of::<PackedNode>()
             + self.tops.capacity() * 8
             + (self.vector_tops.capacity() + self.interleaved.capacity())
-                * std::mem::size_of::<[f64; 4]>()
+                * std::mem::size_of::<Interleaved>()
             + self.slab_start.capacity() * std::mem::size_of::<usize>();
         let particles = (self.dx.capacity() + self.gravity.capacity())
             * std::mem::size_of::<[f64; 3]>()
@@ -562,6 +571,7 @@ impl FastParticles {
 #[cfg(all(test, target_arch = "x86_64"))]
 mod tests {
     use super::*;
+    use crate::coupling::mapping::stencil;
 
     /// The AVX2 stencil walk gives the scalar walk's bits for every packed value (issue #16:
     /// the same unfused products and sums in the same order), on values of mixed signs and

@@ -25,33 +25,70 @@ pub struct Stencil {
 /// The stencil of a particle at global position `x` (each component in `[0, L)`).
 #[inline]
 pub fn stencil(grid: &Grid, x: [f64; 3]) -> Stencil {
-    let origin = grid.origin();
-    let (halo, alloc, n) = (grid.halo() as f64, grid.alloc(), grid.n());
-    // the base corner's allocated coordinates and the fractions, in f64, with one
-    // float-to-integer conversion (saturating in Rust) for the index instead of one per axis
-    // (issue #16; the gain measured within the machine's noise, the bits unchanged)
-    let mut corner = [0.0; 3];
-    let mut frac = [0.0; 3];
-    for a in 0..3 {
-        let local = x[a] - origin[a] as f64;
-        // the floor of the local coordinate (a halo-adjacent position of a subdomain may be
-        // as low as −1); `+ 0.0` turns the floor of −0.0 into +0.0, as truncating to an
-        // integer does, so `frac` keeps that sign too
-        let i0 = local.floor() + 0.0;
-        frac[a] = local - i0;
-        corner[a] = i0 + halo;
+    StencilMap::new(grid).stencil(x)
+}
+
+/// What [`stencil`] needs of the grid, converted to `f64` once: a loop over many particles
+/// forms it once instead of once per particle (issue #16: the conversions of the grid's
+/// integers were a fifth of a stencil's instructions).
+#[derive(Clone, Copy, Debug)]
+pub struct StencilMap {
+    origin: [f64; 3],
+    halo: f64,
+    alloc: [f64; 2],
+    /// The allocated rows and planes, for the asserted bounds.
+    bound: [f64; 3],
+    sy: usize,
+    sz: usize,
+}
+
+impl StencilMap {
+    /// The map of `grid`.
+    #[inline]
+    pub fn new(grid: &Grid) -> Self {
+        let (origin, alloc, n, halo) = (grid.origin(), grid.alloc(), grid.n(), grid.halo());
+        Self {
+            origin: origin.map(|o| o as f64),
+            halo: halo as f64,
+            alloc: [alloc[0] as f64, alloc[1] as f64],
+            bound: std::array::from_fn(|a| (n[a] + 2 * halo) as f64),
+            sy: alloc[0],
+            sz: grid.plane_len(),
+        }
     }
-    // the far corners must lie in the allocation (a position at or beyond L is not wrapped)
-    debug_assert!((0..3).all(|a| corner[a] >= 0.0 && corner[a] + 1.0 < (n[a] as f64 + 2.0 * halo)));
-    // the corner (dx, dy, dz) is `dx + dy·sy + dz·sz` beyond the base corner (whose index is
-    // formed exactly in f64: integers below 2^53), and its weight the product over a of
-    // frac_a (d_a = 1) or 1 − frac_a (d_a = 0), multiplied in x, y, z order
-    let first = ((corner[2] * alloc[1] as f64 + corner[1]) * alloc[0] as f64 + corner[0]) as usize;
-    let (sy, sz) = (alloc[0], grid.plane_len());
-    let f: [[f64; 2]; 3] = std::array::from_fn(|a| [1.0 - frac[a], frac[a]]);
-    let idx = std::array::from_fn(|k| first + (k & 1) + ((k >> 1) & 1) * sy + (k >> 2) * sz);
-    let w = std::array::from_fn(|k| f[0][k & 1] * f[1][(k >> 1) & 1] * f[2][k >> 2]);
-    Stencil { idx, w }
+
+    /// The stencil of a particle at global position `x` (each component in `[0, L)`).
+    #[inline(always)]
+    pub fn stencil(&self, x: [f64; 3]) -> Stencil {
+        // the base corner's allocated coordinates and the fractions, in f64, with one
+        // float-to-integer conversion (saturating in Rust) for the index instead of one per axis
+        // (issue #16; the gain measured within the machine's noise, the bits unchanged)
+        let mut corner = [0.0; 3];
+        let mut frac = [0.0; 3];
+        for a in 0..3 {
+            let local = x[a] - self.origin[a];
+            // the floor of the local coordinate (a halo-adjacent position of a subdomain may be
+            // as low as −1); `+ 0.0` turns the floor of −0.0 into +0.0, as truncating to an
+            // integer does, so `frac` keeps that sign too
+            let i0 = local.floor() + 0.0;
+            frac[a] = local - i0;
+            corner[a] = i0 + self.halo;
+        }
+        // the far corners must lie in the allocation (a position at or beyond L is not wrapped)
+        debug_assert!((0..3).all(|a| corner[a] >= 0.0 && corner[a] + 1.0 < self.bound[a]));
+        // the corner (dx, dy, dz) is `dx + dy·sy + dz·sz` beyond the base corner (whose index
+        // is formed exactly in f64: integers below 2^53; converted through i64, whose
+        // saturating conversion takes fewer instructions than usize's: the same index for
+        // every index of an allocation), and its weight the product over a of frac_a
+        // (d_a = 1) or 1 − frac_a (d_a = 0), multiplied in x, y, z order
+        let first =
+            ((corner[2] * self.alloc[1] + corner[1]) * self.alloc[0] + corner[0]) as i64 as usize;
+        let (sy, sz) = (self.sy, self.sz);
+        let f: [[f64; 2]; 3] = std::array::from_fn(|a| [1.0 - frac[a], frac[a]]);
+        let idx = std::array::from_fn(|k| first + (k & 1) + ((k >> 1) & 1) * sy + (k >> 2) * sz);
+        let w = std::array::from_fn(|k| f[0][k & 1] * f[1][(k >> 1) & 1] * f[2][k >> 2]);
+        Stencil { idx, w }
+    }
 }
 
 impl Stencil {

@@ -11,7 +11,7 @@
 //! arrays: into zeroed arrays, each component gets the bits of a spread into its own array.
 
 use super::fast_particles::{FastParticles, CHUNK, PARALLEL_MIN_MOVES};
-use super::mapping::{stencil, Stencil};
+use super::mapping::{Stencil, StencilMap};
 use crate::fluid::simd::simd_variants;
 use crate::fluid::Grid;
 use crate::particles::Particles;
@@ -23,7 +23,7 @@ pub(super) const PARALLEL_MIN_SPREADS: usize = 4096;
 pub(super) const SLAB: usize = 2;
 
 /// One plane of the interleaved buffer and the same plane of the three target arrays.
-type PlaneParts<'a> = (&'a mut [[f64; 4]], [&'a mut [f64]; 3]);
+type PlaneParts<'a> = (&'a mut [Interleaved], [&'a mut [f64]; 3]);
 
 /// What a node of a distribution target holds: a scalar (φ_p), or the three components of a
 /// vector with a zero, interleaved so that a corner's update is one 4-wide operation and one
@@ -32,6 +32,14 @@ pub trait NodeValue: Copy + Default + Send + Sync {
     /// `self += w · v`, component by component (the same product and sum per component as a
     /// scalar field's, so the same bits).
     fn add_weighted(&mut self, w: f64, v: &Self);
+    /// [`Self::add_weighted`] in AVX2 instructions where the type has them (the same bits).
+    ///
+    /// # Safety
+    /// The CPU supports AVX2.
+    #[inline(always)]
+    unsafe fn add_weighted_avx2(&mut self, w: f64, v: &Self) {
+        self.add_weighted(w, v)
+    }
     /// `self += other`, component by component.
     fn add(&mut self, other: &Self);
     /// The work buffer of the private copies of the shared planes for this node type.
@@ -52,52 +60,112 @@ impl NodeValue for f64 {
     }
 }
 
-impl NodeValue for [f64; 4] {
+/// A node of a vector distribution: `[x, y, z, 0]` on a 32-byte boundary, so that a corner's
+/// update is one cache line and, with AVX2, one 4-wide multiply, add and store (issue #16).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C, align(32))]
+pub struct Interleaved(pub [f64; 4]);
+
+impl NodeValue for Interleaved {
     #[inline(always)]
-    fn add_weighted(&mut self, w: f64, v: &[f64; 4]) {
+    fn add_weighted(&mut self, w: f64, v: &Interleaved) {
         for q in 0..4 {
-            self[q] += w * v[q];
+            self.0[q] += w * v.0[q];
         }
     }
     #[inline(always)]
-    fn add(&mut self, other: &[f64; 4]) {
+    unsafe fn add_weighted_avx2(&mut self, w: f64, v: &Self) {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: the caller guarantees AVX2
+        unsafe {
+            add_weighted_avx2(self, w, v)
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        self.add_weighted(w, v);
+    }
+    #[inline(always)]
+    fn add(&mut self, other: &Interleaved) {
         for q in 0..4 {
-            self[q] += other[q];
+            self.0[q] += other.0[q];
         }
     }
-    fn tops(buffers: &mut FastParticles) -> &mut Vec<[f64; 4]> {
+    fn tops(buffers: &mut FastParticles) -> &mut Vec<Interleaved> {
         &mut buffers.vector_tops
+    }
+}
+
+/// [`Interleaved::add_weighted`] as one AVX2 multiply and add (each lane the same unfused
+/// product and sum, so the same bits).
+///
+/// # Safety
+/// The CPU supports AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn add_weighted_avx2(node: &mut Interleaved, w: f64, v: &Interleaved) {
+    use std::arch::x86_64::{
+        _mm256_add_pd, _mm256_load_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_store_pd,
+    };
+    // SAFETY: `Interleaved` is 32-byte aligned and holds 4 doubles
+    unsafe {
+        let product = _mm256_mul_pd(_mm256_set1_pd(w), _mm256_load_pd(v.0.as_ptr()));
+        let sum = _mm256_add_pd(_mm256_load_pd(node.0.as_ptr()), product);
+        _mm256_store_pd(node.0.as_mut_ptr(), sum);
     }
 }
 
 /// One slab's share of [`FastParticles::distribute_scalar`] / [`FastParticles::distribute_vector`]:
 /// its particles in order, and the allocated index `lo` where its piece of the target starts.
-/// Corners beyond the piece (`len` nodes) lie on the plane it shares with the next slab, which
+/// Corners beyond the piece (the target slice of [`spread_slab`]) lie on the plane it shares with the next slab, which
 /// it writes to a plane of its own (`top`, added by the caller afterwards).
 struct SlabSpread<'a, V> {
-    grid: &'a Grid,
+    map: StencilMap,
     particles: &'a Particles,
     order: &'a [u32],
     value: &'a V,
     lo: usize,
-    len: usize,
 }
 
 /// Adds each particle's `value` with the weights of Eq. (18) to the slab's piece `field`, or
 /// to `top` for corners on the next slab's first plane.
+///
+/// # Safety
+/// With `AVX2`, the CPU supports AVX2.
 #[inline(always)]
-fn spread_slab<E: NodeValue, V: Fn(usize) -> E>(s: &SlabSpread<V>, field: &mut [E], top: &mut [E]) {
+unsafe fn spread_slab<const AVX2: bool, E: NodeValue, V: Fn(usize) -> E>(
+    s: &SlabSpread<V>,
+    field: &mut [E],
+    top: &mut [E],
+) {
+    let len = field.len();
+    // adds `w · v` to node `at` of `nodes`
+    let add = |nodes: &mut [E], at: usize, w: f64, v: &E| {
+        if AVX2 {
+            // SAFETY: the caller guarantees AVX2
+            unsafe { nodes[at].add_weighted_avx2(w, v) };
+        } else {
+            nodes[at].add_weighted(w, v);
+        }
+    };
     for &p in s.order {
         let p = p as usize;
-        let st: Stencil = stencil(s.grid, s.particles.position(p));
+        let st: Stencil = s.map.stencil(s.particles.position(p));
         let v = (s.value)(p);
-        for c in 0..8 {
-            let idx = st.idx[c] - s.lo;
-            if idx < s.len {
-                field[idx].add_weighted(st.w[c], &v);
-            } else {
-                top[idx - s.len].add_weighted(st.w[c], &v);
-            }
+        // corners 0–3 (dz = 0) lie on the particle's own cell plane, which is in the piece;
+        // corners 4–7 (dz = 1) on the next plane, which is in the piece too or, for a particle
+        // in the slab's last cell plane, the shared plane `top`: one choice per particle
+        // instead of one per corner (issue #16: half the particles take each side, so the
+        // per-corner test was a mispredicted branch per particle and four tests more)
+        for c in 0..4 {
+            add(field, st.idx[c] - s.lo, st.w[c], &v);
+        }
+        let (upper, start) = if st.idx[4] - s.lo < len {
+            (&mut *field, s.lo)
+        } else {
+            (&mut *top, s.lo + len)
+        };
+        for c in 4..8 {
+            add(upper, st.idx[c] - start, st.w[c], &v);
         }
     }
 }
@@ -110,9 +178,10 @@ simd_variants! {
         f: &mut [E],
         t: &mut [E],
     ) {
-        baseline: spread_slab(s, f, t),
-        avx2: spread_slab(s, f, t),
-        avx512: spread_slab(s, f, t),
+        // SAFETY: the variants run only on CPUs with their features (`run`)
+        baseline: unsafe { spread_slab::<false, _, _>(s, f, t) },
+        avx2: unsafe { spread_slab::<true, _, _>(s, f, t) },
+        avx512: unsafe { spread_slab::<true, _, _>(s, f, t) },
     }
 }
 
@@ -158,8 +227,12 @@ impl FastParticles {
         let slabs = nz.div_ceil(SLAB);
         let origin = grid.origin()[2] as f64;
         let z = &particles.x[2];
-        // positions lie in [0, L): truncation is the floor
-        let slab_of = |p: usize| ((((z[p] - origin) as usize).min(nz - 1)) / SLAB) as u32;
+        // the cell plane: the position truncated (the floor: positions lie in [0, L)) and
+        // clamped to [0, nz − 1], a NaN at 0 as in a conversion to an integer; in f64 and
+        // through i32, which the compiler turns into SIMD instructions (issue #16: the
+        // saturating conversion to usize is a dozen scalar instructions)
+        let last = (nz - 1) as f64;
+        let slab_of = |zp: f64| ((zp - origin).max(0.0).min(last) as i32 as u32) / SLAB as u32;
         let same_particles = self.slab_of.len() == particles.len()
             && self.slab_order.len() == particles.len()
             && self.slab_start.len() == slabs + 1;
@@ -167,8 +240,8 @@ impl FastParticles {
         // whether any slab in the chunk changed (every chunk is written: no short cut)
         let find = |(c, out): (usize, &mut [u32])| {
             let mut changed = false;
-            for (k, s) in out.iter_mut().enumerate() {
-                let new = slab_of(c * CHUNK + k);
+            for (s, &zp) in out.iter_mut().zip(&z[c * CHUNK..]) {
+                let new = slab_of(zp);
                 changed |= new != *s;
                 *s = new;
             }
@@ -299,14 +372,14 @@ impl FastParticles {
         let mut nodes = std::mem::take(&mut self.interleaved);
         if nodes.len() != len {
             nodes.clear();
-            nodes.resize(len, [0.0; 4]);
+            nodes.resize(len, Interleaved::default());
         }
         self.distribute(
             grid,
             particles,
             |p| {
                 let v = value(p);
-                [v[0], v[1], v[2], 0.0]
+                Interleaved([v[0], v[1], v[2], 0.0])
             },
             &mut nodes,
         );
@@ -324,10 +397,10 @@ impl FastParticles {
             .collect();
         let unpack = |(n, [x, y, z]): PlaneParts| {
             for (i, node) in n.iter_mut().enumerate() {
-                x[i] += node[0];
-                y[i] += node[1];
-                z[i] += node[2];
-                *node = [0.0; 4];
+                x[i] += node.0[0];
+                y[i] += node.0[1];
+                z[i] += node.0[2];
+                *node = Interleaved::default();
             }
         };
         if particles.len() < PARALLEL_MIN_SPREADS {
@@ -367,6 +440,7 @@ impl FastParticles {
         tops_buffer.resize(shared * plane, E::default());
         let order = &self.slab_order;
         let starts = &self.slab_start;
+        let map = StencilMap::new(grid);
         let mut tops = tops_buffer.chunks_mut(plane);
         // the disjoint plane ranges [kS, kS + S) (the last slab's up to the top halo plane)
         let mut pieces: Vec<(usize, usize, &mut [E], &mut [E])> = Vec::with_capacity(slabs);
@@ -389,12 +463,11 @@ impl FastParticles {
         }
         let spread = |(k, lo, field, top): &mut (usize, usize, &mut [E], &mut [E])| {
             let slab = SlabSpread {
-                grid,
+                map,
                 particles,
                 order: &order[starts[*k]..starts[*k + 1]],
                 value: &value,
                 lo: *lo,
-                len: field.len(),
             };
             // SAFETY: `level` is detected or checked against this CPU (`set_level`), as in
             // `FastParticles::advance`
@@ -545,6 +618,6 @@ mod tests {
                 assert_eq!(vector[a][i], 2.0 * scalar[a][i], "component {a}, node {i}");
             }
         }
-        assert!(fast.interleaved.iter().all(|n| *n == [0.0; 4]));
+        assert!(fast.interleaved.iter().all(|n| n.0 == [0.0; 4]));
     }
 }

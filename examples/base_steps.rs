@@ -1,0 +1,29 @@
+//! Runs `N` coupled steps of the paper's base case (50³ nodes, 152 789 particles, the fast
+//! path) and nothing else: the workload for counting instructions per step with
+//! `valgrind --tool=cachegrind`, which is deterministic where wall-clock timing on a shared
+//! machine is not (issue #16; README, performance). The count of one step is the difference
+//! between runs of `N` and `0` steps, divided by `N`.
+//!
+//! `cargo run --release --example base_steps -- 4`
+
+use sedlbm::benchmark::base_case_system;
+use sedlbm::fluid::kernel_by_name;
+
+fn main() {
+    let steps: usize = match std::env::args().nth(1).map(|s| s.parse()) {
+        None => 1,
+        Some(Ok(n)) => n,
+        Some(Err(e)) => {
+            eprintln!("base_steps: the number of steps must be a whole number ({e})");
+            std::process::exit(2);
+        }
+    };
+    let kernel = kernel_by_name("fast").expect("the fast kernel is registered");
+    let mut system = base_case_system(200.0);
+    for _ in 0..steps {
+        if let Err(e) = system.step(kernel.as_ref()) {
+            eprintln!("base_steps: the base case failed to step: {e}");
+            std::process::exit(1);
+        }
+    }
+}
