@@ -234,6 +234,8 @@ fn advance_chunk<const AVX2: bool>(
         }
         let step = inp.model.advance(inp.integrator, v0, &sample, dt);
         let fg = step.gravity;
+        // the force on the fluid, −I/Δt, lane by lane in one division per component
+        let to_fluid = step.impulse.map(|c| -c / dt);
         for lane in 0..filled {
             let k = batch + lane;
             let new_v = step.v.map(|c| c.0[lane]);
@@ -241,7 +243,7 @@ fn advance_chunk<const AVX2: bool>(
                 sums.non_finite = Some(first + k);
             }
             for a in 0..3 {
-                let to_fluid = -step.impulse[a].0[lane] / dt;
+                let to_fluid = to_fluid[a].0[lane];
                 v[a][k] = new_v[a];
                 f[a][k] = to_fluid;
                 dx[k][a] = step.dx[a].0[lane];
@@ -461,7 +463,7 @@ impl FastParticles {
     /// Packs `[u*, ω, D_t u, φ_p]` per allocated node, computing ω and D_t u on the way
     /// ([`pack_node_fields`]); [`Self::advance`] samples from it.
     pub fn pack(&mut self, grid: &Grid, inputs: &PackInputs, halo: &Halo) {
-        pack_node_fields(grid, inputs, &mut self.packed);
+        pack_node_fields(grid, inputs, self.level(), &mut self.packed);
         // a particle's stencil reads its cell's planes z and z + 1: the top halo plane only
         halo.fill_planes(
             grid,

@@ -2,8 +2,10 @@
 //! `ω = ∇ × u`, the advective acceleration `(u·∇)u` and `∇φ`, all by second-order central
 //! differences over the periodic images in the halo (fill it first).
 
+use crate::fluid::fast::SimdLevel;
 use crate::fluid::fields::{split_rows, RowSlices};
 use crate::fluid::parallel::PARALLEL_MIN_NODES;
+use crate::fluid::simd::simd_variants;
 use crate::fluid::{Grid, ScalarField, VectorField};
 use crate::particles::closures::FluidAcceleration;
 use rayon::prelude::*;
@@ -98,6 +100,7 @@ struct RowStencil<'a> {
 
 impl<'a> RowStencil<'a> {
     /// The stencil of the row whose `x = 0` is at allocated index `first`.
+    #[inline(always)]
     fn new(grid: &Grid, u: &'a VectorField, first: usize) -> Self {
         let nx = grid.n()[0];
         let [_, sy, sz] = steps(grid);
@@ -106,6 +109,17 @@ impl<'a> RowStencil<'a> {
             x: std::array::from_fn(|a| run(a, first - 1, nx + 2)),
             y: std::array::from_fn(|a| (run(a, first + sy, nx), run(a, first - sy, nx))),
             z: std::array::from_fn(|a| (run(a, first + sz, nx), run(a, first - sz, nx))),
+        }
+    }
+
+    /// The same rows cut to their lengths for `nx` nodes (`nx + 2` and `nx`), where the loop
+    /// over the row sees them: its indices then need no bounds checks.
+    #[inline(always)]
+    fn exact(&self, nx: usize) -> Self {
+        Self {
+            x: self.x.map(|r| &r[..nx + 2]),
+            y: self.y.map(|(p, m)| (&p[..nx], &m[..nx])),
+            z: self.z.map(|(p, m)| (&p[..nx], &m[..nx])),
         }
     }
 
@@ -237,14 +251,58 @@ pub struct PackInputs<'a> {
     pub pairs: &'a [(usize, usize)],
 }
 
+/// One interior row's inputs of [`pack_node_fields`].
+struct PackRow<'a> {
+    st: RowStencil<'a>,
+    /// The row's u* of the previous step, if `D_t u` has a time derivative.
+    prev: Option<[&'a [f64]; 3]>,
+    phi: &'a [f64],
+    advective: bool,
+    dt: f64,
+}
+
+/// Packs one interior row into `out` (its `nx` nodes): the arithmetic of
+/// [`vorticity_and_acceleration`] per node, u* from the row stencil's centre.
+#[inline(always)]
+fn pack_row(row: &PackRow, out: &mut [PackedNode]) {
+    let nx = out.len();
+    let st = row.st.exact(nx);
+    let phi = &row.phi[..nx];
+    let prev = row.prev.map(|p| p.map(|c| &c[..nx]));
+    for (x, node) in out.iter_mut().enumerate() {
+        let prev = prev.map(|p| [p[0][x], p[1][x], p[2][x]]);
+        let (w, acc) = node_gradients(&st, x, prev, row.advective, row.dt);
+        let u = [st.x[0][x + 1], st.x[1][x + 1], st.x[2][x + 1]];
+        *node = PackedNode([
+            u[0], u[1], u[2], w[0], w[1], w[2], acc[0], acc[1], acc[2], phi[x], 0.0, 0.0,
+        ]);
+    }
+}
+
+simd_variants! {
+    /// [`pack_row`] compiled for each instruction-set level (issue #16: the scalar arithmetic
+    /// in the AVX encoding, no product and sum fused, so the same bits at every level).
+    pack_row_variants ['a, 'b] (row: &'a PackRow<'a>, out: &'b mut [PackedNode]) {
+        baseline: pack_row(row, out),
+        avx2: pack_row(row, out),
+        avx512: pack_row(row, out),
+    }
+}
+
 /// `[u*, ω, D_t u, φ_p]` for every allocated node in one pass over the interior (the same
 /// arithmetic as [`vorticity_and_acceleration`], written where the particles read it), then
 /// the halo as copies of the interior nodes it images.
-pub fn pack_node_fields(grid: &Grid, inp: &PackInputs, packed: &mut Vec<PackedNode>) {
+pub fn pack_node_fields(
+    grid: &Grid,
+    inp: &PackInputs,
+    level: SimdLevel,
+    packed: &mut Vec<PackedNode>,
+) {
     packed.resize(grid.len(), PackedNode::default());
     let [nx, ny, nz] = grid.n();
     let (h, plane) = (grid.halo(), grid.plane_len());
     let advective = inp.acceleration == FluidAcceleration::Material;
+    let level = level.supported_or_baseline();
     // without a time derivative and the advective part, D_t u is zero
     let u_prev = inp
         .u_prev
@@ -255,27 +313,16 @@ pub fn pack_node_fields(grid: &Grid, inp: &PackInputs, packed: &mut Vec<PackedNo
         }
         for y in 0..ny {
             let first = grid.interior_index(0, y, zi - h);
-            let st = RowStencil::new(grid, inp.u, first);
-            for x in 0..nx {
-                let i = first + x;
-                let prev = u_prev.map(|p| [0, 1, 2].map(|a| p.comp[a][i]));
-                let (w, acc) = node_gradients(&st, x, prev, advective, inp.dt);
-                let u = [0, 1, 2].map(|a| inp.u.comp[a][i]);
-                out[i - zi * plane] = PackedNode([
-                    u[0],
-                    u[1],
-                    u[2],
-                    w[0],
-                    w[1],
-                    w[2],
-                    acc[0],
-                    acc[1],
-                    acc[2],
-                    inp.phi.data[i],
-                    0.0,
-                    0.0,
-                ]);
-            }
+            let row = PackRow {
+                st: RowStencil::new(grid, inp.u, first),
+                prev: u_prev.map(|p| p.comp.each_ref().map(|c| &c[first..first + nx])),
+                phi: &inp.phi.data[first..first + nx],
+                advective,
+                dt: inp.dt,
+            };
+            let start = first - zi * plane;
+            // SAFETY: `level` is supported by this CPU (`supported_or_baseline`)
+            unsafe { pack_row_variants::run(level, &row, &mut out[start..start + nx]) };
         }
     };
     if grid.len() >= PARALLEL_MIN_NODES {
@@ -302,7 +349,8 @@ mod tests {
     use std::f64::consts::PI;
 
     /// The packed values equal the separate fields of the reference path, halo included, bit
-    /// for bit, for every way of forming `D_t u`.
+    /// for bit, for every way of forming `D_t u`, at the baseline and the CPU's widest
+    /// instruction-set level.
     #[test]
     fn packed_values_equal_the_reference_fields() {
         let grid = Grid::periodic_box([6, 5, 7]);
@@ -345,45 +393,47 @@ mod tests {
                 phi: &phi,
                 pairs: &pairs,
             };
-            let mut packed = Vec::new();
-            pack_node_fields(&grid, &inputs, &mut packed);
-            let mut checked = 0;
-            let halo: Vec<usize> = pairs.iter().map(|p| p.0).collect();
-            let interior = grid
-                .interior()
-                .map(|x| grid.interior_index(x[0], x[1], x[2]));
-            for i in interior.chain(halo) {
-                let want = [
-                    u.comp[0][i],
-                    u.comp[1][i],
-                    u.comp[2][i],
-                    w.comp[0][i],
-                    w.comp[1][i],
-                    w.comp[2][i],
-                    acc.comp[0][i],
-                    acc.comp[1][i],
-                    acc.comp[2][i],
-                    phi.data[i],
-                    0.0,
-                    0.0,
-                ];
+            for level in [SimdLevel::Baseline, SimdLevel::detect()] {
+                let mut packed = Vec::new();
+                pack_node_fields(&grid, &inputs, level, &mut packed);
+                let mut checked = 0;
+                let halo: Vec<usize> = pairs.iter().map(|p| p.0).collect();
+                let interior = grid
+                    .interior()
+                    .map(|x| grid.interior_index(x[0], x[1], x[2]));
+                for i in interior.chain(halo) {
+                    let want = [
+                        u.comp[0][i],
+                        u.comp[1][i],
+                        u.comp[2][i],
+                        w.comp[0][i],
+                        w.comp[1][i],
+                        w.comp[2][i],
+                        acc.comp[0][i],
+                        acc.comp[1][i],
+                        acc.comp[2][i],
+                        phi.data[i],
+                        0.0,
+                        0.0,
+                    ];
+                    assert_eq!(
+                        packed[i].0.map(f64::to_bits),
+                        want.map(f64::to_bits),
+                        "{mode:?} {level:?} node {i}"
+                    );
+                    checked += 1;
+                }
+                assert!(checked > grid.interior_len());
                 assert_eq!(
-                    packed[i].0.map(f64::to_bits),
-                    want.map(f64::to_bits),
-                    "{mode:?} node {i}"
+                    packed.as_ptr() as usize % 32,
+                    0,
+                    "nodes on 32-byte boundaries"
                 );
-                checked += 1;
-            }
-            assert!(checked > grid.interior_len());
-            assert_eq!(
-                packed.as_ptr() as usize % 32,
-                0,
-                "nodes on 32-byte boundaries"
-            );
-            if mode == FluidAcceleration::Zero {
-                assert!(packed.iter().all(|p| p.0[6..9] == [0.0; 3]));
-            } else {
-                assert!(packed.iter().any(|p| p.0[6] != 0.0));
+                if mode == FluidAcceleration::Zero {
+                    assert!(packed.iter().all(|p| p.0[6..9] == [0.0; 3]));
+                } else {
+                    assert!(packed.iter().any(|p| p.0[6] != 0.0));
+                }
             }
         }
     }

@@ -1,7 +1,9 @@
 //! The particle volume fraction on the grid and the mass source of Eq. (7).
 
-use super::grid_ops::{for_rows_mut, gradient_at};
+use super::grid_ops::for_rows_mut;
 use super::mapping::fill_halo;
+use crate::fluid::fast::SimdLevel;
+use crate::fluid::simd::simd_variants;
 use crate::fluid::{Grid, ScalarField, VectorField};
 
 // φ_p itself, `φ_p(x_j) = Σ_p w_j(x_p) V_p / V_l` with the weights of Eq. (18) and
@@ -51,17 +53,75 @@ pub fn mass_source(
     fill_halo(&mut work.data, pairs);
     let work = &*work;
     let (nx, h) = (grid.n()[0], grid.halo());
+    let [_, sy, sz] = [1, grid.alloc()[0], grid.plane_len()];
+    let level = SimdLevel::detect();
     // rows in parallel, each node written by its own row
     for_rows_mut(grid, [&mut out.data], |row, first| {
-        for x in 0..nx {
-            let i = first + x;
-            let dphi_l_dt = -(phi_new.data[i] - phi_old.data[i]) / dt;
-            let grad = gradient_at(grid, work, i);
-            let v = u.at(i);
-            let advect = v[0] * grad[0] + v[1] * grad[1] + v[2] * grad[2];
-            row.slices[0][h + x] = -rho.data[i] / work.data[i] * (dphi_l_dt + advect);
+        fn run(q: &[f64], start: isize, nx: usize) -> &[f64] {
+            &q[start as usize..start as usize + nx]
         }
+        let at = first as isize;
+        let (sy, sz) = (sy as isize, sz as isize);
+        let inputs = SourceRow {
+            phi_new: run(&phi_new.data, at, nx),
+            phi_old: run(&phi_old.data, at, nx),
+            rho: run(&rho.data, at, nx),
+            u: u.comp.each_ref().map(|c| run(c, at, nx)),
+            work_x: &work.data[first - 1..first + nx + 1],
+            work_y: (run(&work.data, at + sy, nx), run(&work.data, at - sy, nx)),
+            work_z: (run(&work.data, at + sz, nx), run(&work.data, at - sz, nx)),
+            dt,
+        };
+        let out = &mut row.slices[0][h..h + nx];
+        // SAFETY: the detected level is this CPU's
+        unsafe { source_row_variants::run(level, &inputs, out) };
     });
+}
+
+/// One interior row's inputs of [`mass_source`], each slice the row's `nx` nodes (`work_x`
+/// with one more either side, `work_y`, `work_z` the rows at `±1`).
+struct SourceRow<'a> {
+    phi_new: &'a [f64],
+    phi_old: &'a [f64],
+    rho: &'a [f64],
+    u: [&'a [f64]; 3],
+    work_x: &'a [f64],
+    work_y: (&'a [f64], &'a [f64]),
+    work_z: (&'a [f64], &'a [f64]),
+    dt: f64,
+}
+
+/// Eq. (7) along one row: the arithmetic of `gradient_at` and the node formula, with every
+/// slice cut to the row's length where the loop sees it (no bounds checks: the compiler
+/// vectorises the row; each node's operations and their order unchanged, so the same bits).
+#[inline(always)]
+fn source_row(r: &SourceRow, out: &mut [f64]) {
+    let nx = out.len();
+    let (pn, po, rho) = (&r.phi_new[..nx], &r.phi_old[..nx], &r.rho[..nx]);
+    let [u0, u1, u2] = r.u.map(|c| &c[..nx]);
+    let wx = &r.work_x[..nx + 2];
+    let (yp, ym) = (&r.work_y.0[..nx], &r.work_y.1[..nx]);
+    let (zp, zm) = (&r.work_z.0[..nx], &r.work_z.1[..nx]);
+    for x in 0..nx {
+        let dphi_l_dt = -(pn[x] - po[x]) / r.dt;
+        // `gradient_at`: central differences along x, y, z
+        let grad = [
+            0.5 * (wx[x + 2] - wx[x]),
+            0.5 * (yp[x] - ym[x]),
+            0.5 * (zp[x] - zm[x]),
+        ];
+        let advect = u0[x] * grad[0] + u1[x] * grad[1] + u2[x] * grad[2];
+        out[x] = -rho[x] / wx[x + 1] * (dphi_l_dt + advect);
+    }
+}
+
+simd_variants! {
+    /// [`source_row`] compiled for each instruction-set level (issue #16).
+    source_row_variants ['a, 'b] (r: &'a SourceRow<'a>, out: &'b mut [f64]) {
+        baseline: source_row(r, out),
+        avx2: source_row(r, out),
+        avx512: source_row(r, out),
+    }
 }
 
 #[cfg(test)]
