@@ -2,9 +2,11 @@
 //! path) and nothing else: the workload for counting instructions per step with
 //! `valgrind --tool=cachegrind`, which is deterministic where wall-clock timing on a shared
 //! machine is not (issue #16; README, performance). The count of one step is the difference
-//! between runs of `N` and `0` steps, divided by `N`.
+//! between runs of `N` and `0` steps, divided by `N` (with `N = 4`, a quarter of the particle
+//! sort that runs every 64 steps, at step 0, is in it). Run with `RAYON_NUM_THREADS=1` for the
+//! README's counts:
 //!
-//! `cargo run --release --example base_steps -- 4`
+//! `RAYON_NUM_THREADS=1 valgrind --tool=cachegrind --cache-sim=no target/release/examples/base_steps 4`
 
 use sedlbm::benchmark::base_case_system;
 use sedlbm::fluid::kernel_by_name;

@@ -208,22 +208,19 @@ fn advance_chunk<const AVX2: bool>(
     let mut sums = ParticleSums::default();
     let len = dx.len();
     let map = StencilMap::new(inp.grid);
+    // the chunk's positions, and every per-particle slice cut to the chunk's length where the
+    // batches index them (one bounds check each per chunk instead of per particle)
+    let pos: [&[f64]; 3] = x.each_ref().map(|c| &c[first..first + len]);
+    let f = f.map(|c| &mut c[..len]);
+    let v = v.map(|c| &mut c[..len]);
     for batch in (0..len).step_by(WIDTH) {
         let filled = (len - batch).min(WIDTH);
         let mut sample = FluidSample::<Lanes>::default();
         let mut v0 = [Lanes::default(); 3];
         for lane in 0..WIDTH {
-            let k = batch + lane.min(filled - 1);
-            let p = first + k;
+            let k = (batch + lane).min(len - 1);
             let own = [f[0][k], f[1][k], f[2][k]];
-            let one = sample_particle::<AVX2>(
-                inp,
-                &map,
-                packed,
-                [x[0][p], x[1][p], x[2][p]],
-                own,
-                volume,
-            );
+            let one = sample_particle::<AVX2>(inp, &map, packed, pos.map(|c| c[k]), own, volume);
             for a in 0..3 {
                 sample.u[a].0[lane] = one.u[a];
                 sample.omega[a].0[lane] = one.omega[a];

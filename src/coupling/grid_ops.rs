@@ -35,7 +35,8 @@ fn central(q: &[f64], idx: usize, step: usize) -> f64 {
     0.5 * (q[idx + step] - q[idx - step])
 }
 
-fn steps(grid: &Grid) -> [usize; 3] {
+/// The allocated index steps along x, y and z.
+pub(super) fn steps(grid: &Grid) -> [usize; 3] {
     [1, grid.alloc()[0], grid.plane_len()]
 }
 
@@ -349,8 +350,8 @@ mod tests {
     use std::f64::consts::PI;
 
     /// The packed values equal the separate fields of the reference path, halo included, bit
-    /// for bit, for every way of forming `D_t u`, at the baseline and the CPU's widest
-    /// instruction-set level.
+    /// for bit, for every way of forming `D_t u`, at every instruction-set level (those this
+    /// CPU lacks run as the baseline).
     #[test]
     fn packed_values_equal_the_reference_fields() {
         let grid = Grid::periodic_box([6, 5, 7]);
@@ -393,7 +394,7 @@ mod tests {
                 phi: &phi,
                 pairs: &pairs,
             };
-            for level in [SimdLevel::Baseline, SimdLevel::detect()] {
+            for level in [SimdLevel::Baseline, SimdLevel::Avx2, SimdLevel::Avx512] {
                 let mut packed = Vec::new();
                 pack_node_fields(&grid, &inputs, level, &mut packed);
                 let mut checked = 0;

@@ -36,7 +36,7 @@ pub struct StencilMap {
     origin: [f64; 3],
     halo: f64,
     alloc: [f64; 2],
-    /// The allocated rows and planes, for the asserted bounds.
+    /// The allocated extent along each axis (`n + 2·halo`), for the debug assertion only.
     bound: [f64; 3],
     sy: usize,
     sz: usize,
@@ -79,7 +79,9 @@ impl StencilMap {
         // the corner (dx, dy, dz) is `dx + dy·sy + dz·sz` beyond the base corner (whose index
         // is formed exactly in f64: integers below 2^53; converted through i64, whose
         // saturating conversion takes fewer instructions than usize's: the same index for
-        // every index of an allocation), and its weight the product over a of frac_a
+        // every index of an allocation; a negative one, of a position outside the
+        // allocation, now wraps and fails the caller's bounds check instead of becoming 0),
+        // and its weight the product over a of frac_a
         // (d_a = 1) or 1 − frac_a (d_a = 0), multiplied in x, y, z order
         let first =
             ((corner[2] * self.alloc[1] + corner[1]) * self.alloc[0] + corner[0]) as i64 as usize;

@@ -116,8 +116,9 @@ unsafe fn add_weighted_avx2(node: &mut Interleaved, w: f64, v: &Interleaved) {
 
 /// One slab's share of [`FastParticles::distribute_scalar`] / [`FastParticles::distribute_vector`]:
 /// its particles in order, and the allocated index `lo` where its piece of the target starts.
-/// Corners beyond the piece (the target slice of [`spread_slab`]) lie on the plane it shares with the next slab, which
-/// it writes to a plane of its own (`top`, added by the caller afterwards).
+/// Corners beyond the piece (the target slice of [`spread_slab`]) lie on the plane it shares
+/// with the next slab, which it writes to a plane of its own (`top`, added by the caller
+/// afterwards).
 struct SlabSpread<'a, V> {
     map: StencilMap,
     particles: &'a Particles,
@@ -138,26 +139,23 @@ unsafe fn spread_slab<const AVX2: bool, E: NodeValue, V: Fn(usize) -> E>(
     top: &mut [E],
 ) {
     let len = field.len();
-    // adds `w · v` to node `at` of `nodes`
-    let add = |nodes: &mut [E], at: usize, w: f64, v: &E| {
-        if AVX2 {
-            // SAFETY: the caller guarantees AVX2
-            unsafe { nodes[at].add_weighted_avx2(w, v) };
-        } else {
-            nodes[at].add_weighted(w, v);
-        }
-    };
     for &p in s.order {
         let p = p as usize;
         let st: Stencil = s.map.stencil(s.particles.position(p));
         let v = (s.value)(p);
         // corners 0–3 (dz = 0) lie on the particle's own cell plane, which is in the piece;
-        // corners 4–7 (dz = 1) on the next plane, which is in the piece too or, for a particle
+        // corners 4–7 (dz = 1) on the next plane (a stencil's corners never leave their two
+        // planes), which is in the piece too or, for a particle
         // in the slab's last cell plane, the shared plane `top`: one choice per particle
         // instead of one per corner (issue #16: half the particles take each side, so the
         // per-corner test was a mispredicted branch per particle and four tests more)
+        debug_assert!(
+            st.idx[0] - s.lo < len,
+            "the particle's cell plane is the slab's"
+        );
         for c in 0..4 {
-            add(field, st.idx[c] - s.lo, st.w[c], &v);
+            // SAFETY: the caller guarantees AVX2 where `AVX2`
+            unsafe { add_weighted::<AVX2, E>(field, st.idx[c] - s.lo, st.w[c], &v) };
         }
         let (upper, start) = if st.idx[4] - s.lo < len {
             (&mut *field, s.lo)
@@ -165,9 +163,34 @@ unsafe fn spread_slab<const AVX2: bool, E: NodeValue, V: Fn(usize) -> E>(
             (&mut *top, s.lo + len)
         };
         for c in 4..8 {
-            add(upper, st.idx[c] - start, st.w[c], &v);
+            // SAFETY: as above
+            unsafe { add_weighted::<AVX2, E>(upper, st.idx[c] - start, st.w[c], &v) };
         }
     }
+}
+
+/// `nodes[at] += w · v`, with AVX2 where `AVX2`.
+///
+/// # Safety
+/// With `AVX2`, the CPU supports AVX2.
+#[inline(always)]
+unsafe fn add_weighted<const AVX2: bool, E: NodeValue>(nodes: &mut [E], at: usize, w: f64, v: &E) {
+    if AVX2 {
+        // SAFETY: the caller guarantees AVX2
+        unsafe { nodes[at].add_weighted_avx2(w, v) };
+    } else {
+        nodes[at].add_weighted(w, v);
+    }
+}
+
+/// The distribution slab (of [`SLAB`] cell planes) of a particle at height `z`: its cell
+/// plane, the position truncated (the floor: positions lie in `[0, L)`) and clamped to
+/// `[0, last]`, a NaN at 0 as in a conversion to an integer; in f64 and through i32, which the
+/// compiler turns into SIMD instructions (issue #16: the saturating conversion to usize is a
+/// dozen scalar instructions). `origin`: the subdomain's lowest plane, `last = nz − 1`.
+#[inline(always)]
+fn slab_of_height(z: f64, origin: f64, last: f64) -> u32 {
+    ((z - origin).max(0.0).min(last) as i32 as u32) / SLAB as u32
 }
 
 simd_variants! {
@@ -218,8 +241,8 @@ impl FastParticles {
     /// kept within a slab); [`Self::distribute`] and [`Self::slab_sums`] read it. The slab of
     /// each particle is found, and the counting and placing done, in chunks of [`CHUNK`]
     /// particles (in parallel from [`PARALLEL_MIN_MOVES`] on), the chunks' pieces joined in
-    /// chunk order: the order of one serial stable sort by slab. The order is a function of the slabs alone
-    /// (`slab_of`), so where no particle's slab changed since the last call it is kept as it
+    /// chunk order: the order of one serial stable sort by slab. The order is a function of the
+    /// slabs alone (`slab_of`), so where no particle's slab changed since the last call it is kept as it
     /// is (issue #16: the step's first bucketing, at the positions where the last step's
     /// volume spread bucketed them, then costs one comparison per particle).
     pub fn bucket(&mut self, grid: &Grid, particles: &Particles) {
@@ -227,12 +250,8 @@ impl FastParticles {
         let slabs = nz.div_ceil(SLAB);
         let origin = grid.origin()[2] as f64;
         let z = &particles.x[2];
-        // the cell plane: the position truncated (the floor: positions lie in [0, L)) and
-        // clamped to [0, nz − 1], a NaN at 0 as in a conversion to an integer; in f64 and
-        // through i32, which the compiler turns into SIMD instructions (issue #16: the
-        // saturating conversion to usize is a dozen scalar instructions)
         let last = (nz - 1) as f64;
-        let slab_of = |zp: f64| ((zp - origin).max(0.0).min(last) as i32 as u32) / SLAB as u32;
+        let slab_of = |zp: f64| slab_of_height(zp, origin, last);
         let same_particles = self.slab_of.len() == particles.len()
             && self.slab_order.len() == particles.len()
             && self.slab_start.len() == slabs + 1;
@@ -619,5 +638,38 @@ mod tests {
             }
         }
         assert!(fast.interleaved.iter().all(|n| n.0 == [0.0; 4]));
+    }
+
+    /// The slab of a height equals the truncation to usize it replaced,
+    /// `(z as usize).min(nz − 1) / SLAB`, for positions in the box, at its edges and for broken
+    /// ones (NaN, negative, infinite, far beyond the top).
+    #[test]
+    fn the_slab_of_a_height_is_that_of_the_integer_truncation() {
+        let nz = 9;
+        let last = (nz - 1) as f64;
+        let old = |z: f64| ((z as usize).min(nz - 1) / SLAB) as u32;
+        let mut zs = vec![
+            f64::NAN,
+            -0.0,
+            0.0,
+            -5.0,
+            -0.5,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        zs.extend([
+            last + 0.999,
+            nz as f64,
+            nz as f64 - 1e-12,
+            1e300,
+            4.0,
+            3.999_999_999,
+        ]);
+        zs.extend((0..900).map(|k| k as f64 * 0.01));
+        for z in zs {
+            assert_eq!(slab_of_height(z, 0.0, last), old(z), "z = {z}");
+        }
+        // a subdomain's origin
+        assert_eq!(slab_of_height(13.5, 10.0, last), old(3.5));
     }
 }

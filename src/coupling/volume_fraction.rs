@@ -1,6 +1,6 @@
 //! The particle volume fraction on the grid and the mass source of Eq. (7).
 
-use super::grid_ops::for_rows_mut;
+use super::grid_ops::{for_rows_mut, steps};
 use super::mapping::fill_halo;
 use crate::fluid::fast::SimdLevel;
 use crate::fluid::simd::simd_variants;
@@ -35,6 +35,19 @@ pub fn mass_source(
     work: &mut ScalarField,
     out: &mut ScalarField,
 ) {
+    mass_source_at(grid, pairs, inputs, SimdLevel::detect(), work, out);
+}
+
+/// [`mass_source`] with its rows at instruction-set `level` (every level gives the same bits;
+/// the tests compare them).
+fn mass_source_at(
+    grid: &Grid,
+    pairs: &[(usize, usize)],
+    inputs: &MassSourceInputs,
+    level: SimdLevel,
+    work: &mut ScalarField,
+    out: &mut ScalarField,
+) {
     let MassSourceInputs {
         phi_old,
         phi_new,
@@ -53,27 +66,27 @@ pub fn mass_source(
     fill_halo(&mut work.data, pairs);
     let work = &*work;
     let (nx, h) = (grid.n()[0], grid.halo());
-    let [_, sy, sz] = [1, grid.alloc()[0], grid.plane_len()];
-    let level = SimdLevel::detect();
+    let [_, sy, sz] = steps(grid);
+    let level = level.supported_or_baseline();
     // rows in parallel, each node written by its own row
     for_rows_mut(grid, [&mut out.data], |row, first| {
-        fn run(q: &[f64], start: isize, nx: usize) -> &[f64] {
-            &q[start as usize..start as usize + nx]
+        // the row of `q` starting at allocated index `start`
+        fn row_of(q: &[f64], start: usize, nx: usize) -> &[f64] {
+            &q[start..start + nx]
         }
-        let at = first as isize;
-        let (sy, sz) = (sy as isize, sz as isize);
+        let w = &work.data;
         let inputs = SourceRow {
-            phi_new: run(&phi_new.data, at, nx),
-            phi_old: run(&phi_old.data, at, nx),
-            rho: run(&rho.data, at, nx),
-            u: u.comp.each_ref().map(|c| run(c, at, nx)),
-            work_x: &work.data[first - 1..first + nx + 1],
-            work_y: (run(&work.data, at + sy, nx), run(&work.data, at - sy, nx)),
-            work_z: (run(&work.data, at + sz, nx), run(&work.data, at - sz, nx)),
+            phi_new: row_of(&phi_new.data, first, nx),
+            phi_old: row_of(&phi_old.data, first, nx),
+            rho: row_of(&rho.data, first, nx),
+            u: u.comp.each_ref().map(|c| row_of(c, first, nx)),
+            work_x: &w[first - 1..first + nx + 1],
+            work_y: (row_of(w, first + sy, nx), row_of(w, first - sy, nx)),
+            work_z: (row_of(w, first + sz, nx), row_of(w, first - sz, nx)),
             dt,
         };
         let out = &mut row.slices[0][h..h + nx];
-        // SAFETY: the detected level is this CPU's
+        // SAFETY: `level` is supported by this CPU (`supported_or_baseline`)
         unsafe { source_row_variants::run(level, &inputs, out) };
     });
 }
@@ -176,6 +189,65 @@ mod tests {
         mass_source(&grid, &pairs, &inputs, &mut work, &mut out);
         for [x, y, z] in grid.interior() {
             assert_eq!(out.data[grid.interior_index(x, y, z)], 0.0);
+        }
+    }
+
+    /// The rows of Eq. (7) give, at every instruction-set level this CPU has, the bits of the
+    /// node formula with `gradient_at` (the per-node loop they replaced), on fields that vary
+    /// along every axis, with a time derivative and an advective part.
+    #[test]
+    fn source_rows_equal_the_node_formula_at_every_level() {
+        use crate::coupling::grid_ops::gradient_at;
+        let grid = Grid::periodic_box([7, 5, 6]);
+        let pairs = grid.periodic_halo_pairs();
+        let wave = |x: [usize; 3], a: f64| {
+            let [i, j, k] = x.map(|c| c as f64);
+            (a * i + 1.3 * j - 0.7 * k).sin()
+        };
+        let mut phi_old = ScalarField::from_fn(&grid, |x| 0.02 + 0.01 * wave(x, 0.9));
+        let mut phi_new = ScalarField::from_fn(&grid, |x| 0.021 + 0.012 * wave(x, 1.1));
+        fill_halo(&mut phi_old.data, &pairs);
+        fill_halo(&mut phi_new.data, &pairs);
+        let rho = ScalarField::from_fn(&grid, |x| 1.0 + 1e-3 * wave(x, 0.4));
+        let u = VectorField::from_fn(&grid, |x| {
+            [
+                1e-3 * wave(x, 0.3),
+                -2e-3 * wave(x, 0.5),
+                3e-4 * wave(x, 0.8),
+            ]
+        });
+        let inputs = MassSourceInputs {
+            phi_old: &phi_old,
+            phi_new: &phi_new,
+            rho: &rho,
+            u: &u,
+            dt: 0.75,
+        };
+        let mut work = ScalarField::filled(&grid, 0.0);
+        let mut want = ScalarField::filled(&grid, 0.0);
+        mass_source_at(
+            &grid,
+            &pairs,
+            &inputs,
+            SimdLevel::Baseline,
+            &mut work,
+            &mut want,
+        );
+        for [x, y, z] in grid.interior() {
+            let i = grid.interior_index(x, y, z);
+            let dphi_l_dt = -(phi_new.data[i] - phi_old.data[i]) / inputs.dt;
+            let grad = gradient_at(&grid, &work, i);
+            let v = u.at(i);
+            let advect = v[0] * grad[0] + v[1] * grad[1] + v[2] * grad[2];
+            let node = -rho.data[i] / work.data[i] * (dphi_l_dt + advect);
+            assert_eq!(want.data[i].to_bits(), node.to_bits(), "node {i}");
+        }
+        assert!(want.data.iter().any(|&s| s != 0.0));
+        for level in [SimdLevel::Avx2, SimdLevel::Avx512] {
+            let mut got = ScalarField::filled(&grid, 0.0);
+            mass_source_at(&grid, &pairs, &inputs, level, &mut work, &mut got);
+            let bits = |f: &ScalarField| f.data.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&got), bits(&want), "{level:?}");
         }
     }
 }
