@@ -336,9 +336,10 @@ pub fn pack_node_fields(
     }
 }
 
-/// `∇q` at allocated index `idx` of an interior node.
-#[inline]
-pub fn gradient_at(grid: &Grid, q: &ScalarField, idx: usize) -> [f64; 3] {
+/// `∇q` at allocated index `idx` of an interior node: the per-node formula that the mass
+/// source's row pass (`volume_fraction::source_row`) replaced, kept as its tests' reference.
+#[cfg(test)]
+pub(crate) fn gradient_at(grid: &Grid, q: &ScalarField, idx: usize) -> [f64; 3] {
     let s = steps(grid);
     std::array::from_fn(|b| central(&q.data, idx, s[b]))
 }
