@@ -33,7 +33,8 @@ use rayon::prelude::*;
 pub const SORT_INTERVAL: u64 = 64;
 /// Particles per work chunk.
 pub(super) const CHUNK: usize = 512;
-/// Fewest particles for which moving them is worth a parallel loop (a few ns each).
+/// Fewest particles for which a pass of a few ns per particle (bucketing them by slab) is
+/// worth a parallel loop.
 pub(crate) const PARALLEL_MIN_MOVES: usize = 32_768;
 
 /// Work buffers of the fast path.
@@ -42,7 +43,10 @@ pub struct FastParticles {
     /// Instruction-set level of the chunk and spreading code (`None`: the CPU's widest).
     pub(super) level: Option<SimdLevel>,
     pub(super) packed: Vec<PackedNode>,
-    pub(super) dx: Vec<[f64; 3]>,
+    /// The positions at the step's end, wrapped into the box, written by the chunks and
+    /// swapped into the particles by [`Self::move_particles`] once the step's spreading at the
+    /// old positions is done (issue #16: no separate pass over the displacements).
+    pub(super) x_next: Option<[PlacedArray; 3]>,
     /// Each particle's `F_G` of the step (summed by slab, [`Self::slab_sums`]).
     pub(super) gravity: Vec<[f64; 3]>,
     pub(super) slab_of: Vec<u32>,
@@ -94,7 +98,8 @@ pub struct ParticleInputs<'a> {
 struct ChunkOutputs<'a> {
     /// Index of the chunk's first particle.
     first: usize,
-    dx: &'a mut [[f64; 3]],
+    /// The chunk's slices of the positions at the step's end.
+    x_next: [&'a mut [f64]; 3],
     gravity: &'a mut [[f64; 3]],
     v: [&'a mut [f64]; 3],
     fluid_force: [&'a mut [f64]; 3],
@@ -200,19 +205,21 @@ fn advance_chunk<const AVX2: bool>(
 ) -> ParticleSums {
     let ChunkOutputs {
         first,
-        dx,
+        x_next,
         gravity,
         v,
         fluid_force: f,
     } = out;
     let mut sums = ParticleSums::default();
-    let len = dx.len();
+    let len = gravity.len();
     let map = StencilMap::new(inp.grid);
+    let box_length = inp.grid.global().map(|n| n as f64);
     // the chunk's positions, and every per-particle slice cut to the chunk's length where the
     // batches index them (one bounds check each per chunk instead of per particle)
     let pos: [&[f64]; 3] = x.each_ref().map(|c| &c[first..first + len]);
     let f = f.map(|c| &mut c[..len]);
     let v = v.map(|c| &mut c[..len]);
+    let x_next = x_next.map(|c| &mut c[..len]);
     for batch in (0..len).step_by(WIDTH) {
         let filled = (len - batch).min(WIDTH);
         let mut sample = FluidSample::<Lanes>::default();
@@ -243,7 +250,7 @@ fn advance_chunk<const AVX2: bool>(
                 let to_fluid = to_fluid[a].0[lane];
                 v[a][k] = new_v[a];
                 f[a][k] = to_fluid;
-                dx[k][a] = step.dx[a].0[lane];
+                x_next[a][k] = wrap(pos[a][k] + step.dx[a].0[lane], box_length[a]);
                 gravity[k][a] = fg[a].0[lane];
                 sums.gravity[a] += fg[a].0[lane];
                 sums.interphase[a] -= to_fluid;
@@ -278,8 +285,9 @@ impl FastParticles {
             + (self.vector_tops.capacity() + self.interleaved.capacity())
                 * std::mem::size_of::<Interleaved>()
             + self.slab_start.capacity() * std::mem::size_of::<usize>();
-        let particles = (self.dx.capacity() + self.gravity.capacity())
-            * std::mem::size_of::<[f64; 3]>()
+        let next = self.x_next.iter().flatten().map(|c| c.heap_bytes());
+        let particles = next.sum::<usize>()
+            + self.gravity.capacity() * std::mem::size_of::<[f64; 3]>()
             + self.keys.capacity() * 8
             + (self.slab_order.capacity() + self.slab_of.capacity() + self.bucket_local.capacity())
                 * std::mem::size_of::<u32>()
@@ -490,7 +498,9 @@ impl FastParticles {
         dt: f64,
     ) -> ParticleSums {
         let n = particles.len();
-        self.dx.resize(n, [0.0; 3]);
+        if self.x_next.as_ref().is_none_or(|x| x[0].len() != n) {
+            self.x_next = Some([0; 3].map(|_| PlacedArray::new(n, 0.0)));
+        }
         self.gravity.resize(n, [0.0; 3]);
         let packed = &self.packed;
         let volume = inp.model.sphere.volume();
@@ -498,9 +508,11 @@ impl FastParticles {
         let x = &particles.x;
         let [v0, v1, v2] = &mut particles.v;
         let [f0, f1, f2] = &mut particles.fluid_force;
-        let work: Vec<_> = self
-            .dx
+        let [n0, n1, n2] = self.x_next.as_mut().expect("allocated above");
+        let work: Vec<_> = n0
             .chunks_mut(CHUNK)
+            .zip(n1.chunks_mut(CHUNK))
+            .zip(n2.chunks_mut(CHUNK))
             .zip(self.gravity.chunks_mut(CHUNK))
             .zip(
                 v0.chunks_mut(CHUNK)
@@ -516,17 +528,19 @@ impl FastParticles {
             .collect();
         let sums: Vec<ParticleSums> = work
             .into_par_iter()
-            .map(|(c, (((dx, gravity), ((v0, v1), v2)), ((f0, f1), f2)))| {
-                let chunk = ChunkOutputs {
-                    first: c * CHUNK,
-                    dx,
-                    gravity,
-                    v: [v0, v1, v2],
-                    fluid_force: [f0, f1, f2],
-                };
-                // SAFETY: `level` is detected or checked against this CPU (`set_level`)
-                unsafe { chunk_variants::run(level, inp, packed, x, chunk, volume, dt) }
-            })
+            .map(
+                |(c, (((((n0, n1), n2), gravity), ((v0, v1), v2)), ((f0, f1), f2)))| {
+                    let chunk = ChunkOutputs {
+                        first: c * CHUNK,
+                        x_next: [n0, n1, n2],
+                        gravity,
+                        v: [v0, v1, v2],
+                        fluid_force: [f0, f1, f2],
+                    };
+                    // SAFETY: `level` is detected or checked against this CPU (`set_level`)
+                    unsafe { chunk_variants::run(level, inp, packed, x, chunk, volume, dt) }
+                },
+            )
             .collect();
         let mut total = ParticleSums::default();
         for s in sums {
@@ -541,28 +555,19 @@ impl FastParticles {
         total
     }
 
-    /// Moves the particles by the displacements of [`Self::advance`].
-    pub fn move_particles(&self, particles: &mut Particles, box_length: [f64; 3]) {
-        let dx = &self.dx;
-        let [x0, x1, x2] = &mut particles.x;
-        let chunks: Vec<(usize, [&mut [f64]; 3])> = x0
-            .chunks_mut(CHUNK)
-            .zip(x1.chunks_mut(CHUNK))
-            .zip(x2.chunks_mut(CHUNK))
-            .map(|((a, b), c)| [a, b, c])
-            .enumerate()
-            .collect();
-        let work = |(c, xs): (usize, [&mut [f64]; 3])| {
-            for (k, x) in xs.into_iter().enumerate() {
-                for (j, v) in x.iter_mut().enumerate() {
-                    *v = wrap(*v + dx[c * CHUNK + j][k], box_length[k]);
-                }
-            }
-        };
-        if dx.len() < PARALLEL_MIN_MOVES {
-            chunks.into_iter().for_each(work);
-        } else {
-            chunks.into_par_iter().for_each(work);
+    /// Moves the particles to the positions at the step's end that [`Self::advance`] wrote
+    /// (their arrays swapped in; the old positions are the next step's work space).
+    ///
+    /// # Panics
+    /// If no [`Self::advance`] for these particles came before.
+    pub fn move_particles(&mut self, particles: &mut Particles) {
+        let next = self
+            .x_next
+            .as_mut()
+            .filter(|x| x[0].len() == particles.len())
+            .expect("advance wrote the positions of these particles");
+        for (x, n) in particles.x.iter_mut().zip(next.iter_mut()) {
+            std::mem::swap(x, n);
         }
     }
 }

@@ -2,6 +2,7 @@
 //! grid operators the closures need, the volume fraction and mass source, the self-interaction
 //! correction, and the coupled time step.
 
+mod coupled_step;
 pub mod decomposition;
 pub mod fast_particles;
 pub mod filtered_vorticity;
@@ -13,6 +14,7 @@ pub mod mpi_ranks;
 pub mod saved_state;
 pub mod self_interaction;
 pub mod slab_spreading;
+pub mod step_passes;
 pub mod system;
 pub mod thread_ranks;
 pub mod volume_fraction;

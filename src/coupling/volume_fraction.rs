@@ -40,7 +40,7 @@ pub fn mass_source(
 
 /// [`mass_source`] with its rows at instruction-set `level` (every level gives the same bits;
 /// the tests compare them).
-fn mass_source_at(
+pub fn mass_source_at(
     grid: &Grid,
     pairs: &[(usize, usize)],
     inputs: &MassSourceInputs,

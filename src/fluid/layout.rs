@@ -9,6 +9,7 @@
 //! reflected one, `A[x][i]` in the swapped layout.
 
 use super::grid::Grid;
+use super::simd::{simd_variants, SimdLevel};
 use super::state::YBoundary;
 use crate::lattice::{opposite, C, Q};
 
@@ -86,33 +87,66 @@ pub fn row_sources(
     }
 }
 
-/// `(ρ − ρ₀, j)` of one node's populations `n`, summed over i in order (terms with `c_ia = 0`
-/// skipped).
+/// Terms per component of `j = Σ_i c_i N_i` with `c_ia ≠ 0` (every velocity component is
+/// 0 or ±1; each axis has 10 such terms).
+const J_TERMS_LEN: usize = 10;
+
+/// `J_TERMS[a]`: the `(i, c_ia > 0)` of the velocities with `c_ia ≠ 0`, in order of i.
+const J_TERMS: [[(usize, bool); J_TERMS_LEN]; 3] = j_terms();
+
+/// Builds [`J_TERMS`] from the velocity set (checked when compiled).
+const fn j_terms() -> [[(usize, bool); J_TERMS_LEN]; 3] {
+    let mut t = [[(0, false); J_TERMS_LEN]; 3];
+    let mut a = 0;
+    while a < 3 {
+        let (mut i, mut k) = (0, 0);
+        while i < Q {
+            assert!(C[i][a] * C[i][a] <= 1, "velocity components are 0 or ±1");
+            if C[i][a] != 0 {
+                t[a][k] = (i, C[i][a] > 0);
+                k += 1;
+            }
+            i += 1;
+        }
+        assert!(k == J_TERMS_LEN, "10 velocities with c_ia ≠ 0 per axis");
+        a += 1;
+    }
+    t
+}
+
+/// `(ρ − ρ₀, j)` of the populations `n[i][l]` of `W` nodes (lane `l` each), summed over i in
+/// order (terms with `c_ia = 0` skipped, `c_ia = ±1` as an addition or a subtraction): every
+/// lane's bits are those of one node alone.
+#[inline(always)]
+fn lane_moments<const W: usize>(n: &[[f64; W]; Q]) -> [[f64; W]; 4] {
+    let mut m = [n[0], [0.0; W], [0.0; W], [0.0; W]];
+    for v in &n[1..] {
+        for l in 0..W {
+            m[0][l] += v[l];
+        }
+    }
+    for (a, terms) in J_TERMS.iter().enumerate() {
+        let (i0, plus) = terms[0];
+        for l in 0..W {
+            m[1 + a][l] = if plus { n[i0][l] } else { -n[i0][l] };
+        }
+        for &(i, plus) in &terms[1..] {
+            for l in 0..W {
+                if plus {
+                    m[1 + a][l] += n[i][l];
+                } else {
+                    m[1 + a][l] -= n[i][l];
+                }
+            }
+        }
+    }
+    m
+}
+
+/// [`lane_moments`] of one node.
 #[inline(always)]
 fn node_moments(n: &[f64; Q]) -> [f64; 4] {
-    // written out for the velocity set of `lattice::velocities` (checked in the tests)
-    [
-        n[0] + n[1]
-            + n[2]
-            + n[3]
-            + n[4]
-            + n[5]
-            + n[6]
-            + n[7]
-            + n[8]
-            + n[9]
-            + n[10]
-            + n[11]
-            + n[12]
-            + n[13]
-            + n[14]
-            + n[15]
-            + n[16]
-            + n[17],
-        n[0] - n[1] + n[6] - n[7] + n[8] - n[9] + n[10] - n[11] + n[12] - n[13],
-        n[2] - n[3] + n[6] - n[7] - n[8] + n[9] + n[14] - n[15] + n[16] - n[17],
-        n[4] - n[5] + n[10] - n[11] - n[12] + n[13] + n[14] - n[15] - n[16] + n[17],
-    ]
+    lane_moments::<1>(&n.map(|v| [v])).map(|m| m[0])
 }
 
 /// `ρ⁻ − ρ₀ = Σ_i N⁻_i` and `j⁻ = Σ_i c_i N⁻_i` of one interior row (`out` = ρ, j_x, j_y, j_z,
@@ -150,16 +184,64 @@ pub fn row_moments<'a>(
         }
         return;
     }
+    for x in [0, nx - 1] {
+        store(x, node_moments(&std::array::from_fn(|i| read(i, x))));
+    }
     // the nodes 1 ..= nx − 2 read without wrapping, from slices aligned on x − 1
     let inner: [&[f64]; Q] = std::array::from_fn(|i| {
         let start = (1 - sources[i].shift) as usize;
         &rows[i][start..start + nx - 2]
     });
-    for k in 0..nx - 2 {
-        store(k + 1, node_moments(&std::array::from_fn(|i| inner[i][k])));
+    let out = [rho, jx, jy, jz].map(|o| &mut o[1..nx - 1]);
+    // SAFETY: the level is this CPU's (`detect`)
+    unsafe { inner_moments_variants::run(SimdLevel::detect(), &inner, out) };
+}
+
+/// Nodes per chunk of [`inner_moments`].
+const MOMENT_LANES: usize = 4;
+
+/// [`node_moments`] of the nodes of `inner` (slices of one length, one per direction, the
+/// rows read without wrapping) into `out` (ρ, j_x, j_y, j_z of the same nodes), in chunks of
+/// [`MOMENT_LANES`] nodes by [`lane_moments`] (one vector per direction and moment at AVX2,
+/// issue #16; every node's bits are those of [`node_moments`]), the last nodes one by one.
+#[inline(always)]
+fn inner_moments(inner: &[&[f64]; Q], out: [&mut [f64]; 4]) {
+    const W: usize = MOMENT_LANES;
+    let [rho, jx, jy, jz] = out;
+    let n = rho.len();
+    let (jx, jy, jz) = (&mut jx[..n], &mut jy[..n], &mut jz[..n]);
+    let whole = n - n % W;
+    let mut v = [[0.0; W]; Q];
+    for k in (0..whole).step_by(W) {
+        for (vi, row) in v.iter_mut().zip(inner) {
+            vi.copy_from_slice(&row[k..k + W]);
+        }
+        let m = lane_moments(&v);
+        rho[k..k + W].copy_from_slice(&m[0]);
+        jx[k..k + W].copy_from_slice(&m[1]);
+        jy[k..k + W].copy_from_slice(&m[2]);
+        jz[k..k + W].copy_from_slice(&m[3]);
     }
-    for x in [0, nx - 1] {
-        store(x, node_moments(&std::array::from_fn(|i| read(i, x))));
+    for k in whole..n {
+        let mut one = [0.0; Q];
+        for (o, row) in one.iter_mut().zip(inner) {
+            *o = row[k];
+        }
+        let m = node_moments(&one);
+        rho[k] = m[0];
+        jx[k] = m[1];
+        jy[k] = m[2];
+        jz[k] = m[3];
+    }
+}
+
+simd_variants! {
+    /// [`inner_moments`] compiled for each instruction-set level (no product and sum in it:
+    /// the same bits at every level).
+    inner_moments_variants ['a, 'b] (inner: &'a [&'a [f64]; Q], out: [&'b mut [f64]; 4]) {
+        baseline: inner_moments(inner, out),
+        avx2: inner_moments(inner, out),
+        avx512: inner_moments(inner, out),
     }
 }
 
@@ -212,6 +294,41 @@ mod tests {
         for a in 0..3 {
             let j: f64 = (0..Q).map(|i| C[i][a] as f64 * n[i]).sum();
             assert_eq!(m[1 + a], j, "component {a}");
+        }
+    }
+
+    /// The rows of inner nodes give, at every instruction-set level this CPU has, the bits of
+    /// [`node_moments`] node by node (values of all magnitudes, so that any reordering of a
+    /// sum would show in the last bits).
+    #[test]
+    fn inner_rows_equal_the_node_moments_at_every_level() {
+        let n = 37;
+        let rows: Vec<Vec<f64>> = (0..Q)
+            .map(|i| {
+                (0..n)
+                    .map(|k| ((i * 31 + k * 17) % 101) as f64 * 10f64.powi((k % 7) as i32 - 3))
+                    .collect()
+            })
+            .collect();
+        let inner: [&[f64]; Q] = std::array::from_fn(|i| rows[i].as_slice());
+        let want: Vec<[f64; 4]> = (0..n)
+            .map(|k| node_moments(&std::array::from_fn(|i| rows[i][k])))
+            .collect();
+        for level in [SimdLevel::Baseline, SimdLevel::Avx2, SimdLevel::Avx512] {
+            let level = level.supported_or_baseline();
+            let mut out: [Vec<f64>; 4] = std::array::from_fn(|_| vec![0.0; n]);
+            let [a, b, c, d] = out.each_mut().map(|o| o.as_mut_slice());
+            // SAFETY: a level this CPU supports (`supported_or_baseline`)
+            unsafe { inner_moments_variants::run(level, &inner, [a, b, c, d]) };
+            for k in 0..n {
+                for m in 0..4 {
+                    assert_eq!(
+                        out[m][k].to_bits(),
+                        want[k][m].to_bits(),
+                        "{level:?} {k} {m}"
+                    );
+                }
+            }
         }
     }
 }
