@@ -4,11 +4,15 @@
 //! momentum.
 //!
 //! Each is a row function compiled per instruction-set level (`simd_variants!`, issue #16):
-//! a row's slices are cut to its length once, so its loops run without bounds checks and
-//! their divisions go four to a vector. No product and sum is fused and every sum keeps the
-//! order of the per-node formula it replaces (node by node in x, rows in y, one running sum
-//! per z-plane where [`crate::fluid::diagnostics::plane_sums`] had one), so every level gives
-//! the bits of those formulas (the tests below compare them at every level this CPU has).
+//! a row's slices are cut to its length once, so its loops run without bounds checks, and u*,
+//! which sums nothing, goes four nodes to a vector. No product and sum is fused and every sum
+//! keeps the order of the per-node formula it replaces (node by node in x, rows in y, one
+//! running sum per z-plane where [`crate::fluid::diagnostics::plane_sums`] had one), so every
+//! level gives the bits of those formulas (the tests below compare them at every level this
+//! CPU has). Timed alone on the base case's 50³ grid (1 thread), u* took 1.2–1.5 ms against
+//! 1.5–2.1 for the per-node loop, the force density ~0.95 against ~1.0; the sums, bound by
+//! their reads of eight arrays, took the same time either way (their quotients vectorised in
+//! blocks, then added lane by lane, ran slower and are not kept).
 
 use super::grid_ops::{for_rows_mut, plane_sums_rows_mut};
 use crate::fluid::fast::SimdLevel;
@@ -150,16 +154,17 @@ fn force_density_row(phi_p: &[f64], vf: bool, f: [&mut [f64]; 3]) -> [f64; 7] {
         }
         return acc;
     }
-    for (a, f) in f.into_iter().enumerate() {
-        let f = &mut f[..nx];
-        acc[a] = f.iter().fold(0.0, |s, &v| s + v);
-        if vf {
-            for x in 0..nx {
-                f[x] /= 1.0 - phi_p[x];
-            }
-            acc[3 + a] = f.iter().fold(0.0, |s, &v| s + v);
-        } else {
-            acc[3 + a] = acc[a];
+    // node by node: the six sums are six independent chains (sums in blocks of vectorised
+    // quotients counted fewer instructions but ran slower)
+    let [fx, fy, fz] = f.map(|c| &mut c[..nx]);
+    for x in 0..nx {
+        let phi_l = 1.0 - phi_p[x];
+        for (a, row) in [&mut *fx, &mut *fy, &mut *fz].into_iter().enumerate() {
+            let raw = row[x];
+            acc[a] += raw;
+            let v = if vf { raw / phi_l } else { raw };
+            row[x] = v;
+            acc[3 + a] += v;
         }
     }
     acc
@@ -199,10 +204,6 @@ pub fn force_density(
     )
 }
 
-/// Nodes per block of the rows whose sums are formed block by block: the values vectorised
-/// into a block on the stack, then added node by node.
-const BLOCK: usize = 16;
-
 /// One row of what [`compensation_sums`] reads (its `nx` values each).
 struct CompensationRow<'a> {
     s: &'a [f64],
@@ -213,29 +214,14 @@ struct CompensationRow<'a> {
 
 /// Adds, node by node in x, `[(j⁻ + f/2)·f^φ/ρ⁻ (3), f^φ/(2ρ⁻)]` of one row to `acc`.
 #[inline(always)]
-fn compensation_row<'a>(r: &CompensationRow<'a>, acc: &mut [f64; 4]) {
+fn compensation_row(r: &CompensationRow, acc: &mut [f64; 4]) {
     let nx = r.s.len();
-    let mut start = 0;
-    while start < nx {
-        let n = BLOCK.min(nx - start);
-        let cut = |c: &'a [f64]| &c[start..start + n];
-        let (s, rho) = (cut(r.s), cut(r.rho));
-        let mut v = [[0.0; BLOCK]; 4];
+    let (rho, j, f) = (&r.rho[..nx], r.j.map(|c| &c[..nx]), r.f.map(|c| &c[..nx]));
+    for (x, &s) in r.s.iter().enumerate() {
         for c in 0..3 {
-            let (j, f) = (cut(r.j[c]), cut(r.f[c]));
-            for (x, vx) in v[c][..n].iter_mut().enumerate() {
-                *vx = (j[x] + 0.5 * f[x]) * s[x] / rho[x];
-            }
+            acc[c] += (j[c][x] + 0.5 * f[c][x]) * s / rho[x];
         }
-        for (x, vx) in v[3][..n].iter_mut().enumerate() {
-            *vx = 0.5 * s[x] / rho[x];
-        }
-        for x in 0..n {
-            for k in 0..4 {
-                acc[k] += v[k][x];
-            }
-        }
-        start += n;
+        acc[3] += 0.5 * s / rho[x];
     }
 }
 
@@ -279,24 +265,12 @@ pub fn compensation_sums(
 /// the velocity; `nx` values each).
 #[inline(always)]
 fn source_row(s: &[f64], u: [&[f64]; 3], acc: &mut [f64; 4]) {
-    let nx = s.len();
-    let u = u.map(|c| &c[..nx]);
-    let mut start = 0;
-    while start < nx {
-        let n = BLOCK.min(nx - start);
-        let mut v = [[0.0; BLOCK]; 3];
-        for (a, va) in v.iter_mut().enumerate() {
-            for x in 0..n {
-                va[x] = u[a][start + x] * s[start + x];
-            }
+    let u = u.map(|c| &c[..s.len()]);
+    for (x, &s) in s.iter().enumerate() {
+        acc[0] += s;
+        for a in 0..3 {
+            acc[1 + a] += u[a][x] * s;
         }
-        for x in 0..n {
-            acc[0] += s[start + x];
-            for a in 0..3 {
-                acc[1 + a] += v[a][x];
-            }
-        }
-        start += n;
     }
 }
 
