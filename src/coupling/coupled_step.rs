@@ -418,3 +418,52 @@ impl CoupledSystem {
         std::mem::swap(&mut w.phi_p, &mut w.phi_next);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cases::setup::{build_system, initial_positions};
+    use crate::cases::{derive, CaseInputs};
+    use crate::fluid::kernel_by_name;
+
+    /// A small paper-like system (L/d_p = 32) before its first step.
+    fn system() -> CoupledSystem {
+        let inputs = CaseInputs {
+            l_over_dp: 32.0,
+            ..CaseInputs::paper_base()
+        };
+        let case = derive(&inputs).unwrap();
+        build_system(&inputs, &case, &initial_positions(&inputs, &case))
+    }
+
+    /// A particle velocity that is not finite stops the step with that particle (its index in
+    /// storage order, which the fast path's sort may have changed) on either path, and a
+    /// node with no liquid stops it with the node and its φ_p.
+    #[test]
+    fn a_step_that_cannot_be_carried_out_says_where() {
+        for name in ["fast", "reference"] {
+            let kernel = kernel_by_name(name).unwrap();
+            let mut s = system();
+            let id = s.particles.id[7];
+            s.particles.v[1][7] = f64::NAN;
+            match s.step(kernel.as_ref()) {
+                Err(CouplingError::NonFinite { particle, step: 0 }) => {
+                    assert_eq!(s.particles.id[particle], id, "{name}");
+                    assert!(s.particles.v[1][particle].is_nan(), "{name}");
+                }
+                other => panic!("{name}: {other:?}"),
+            }
+            let mut s = system();
+            let grid = s.work.grid.clone();
+            let node = grid.interior_index(3, 5, 7);
+            s.work.phi_p.data[node] = 1.0;
+            match s.step(kernel.as_ref()) {
+                Err(CouplingError::VolumeFraction { node, phi }) => {
+                    assert_eq!(node, Some([3, 5, 7]), "{name}");
+                    assert_eq!(phi, 1.0, "{name}");
+                }
+                other => panic!("{name}: {other:?}"),
+            }
+        }
+    }
+}
