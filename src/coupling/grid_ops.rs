@@ -29,10 +29,17 @@ pub fn for_rows_mut<const N: usize>(
     }
 }
 
-/// `∂_b q` at allocated index `idx` by central differences (`offsets[b]` = index step along b).
+/// The second-order central difference `(q₊ − q₋)/2` of the values one node either side (the
+/// one formula of every derivative on the grid, per node or along a row).
+#[inline(always)]
+pub(super) fn half_difference(plus: f64, minus: f64) -> f64 {
+    0.5 * (plus - minus)
+}
+
+/// `∂_b q` at allocated index `idx` by central differences (`step` = index step along b).
 #[inline]
 fn central(q: &[f64], idx: usize, step: usize) -> f64 {
-    0.5 * (q[idx + step] - q[idx - step])
+    half_difference(q[idx + step], q[idx - step])
 }
 
 /// The allocated index steps along x, y and z.
@@ -128,9 +135,9 @@ impl<'a> RowStencil<'a> {
     #[inline(always)]
     fn gradient(&self, x: usize) -> [[f64; 3]; 3] {
         [
-            std::array::from_fn(|a| 0.5 * (self.x[a][x + 2] - self.x[a][x])),
-            std::array::from_fn(|a| 0.5 * (self.y[a].0[x] - self.y[a].1[x])),
-            std::array::from_fn(|a| 0.5 * (self.z[a].0[x] - self.z[a].1[x])),
+            std::array::from_fn(|a| half_difference(self.x[a][x + 2], self.x[a][x])),
+            std::array::from_fn(|a| half_difference(self.y[a].0[x], self.y[a].1[x])),
+            std::array::from_fn(|a| half_difference(self.z[a].0[x], self.z[a].1[x])),
         ]
     }
 }

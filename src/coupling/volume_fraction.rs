@@ -1,6 +1,6 @@
 //! The particle volume fraction on the grid and the mass source of Eq. (7).
 
-use super::grid_ops::{for_rows_mut, steps};
+use super::grid_ops::{for_rows_mut, half_difference, steps};
 use super::mapping::fill_halo;
 use crate::fluid::fast::SimdLevel;
 use crate::fluid::simd::simd_variants;
@@ -119,9 +119,9 @@ fn source_row(r: &SourceRow, out: &mut [f64]) {
         let dphi_l_dt = -(pn[x] - po[x]) / r.dt;
         // `gradient_at`: central differences along x, y, z
         let grad = [
-            0.5 * (wx[x + 2] - wx[x]),
-            0.5 * (yp[x] - ym[x]),
-            0.5 * (zp[x] - zm[x]),
+            half_difference(wx[x + 2], wx[x]),
+            half_difference(yp[x], ym[x]),
+            half_difference(zp[x], zm[x]),
         ];
         let advect = u0[x] * grad[0] + u1[x] * grad[1] + u2[x] * grad[2];
         out[x] = -rho[x] / wx[x + 1] * (dphi_l_dt + advect);
