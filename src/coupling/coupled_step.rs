@@ -41,7 +41,8 @@ fn lap(clock: &mut Instant) -> f64 {
 impl CoupledSystem {
     /// Performs one coupled step (see the module documentation of [`super::system`]).
     ///
-    /// On error the step has been carried out part way (some particles moved): the system must
+    /// On error the step has been carried out part way (velocities and fluid forces of some or
+    /// all particles overwritten, on the reference path some positions moved): the system must
     /// not be stepped again; restart from a saved state instead.
     pub fn step(&mut self, kernel: &dyn FluidKernel) -> Result<(), CouplingError> {
         let dt = 1.0;
@@ -91,7 +92,7 @@ impl CoupledSystem {
         w.halo.fold(&w.grid, &mut [&mut w.phi_next.data]);
         w.halo.fill(&w.grid, &mut [&mut w.phi_next.data]);
         self.phase_times.spreading += lap(&mut clock);
-        self.force_density_and_sources(&mut budget)?;
+        self.force_density_and_sources(dt, &mut budget)?;
 
         // 6. the compensating force and the fluid step
         self.work.uniform = self.compensating_force(&budget);
@@ -295,7 +296,11 @@ impl CoupledSystem {
     /// Steps 4–5: the force density `f = F/φ_l` with its sums (φ_l = 1 without the
     /// volume-fraction terms; reading P11), the external body force, and the mass source of
     /// Eq. (7) over the step.
-    fn force_density_and_sources(&mut self, budget: &mut StepBudget) -> Result<(), CouplingError> {
+    fn force_density_and_sources(
+        &mut self,
+        dt: f64,
+        budget: &mut StepBudget,
+    ) -> Result<(), CouplingError> {
         let vf = self.options.two_way && self.options.volume_fraction_terms;
         let level = self.fast.level();
         let w = &mut self.work;
@@ -329,7 +334,7 @@ impl CoupledSystem {
                 phi_new: &w.phi_next,
                 rho: &w.rho_star,
                 u: &w.u_star,
-                dt: 1.0,
+                dt,
             };
             let pairs = &w.halo.fill_pairs;
             mass_source_at(
@@ -444,11 +449,22 @@ mod tests {
         for name in ["fast", "reference"] {
             let kernel = kernel_by_name(name).unwrap();
             let mut s = system();
-            let id = s.particles.id[7];
-            s.particles.v[1][7] = f64::NAN;
+            // the highest particle: last after the sort by cell, so in the last chunk (626
+            // particles, chunks of 512), whose index offset the error must include
+            let k = (0..s.particles.len())
+                .max_by(|&a, &b| s.particles.x[2][a].total_cmp(&s.particles.x[2][b]))
+                .unwrap();
+            let id = s.particles.id[k];
+            s.particles.v[1][k] = f64::NAN;
             match s.step(kernel.as_ref()) {
                 Err(CouplingError::NonFinite { particle, step: 0 }) => {
                     assert_eq!(s.particles.id[particle], id, "{name}");
+                    if name == "fast" {
+                        assert!(
+                            particle >= super::super::fast_particles::CHUNK,
+                            "{particle}"
+                        );
+                    }
                     assert!(s.particles.v[1][particle].is_nan(), "{name}");
                 }
                 other => panic!("{name}: {other:?}"),

@@ -1,5 +1,5 @@
-//! The fast particle path of the coupled step: the same operations as the reference loop of
-//! `system.rs`, arranged for the cache and the thread pool.
+//! The fast particle path of the coupled step: the same operations as the reference loop
+//! (`advance_reference` in `coupled_step.rs`), arranged for the cache and the thread pool.
 //!
 //! * Every `SORT_INTERVAL` steps the particles are reordered by cell (a stable sort of the
 //!   cell index), so that consecutive particles sample neighbouring nodes.
@@ -35,12 +35,13 @@ pub const SORT_INTERVAL: u64 = 64;
 pub(super) const CHUNK: usize = 512;
 /// Fewest particles for which a pass of a few ns per particle (bucketing them by slab) is
 /// worth a parallel loop.
-pub(crate) const PARALLEL_MIN_MOVES: usize = 32_768;
+pub(crate) const PARALLEL_MIN_BUCKETING: usize = 32_768;
 
 /// Work buffers of the fast path.
 #[derive(Clone, Debug, Default)]
 pub struct FastParticles {
-    /// Instruction-set level of the chunk and spreading code (`None`: the CPU's widest).
+    /// Instruction-set level of the chunk and spreading code, and of the step's grid passes
+    /// (`step_passes.rs`, the mass source) on either path (`None`: the CPU's widest).
     pub(super) level: Option<SimdLevel>,
     pub(super) packed: Vec<PackedNode>,
     /// The positions at the step's end, wrapped into the box, written by the chunks and
@@ -300,9 +301,9 @@ impl FastParticles {
         self.level.unwrap_or_else(SimdLevel::detect)
     }
 
-    /// Runs the particle code at `level` (one this CPU supports; otherwise the baseline). The
-    /// lanes and the spreading fuse no product and sum, so every level gives the same bits:
-    /// `determinism/simd` compares them.
+    /// Runs the particle code and the step's grid passes at `level` (one this CPU supports;
+    /// otherwise the baseline). The lanes, the spreading and the passes fuse no product and
+    /// sum, so every level gives the same bits: `determinism/simd` compares them.
     pub fn set_level(&mut self, level: SimdLevel) {
         self.level = Some(level.supported_or_baseline());
     }
@@ -488,9 +489,9 @@ impl FastParticles {
         }
     }
 
-    /// Samples, advances and stores every particle's new velocity, its displacement (kept here
-    /// until the positions are updated) and the force it gives the fluid; positions are not yet
-    /// moved. Returns the sums of the step.
+    /// Samples, advances and stores every particle's new velocity, its end-of-step position
+    /// (kept here until [`Self::move_particles`]) and the force it gives the fluid; the
+    /// positions are not yet moved. Returns the sums of the step.
     pub fn advance(
         &mut self,
         inp: &ParticleInputs,

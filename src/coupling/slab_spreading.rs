@@ -10,7 +10,7 @@
 //! (one 4-wide update and one cache line per corner instead of three), then added to its three
 //! arrays: into zeroed arrays, each component gets the bits of a spread into its own array.
 
-use super::fast_particles::{FastParticles, CHUNK, PARALLEL_MIN_MOVES};
+use super::fast_particles::{FastParticles, CHUNK, PARALLEL_MIN_BUCKETING};
 use super::mapping::{Stencil, StencilMap};
 use crate::fluid::simd::simd_variants;
 use crate::fluid::Grid;
@@ -240,7 +240,7 @@ impl FastParticles {
     /// Assigns the particles to the slabs of their current cells (counting sort, storage order
     /// kept within a slab); [`Self::distribute`] and [`Self::slab_sums`] read it. The slab of
     /// each particle is found, and the counting and placing done, in chunks of [`CHUNK`]
-    /// particles (in parallel from [`PARALLEL_MIN_MOVES`] on), the chunks' pieces joined in
+    /// particles (in parallel from [`PARALLEL_MIN_BUCKETING`] on), the chunks' pieces joined in
     /// chunk order: the order of one serial stable sort by slab. The order is a function of the
     /// slabs alone (`slab_of`), so where no particle's slab changed since the last call it is kept as it
     /// is (issue #16: the step's first bucketing, at the positions where the last step's
@@ -266,7 +266,7 @@ impl FastParticles {
             }
             changed
         };
-        let changed = if particles.len() < PARALLEL_MIN_MOVES {
+        let changed = if particles.len() < PARALLEL_MIN_BUCKETING {
             self.slab_of
                 .chunks_mut(CHUNK)
                 .enumerate()
@@ -283,7 +283,7 @@ impl FastParticles {
             return;
         }
         let n = particles.len();
-        let parallel = n >= PARALLEL_MIN_MOVES;
+        let parallel = n >= PARALLEL_MIN_BUCKETING;
         // a counting sort per chunk of CHUNK particles (their storage order kept within each
         // slab), then each slab's range of the order filled from the chunks in chunk order:
         // the storage order within each slab, as one counting sort over all particles
@@ -559,9 +559,9 @@ mod tests {
             );
             assert_eq!(kept, fresh(particles), "{what}");
         };
-        // more than PARALLEL_MIN_MOVES particles: the parallel chunks (and a last chunk that
+        // more than PARALLEL_MIN_BUCKETING particles: the parallel chunks (and a last chunk that
         // is not full)
-        let many = PARALLEL_MIN_MOVES + 1000;
+        let many = PARALLEL_MIN_BUCKETING + 1000;
         check(
             &Particles::at_rest(&place(many, 0.7), [4.0, 4.0, 9.0]),
             "many",

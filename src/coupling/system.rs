@@ -378,8 +378,8 @@ impl CoupledSystem {
         self.work.halo.comm.as_ref()
     }
 
-    /// Runs the fast particle path at an instruction-set level (see [`FastParticles::set_level`];
-    /// for the tests that compare levels).
+    /// Runs the fast particle path and the step's grid passes at an instruction-set level (see
+    /// [`FastParticles::set_level`]; for the tests that compare levels).
     pub fn set_particle_simd_level(&mut self, level: crate::fluid::fast::SimdLevel) {
         self.fast.set_level(level);
     }

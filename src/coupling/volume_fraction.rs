@@ -27,19 +27,7 @@ pub struct MassSourceInputs<'a> {
 
 /// Eq. (7), `f^φ = −(ρ_l/φ_l)[∂_t φ_l + u·∇φ_l]`, over the step from `phi_old` to `phi_new`,
 /// centred in time: `∂_t φ_l = −(φ_new − φ_old)/Δt`, and `φ_l`, `∇φ_l` from the step average
-/// `1 − (φ_old + φ_new)/2` (kept in `work`).
-pub fn mass_source(
-    grid: &Grid,
-    pairs: &[(usize, usize)],
-    inputs: &MassSourceInputs,
-    work: &mut ScalarField,
-    out: &mut ScalarField,
-) {
-    mass_source_at(grid, pairs, inputs, SimdLevel::detect(), work, out);
-}
-
-/// [`mass_source`] with its rows at instruction-set `level` (every level gives the same bits;
-/// the tests compare them).
+/// `1 − (φ_old + φ_new)/2` (kept in `work`). Rows at instruction-set `level` (every level gives the same bits; the tests compare them).
 pub fn mass_source_at(
     grid: &Grid,
     pairs: &[(usize, usize)],
@@ -91,7 +79,7 @@ pub fn mass_source_at(
     });
 }
 
-/// One interior row's inputs of [`mass_source`], each slice the row's `nx` nodes (`work_x`
+/// One interior row's inputs of [`mass_source_at`], each slice the row's `nx` nodes (`work_x`
 /// with one more either side, `work_y`, `work_z` the rows at `±1`).
 struct SourceRow<'a> {
     phi_new: &'a [f64],
@@ -186,7 +174,14 @@ mod tests {
             u: &u,
             dt: 1.0,
         };
-        mass_source(&grid, &pairs, &inputs, &mut work, &mut out);
+        mass_source_at(
+            &grid,
+            &pairs,
+            &inputs,
+            SimdLevel::detect(),
+            &mut work,
+            &mut out,
+        );
         for [x, y, z] in grid.interior() {
             assert_eq!(out.data[grid.interior_index(x, y, z)], 0.0);
         }

@@ -286,14 +286,39 @@ pub fn shifted_read(src: &[f64], shift: i32, dst: &mut [f64]) {
 mod tests {
     use super::*;
 
+    /// The moments of one node are those of the velocity set, and their bits those of the
+    /// sums written out term by term in order of i (the form before the table): values of
+    /// all magnitudes, so that any reordering of a sum would show in the last bits.
     #[test]
-    fn written_out_moments_match_the_velocity_set() {
-        let n: [f64; Q] = std::array::from_fn(|i| ((i * 7 + 3) % 11) as f64 - 4.5);
-        let m = node_moments(&n);
-        assert_eq!(m[0], n.iter().sum::<f64>());
+    fn node_moments_are_the_velocity_sets_sums_in_order() {
+        let small: [f64; Q] = std::array::from_fn(|i| ((i * 7 + 3) % 11) as f64 - 4.5);
+        let m = node_moments(&small);
+        assert_eq!(m[0], small.iter().sum::<f64>());
         for a in 0..3 {
-            let j: f64 = (0..Q).map(|i| C[i][a] as f64 * n[i]).sum();
+            let j: f64 = (0..Q).map(|i| C[i][a] as f64 * small[i]).sum();
             assert_eq!(m[1 + a], j, "component {a}");
+        }
+        for seed in 0..50u64 {
+            let n: [f64; Q] = std::array::from_fn(|i| {
+                let h = (seed * 31 + i as u64 + 1).wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 11;
+                (h % 1000) as f64 * 10f64.powi((h % 9) as i32 - 4) - 3.0
+            });
+            #[rustfmt::skip]
+            let written = [
+                n[0] + n[1] + n[2] + n[3] + n[4] + n[5] + n[6] + n[7] + n[8] + n[9] + n[10]
+                    + n[11] + n[12] + n[13] + n[14] + n[15] + n[16] + n[17],
+                n[0] - n[1] + n[6] - n[7] + n[8] - n[9] + n[10] - n[11] + n[12] - n[13],
+                n[2] - n[3] + n[6] - n[7] - n[8] + n[9] + n[14] - n[15] + n[16] - n[17],
+                n[4] - n[5] + n[10] - n[11] - n[12] + n[13] + n[14] - n[15] - n[16] + n[17],
+            ];
+            let got = node_moments(&n);
+            for k in 0..4 {
+                assert_eq!(
+                    got[k].to_bits(),
+                    written[k].to_bits(),
+                    "seed {seed}, moment {k}"
+                );
+            }
         }
     }
 

@@ -4,8 +4,8 @@
 //! and every parallel write goes to a disjoint part of the fields, so the thread count cannot
 //! change a bit; this case proves it on the dense system of `kernels/coupled` with the
 //! self-interaction correction on (the branch with the most parallel passes), and on the fast
-//! path with 40 000 particles, where the particle moves and the slab bucketing take their
-//! parallel branches too (from 32 768 particles).
+//! path with 40 000 particles, where the slab bucketing takes its parallel branch too (from
+//! 32 768 particles; the end positions are written by the parallel chunks).
 //!
 //! `determinism/simd/particles`: the fast particle path (closures in SIMD lanes, spreading)
 //! run at every instruction-set level this CPU has ends in the same state: its code fuses no
@@ -20,10 +20,10 @@ use crate::fluid::{kernel_by_name, FluidKernel};
 use crate::verification::{Case, Row, Suite};
 
 const STEPS: usize = 200;
-/// Particles of the run that reaches the parallel moves and bucketing.
+/// Particles of the run that reaches the parallel bucketing.
 const MANY: usize = 40_000;
-// the many-particle row must take the parallel branches of the particle moves
-const _: () = assert!(MANY > crate::coupling::fast_particles::PARALLEL_MIN_MOVES);
+// the many-particle row must take the parallel branches of the bucketing
+const _: () = assert!(MANY > crate::coupling::fast_particles::PARALLEL_MIN_BUCKETING);
 /// Steps of that run.
 const MANY_STEPS: usize = 100;
 
