@@ -137,28 +137,15 @@ fn force_density_row(phi_p: &[f64], vf: bool, f: [&mut [f64]; 3]) -> [f64; 7] {
     let nx = f[0].len();
     let phi_p = &phi_p[..nx];
     let mut acc = [0.0f64; 7];
-    let all_liquid = phi_p.iter().fold(true, |ok, &p| ok & (1.0 - p > 0.0));
-    if !all_liquid {
-        acc[6] = 1.0;
-        for (a, f) in f.into_iter().enumerate() {
-            for (fx, &p) in f[..nx].iter_mut().zip(phi_p) {
-                let phi_l = 1.0 - p;
-                if phi_l > 0.0 {
-                    acc[a] += *fx;
-                    if vf {
-                        *fx /= phi_l;
-                    }
-                    acc[3 + a] += *fx;
-                }
-            }
-        }
-        return acc;
-    }
-    // node by node: the six sums are six independent chains (sums in blocks of vectorised
-    // quotients counted fewer instructions but ran slower)
     let [fx, fy, fz] = f.map(|c| &mut c[..nx]);
     for x in 0..nx {
         let phi_l = 1.0 - phi_p[x];
+        if phi_l.is_nan() || phi_l <= 0.0 {
+            acc[6] = 1.0; // flag: this node has no liquid
+            continue;
+        }
+        // six independent chains of sums (sums in blocks of vectorised quotients counted
+        // fewer instructions but ran slower)
         for (a, row) in [&mut *fx, &mut *fy, &mut *fz].into_iter().enumerate() {
             let raw = row[x];
             acc[a] += raw;
