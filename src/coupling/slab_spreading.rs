@@ -145,8 +145,8 @@ unsafe fn spread_slab<const AVX2: bool, E: NodeValue, V: Fn(usize) -> E>(
         let v = (s.value)(p);
         // corners 0–3 (dz = 0) lie on the particle's own cell plane, which is in the piece;
         // corners 4–7 (dz = 1) on the next plane (a stencil's corners never leave their two
-        // planes), which is in the piece too or, for a particle
-        // in the slab's last cell plane, the shared plane `top`: one choice per particle
+        // planes), which is in the piece too or, for a particle in the slab's last cell plane,
+        // the shared plane `top`: one choice per particle
         // instead of one per corner (issue #16: half the particles take each side, so the
         // per-corner test was a mispredicted branch per particle and four tests more)
         debug_assert!(
@@ -242,8 +242,8 @@ impl FastParticles {
     /// each particle is found, and the counting and placing done, in chunks of [`CHUNK`]
     /// particles (in parallel from [`PARALLEL_MIN_BUCKETING`] on), the chunks' pieces joined in
     /// chunk order: the order of one serial stable sort by slab. The order is a function of the
-    /// slabs alone (`slab_of`), so where no particle's slab changed since the last call it is kept as it
-    /// is (issue #16: the step's first bucketing, at the positions where the last step's
+    /// slabs alone (`slab_of`), so where no particle's slab changed since the last call it is
+    /// kept as it is (issue #16: the step's first bucketing, at the positions where the last step's
     /// volume spread bucketed them, then costs one comparison per particle).
     pub fn bucket(&mut self, grid: &Grid, particles: &Particles) {
         let nz = grid.n()[2];

@@ -27,7 +27,8 @@ pub struct MassSourceInputs<'a> {
 
 /// Eq. (7), `f^φ = −(ρ_l/φ_l)[∂_t φ_l + u·∇φ_l]`, over the step from `phi_old` to `phi_new`,
 /// centred in time: `∂_t φ_l = −(φ_new − φ_old)/Δt`, and `φ_l`, `∇φ_l` from the step average
-/// `1 − (φ_old + φ_new)/2` (kept in `work`). Rows at instruction-set `level` (every level gives the same bits; the tests compare them).
+/// `1 − (φ_old + φ_new)/2` (kept in `work`). Rows at instruction-set `level` (every level
+/// gives the same bits; the tests compare them).
 pub fn mass_source_at(
     grid: &Grid,
     pairs: &[(usize, usize)],
