@@ -7,8 +7,10 @@
 //! README's counts:
 //!
 //! `RAYON_NUM_THREADS=1 valgrind --tool=cachegrind --cache-sim=no target/release/examples/base_steps 4`
+//!
+//! A second argument, `self_correction`, counts the base case with `self_correction = true`.
 
-use sedlbm::benchmark::base_case_system;
+use sedlbm::benchmark::{base_case_variant, BaseVariant};
 use sedlbm::fluid::kernel_by_name;
 
 fn main() {
@@ -20,12 +22,29 @@ fn main() {
             std::process::exit(2);
         }
     };
+    let variant = match std::env::args().nth(2).as_deref() {
+        None | Some("default") => BaseVariant::Default,
+        Some("self_correction") => BaseVariant::SelfCorrection,
+        Some(other) => {
+            eprintln!("base_steps: unknown variant {other:?} (default, self_correction)");
+            std::process::exit(2);
+        }
+    };
     let kernel = kernel_by_name("fast").expect("the fast kernel is registered");
-    let mut system = base_case_system(200.0);
+    let mut system = base_case_variant(200.0, variant);
+    let start = std::time::Instant::now();
     for _ in 0..steps {
         if let Err(e) = system.step(kernel.as_ref()) {
             eprintln!("base_steps: the base case failed to step: {e}");
             std::process::exit(1);
         }
+    }
+    // the wall clock of the steps alone (the set-up excluded), for alternated timings
+    let seconds = start.elapsed().as_secs_f64();
+    if steps > 0 {
+        eprintln!(
+            "base_steps: {steps} steps in {seconds:.3} s, {:.2} ms per step",
+            1e3 * seconds / steps as f64
+        );
     }
 }

@@ -134,8 +134,13 @@ unsafe fn gather_avx2(packed: &[PackedNode], st: &Stencil) -> [f64; PACKED] {
         _mm256_store_pd,
     };
     let mut acc = [_mm256_setzero_pd(); 3];
+    assert!(
+        st.corners_within(0, 7, 0, packed.len()),
+        "a stencil corner outside the packed nodes"
+    );
     for corner in 0..8 {
-        let node = &packed[st.idx[corner]];
+        // SAFETY: every corner is within `packed` (the assertion above)
+        let node = unsafe { packed.get_unchecked(st.idx[corner]) };
         let w = _mm256_set1_pd(st.w[corner]);
         for (v, part) in acc.iter_mut().enumerate() {
             // SAFETY: `PackedNode` is 32-byte aligned and holds 3·4 doubles

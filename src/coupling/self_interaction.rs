@@ -60,6 +60,10 @@ pub struct SelfInteraction {
     /// `R_loc(r)` for `r = (dx, dy, dz) ∈ {−1,0,1}³`, index `(dz+1)·9 + (dy+1)·3 + (dx+1)`;
     /// `R[r][a][b]` = velocity component a per unit force component b.
     response: Vec<[[f64; 3]; 3]>,
+    /// `R_loc` summed over the offsets of each pattern of `|r|`: entry `4|dz| + 2|dy| + |dx|`
+    /// holds `Σ R_loc(r)` over the `2^(|dx|+|dy|+|dz|)` offsets with those magnitudes (see
+    /// [`Self::static_mobility`]).
+    by_magnitude: [[[f64; 3]; 3]; 8],
     /// Motion correction of the column average, on the `COLUMN_TABLE²` grid of `(s_x, s_y)`
     /// (`s_x` fastest).
     motion: Vec<[[f64; 3]; 3]>,
@@ -77,8 +81,20 @@ impl SelfInteraction {
                 r[a][a] += image;
             }
         }
+        let mut by_magnitude = [[[0.0; 3]; 3]; 8];
+        for (i, r) in response.iter().enumerate() {
+            // offset components from the index of `response`: dz, then dy, then dx
+            let d = [i % 3, (i / 3) % 3, i / 9].map(|c| c as i32 - 1);
+            let group = &mut by_magnitude[magnitude_index(d)];
+            for a in 0..3 {
+                for b in 0..3 {
+                    group[a][b] += r[a][b];
+                }
+            }
+        }
         Self {
             response,
+            by_magnitude,
             motion: cal.motion,
         }
     }
@@ -130,26 +146,29 @@ impl SelfInteraction {
     ///
     /// The trilinear weights factor over the axes, `w_j = Π_a f_a(d_ja)` with `f_a(0) = 1 − s_a`,
     /// `f_a(1) = s_a`, so the 64 pairs' weight at offset `r = d_j − d_k` is `Π_a c_a(r_a)` with
-    /// `c_a(0) = f_a(0)² + f_a(1)²` and `c_a(±1) = f_a(0) f_a(1)`: a sum over the 27 offsets
-    /// instead of the 64 pairs (issue #16: 9% of a corrected step; equal to the pair sum to
-    /// round-off, `factored_mobility_equals_the_pair_sum`). The axis factors are the stencil's
-    /// marginal weights (the sums of `w` over the corners with `d_a = 0` and with `d_a = 1`).
+    /// `c_a(0) = f_a(0)² + f_a(1)²` and `c_a(±1) = f_a(0) f_a(1)`. That weight depends on the
+    /// offset only through `|r_a|`, so the sum is one over the 8 patterns of `|r|` with the
+    /// responses of each pattern's offsets summed once at calibration (`by_magnitude`): 8
+    /// terms per particle instead of 27 (issue #16: the 27-term sum was 40% of a corrected
+    /// step's instructions) or the 64 pairs (equal to the pair sum to round-off,
+    /// `factored_mobility_equals_the_pair_sum`). The axis factors are the stencil's marginal
+    /// weights (the sums of `w` over the corners with `d_a = 0` and with `d_a = 1`).
+    #[inline]
     pub fn static_mobility(&self, st: &Stencil) -> [[f64; 3]; 3] {
         let w = &st.w;
         let marginal = |bit: usize| {
             let far: f64 = (0..8).filter(|k| k & bit != 0).map(|k| w[k]).sum();
             let near: f64 = (0..8).filter(|k| k & bit == 0).map(|k| w[k]).sum();
-            // c(−1), c(0), c(+1)
-            [near * far, near * near + far * far, near * far]
+            // c(0), c(±1)
+            [near * near + far * far, near * far]
         };
         let c = [marginal(1), marginal(2), marginal(4)];
         let mut m = [[0.0; 3]; 3];
-        // the offsets in the order of `response`: dz, then dy, then dx, each from −1 to 1
-        for (i, r) in self.response.iter().enumerate() {
-            let weight = c[2][i / 9] * c[1][(i / 3) % 3] * c[0][i % 3];
+        for (p, group) in self.by_magnitude.iter().enumerate() {
+            let weight = c[2][p >> 2] * c[1][(p >> 1) & 1] * c[0][p & 1];
             for a in 0..3 {
                 for b in 0..3 {
-                    m[a][b] += weight * r[a][b];
+                    m[a][b] += weight * group[a][b];
                 }
             }
         }
@@ -193,6 +212,11 @@ fn cell_fraction(v: f64) -> f64 {
     } else {
         v.rem_euclid(1.0)
     }
+}
+
+/// The index in `by_magnitude` of offset `r`'s pattern of magnitudes, `4|dz| + 2|dy| + |dx|`.
+fn magnitude_index(r: [i32; 3]) -> usize {
+    (4 * r[2].unsigned_abs() + 2 * r[1].unsigned_abs() + r[0].unsigned_abs()) as usize
 }
 
 /// The offset of stencil corner `k` from the base corner (the explicit pair sum's, in tests).

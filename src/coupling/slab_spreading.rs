@@ -149,12 +149,14 @@ unsafe fn spread_slab<const AVX2: bool, E: NodeValue, V: Fn(usize) -> E>(
         // the shared plane `top`: one choice per particle
         // instead of one per corner (issue #16: half the particles take each side, so the
         // per-corner test was a mispredicted branch per particle and four tests more)
-        debug_assert!(
-            st.idx[0] - s.lo < len,
+        // one test per plane of corners instead of a bounds check per corner (issue #16)
+        assert!(
+            st.corners_within(0, 3, s.lo, len),
             "the particle's cell plane is the slab's"
         );
         for c in 0..4 {
-            // SAFETY: the caller guarantees AVX2 where `AVX2`
+            // SAFETY: the corner is in `field` (the assertion above); the caller guarantees
+            // AVX2 where `AVX2`
             unsafe { add_weighted::<AVX2, E>(field, st.idx[c] - s.lo, st.w[c], &v) };
         }
         let (upper, start) = if st.idx[4] - s.lo < len {
@@ -162,6 +164,10 @@ unsafe fn spread_slab<const AVX2: bool, E: NodeValue, V: Fn(usize) -> E>(
         } else {
             (&mut *top, s.lo + len)
         };
+        assert!(
+            st.corners_within(4, 7, start, upper.len()),
+            "the particle's upper corners are the slab's or its shared plane's"
+        );
         for c in 4..8 {
             // SAFETY: as above
             unsafe { add_weighted::<AVX2, E>(upper, st.idx[c] - start, st.w[c], &v) };
@@ -172,14 +178,17 @@ unsafe fn spread_slab<const AVX2: bool, E: NodeValue, V: Fn(usize) -> E>(
 /// `nodes[at] += w · v`, with AVX2 where `AVX2`.
 ///
 /// # Safety
-/// With `AVX2`, the CPU supports AVX2.
+/// `at < nodes.len()`; with `AVX2`, the CPU supports AVX2.
 #[inline(always)]
 unsafe fn add_weighted<const AVX2: bool, E: NodeValue>(nodes: &mut [E], at: usize, w: f64, v: &E) {
+    debug_assert!(at < nodes.len());
+    // SAFETY: the caller guarantees `at < nodes.len()`
+    let node = unsafe { nodes.get_unchecked_mut(at) };
     if AVX2 {
         // SAFETY: the caller guarantees AVX2
-        unsafe { nodes[at].add_weighted_avx2(w, v) };
+        unsafe { node.add_weighted_avx2(w, v) };
     } else {
-        nodes[at].add_weighted(w, v);
+        node.add_weighted(w, v);
     }
 }
 
