@@ -85,11 +85,103 @@ impl StencilMap {
         // (d_a = 1) or 1 − frac_a (d_a = 0), multiplied in x, y, z order
         let first =
             ((corner[2] * self.alloc[1] + corner[1]) * self.alloc[0] + corner[0]) as i64 as usize;
-        let (sy, sz) = (self.sy, self.sz);
         let f: [[f64; 2]; 3] = std::array::from_fn(|a| [1.0 - frac[a], frac[a]]);
-        let idx = std::array::from_fn(|k| first + (k & 1) + ((k >> 1) & 1) * sy + (k >> 2) * sz);
+        let idx = self.offsets().map(|o| first + o);
         let w = std::array::from_fn(|k| f[0][k & 1] * f[1][(k >> 1) & 1] * f[2][k >> 2]);
         Stencil { idx, w }
+    }
+}
+
+/// The stencils of [`BATCH`] particles formed at once (issue #16): [`StencilMap::stencil`]'s
+/// operations lane by lane over arrays of [`BATCH`], which the compiler turns into SIMD
+/// instructions, so each particle's stencil has the bits of its own
+/// (`batched_stencils_equal_the_single_ones_bit_for_bit`). A stencil's corner `k` lies at
+/// the base corner's index plus an offset that is the same for every particle.
+#[derive(Clone, Copy, Debug)]
+pub struct StencilBatch {
+    /// Each particle's base-corner index.
+    first: [usize; BATCH],
+    /// `w[k][j]`: the weight of corner `k` of particle `j`.
+    w: [[f64; BATCH]; 8],
+    /// The corners' offsets from the base corner, `dx + dy·sy + dz·sz`.
+    offsets: [usize; 8],
+}
+
+/// Particles per [`StencilBatch`] (one AVX2 register of f64 per coordinate).
+pub const BATCH: usize = 4;
+
+impl StencilBatch {
+    /// The stencil of particle `j` of the batch.
+    #[inline(always)]
+    pub fn get(&self, j: usize) -> Stencil {
+        let mut st = Stencil {
+            idx: [self.first[j]; 8],
+            w: [0.0; 8],
+        };
+        for k in 0..8 {
+            st.idx[k] += self.offsets[k];
+            st.w[k] = self.w[k][j];
+        }
+        st
+    }
+}
+
+impl StencilMap {
+    /// The stencils of the [`BATCH`] particles at `x[a][j]` (axis a, particle j), each with the
+    /// bits of [`Self::stencil`].
+    #[inline(always)]
+    pub fn stencils(&self, x: [[f64; BATCH]; 3]) -> StencilBatch {
+        let mut corner = [[0.0; BATCH]; 3];
+        let mut frac = [[0.0; BATCH]; 3];
+        for a in 0..3 {
+            for j in 0..BATCH {
+                // as in `stencil`, lane by lane
+                let local = x[a][j] - self.origin[a];
+                let i0 = local.floor() + 0.0;
+                frac[a][j] = local - i0;
+                corner[a][j] = i0 + self.halo;
+            }
+        }
+        debug_assert!(
+            (0..3)
+                .all(|a| (0..BATCH)
+                    .all(|j| corner[a][j] >= 0.0 && corner[a][j] + 1.0 < self.bound[a]))
+        );
+        // plain loops: the array constructors' closures are not always inlined into the
+        // instruction-set variants that call this
+        let mut first = [0; BATCH];
+        for j in 0..BATCH {
+            first[j] = ((corner[2][j] * self.alloc[1] + corner[1][j]) * self.alloc[0]
+                + corner[0][j]) as i64 as usize;
+        }
+        let mut f = [[[0.0; BATCH]; 2]; 3];
+        for a in 0..3 {
+            for j in 0..BATCH {
+                f[a][0][j] = 1.0 - frac[a][j];
+                f[a][1][j] = frac[a][j];
+            }
+        }
+        let mut w = [[0.0; BATCH]; 8];
+        for (k, wk) in w.iter_mut().enumerate() {
+            for j in 0..BATCH {
+                wk[j] = f[0][k & 1][j] * f[1][(k >> 1) & 1][j] * f[2][k >> 2][j];
+            }
+        }
+        StencilBatch {
+            first,
+            w,
+            offsets: self.offsets(),
+        }
+    }
+
+    /// The corners' offsets from the base corner, `dx + dy·sy + dz·sz` (dx fastest).
+    #[inline(always)]
+    pub fn offsets(&self) -> [usize; 8] {
+        let mut offsets = [0; 8];
+        for (k, o) in offsets.iter_mut().enumerate() {
+            *o = (k & 1) + ((k >> 1) & 1) * self.sy + (k >> 2) * self.sz;
+        }
+        offsets
     }
 }
 
@@ -220,6 +312,23 @@ mod tests {
             let (s, t) = (stencil(&g, x), stencil_by_integers(&g, x));
             prop_assert_eq!(s.idx, t.idx);
             prop_assert_eq!(s.w.map(f64::to_bits), t.w.map(f64::to_bits));
+        }
+
+        #[test]
+        fn batched_stencils_equal_the_single_ones_bit_for_bit(
+            xs in proptest::array::uniform4(position()),
+            on_slab in any::<bool>(),
+        ) {
+            // a whole box, or a slab of a decomposition (positions up to a plane below it)
+            let g = if on_slab { Grid::z_slab([5, 4, 6], 2, 3) } else { grid() };
+            let map = StencilMap::new(&g);
+            let xs = xs.map(|x| if on_slab { [x[0], x[1], x[2] * 0.5 + 1.0] } else { x });
+            let batch = map.stencils(std::array::from_fn(|a| xs.map(|x| x[a])));
+            for (j, x) in xs.into_iter().enumerate() {
+                let (b, s) = (batch.get(j), map.stencil(x));
+                prop_assert_eq!(b.idx, s.idx);
+                prop_assert_eq!(b.w.map(f64::to_bits), s.w.map(f64::to_bits));
+            }
         }
 
         #[test]

@@ -11,7 +11,7 @@
 //! arrays: into zeroed arrays, each component gets the bits of a spread into its own array.
 
 use super::fast_particles::{FastParticles, CHUNK, PARALLEL_MIN_BUCKETING};
-use super::mapping::{Stencil, StencilMap};
+use super::mapping::{Stencil, StencilMap, BATCH};
 use crate::fluid::simd::simd_variants;
 use crate::fluid::Grid;
 use crate::particles::Particles;
@@ -138,40 +138,67 @@ unsafe fn spread_slab<const AVX2: bool, E: NodeValue, V: Fn(usize) -> E>(
     field: &mut [E],
     top: &mut [E],
 ) {
+    // the stencils of BATCH particles at a time (the last batch padded with its last
+    // particle, whose stencil is not used), each with the bits of its own
+    for batch in s.order.chunks(BATCH) {
+        let particle = |j: usize| batch[j.min(batch.len() - 1)] as usize;
+        let mut x = [[0.0; BATCH]; 3];
+        for j in 0..BATCH {
+            let position = s.particles.position(particle(j));
+            for a in 0..3 {
+                x[a][j] = position[a];
+            }
+        }
+        let stencils = s.map.stencils(x);
+        for j in 0..batch.len() {
+            let st = stencils.get(j);
+            spread_particle::<AVX2, E>(&st, (s.value)(particle(j)), s.lo, field, top);
+        }
+    }
+}
+
+/// One particle's share of [`spread_slab`]: `v` with the weights of stencil `st` to `field`
+/// (which starts at allocated index `lo`) or, for corners beyond it, to `top`.
+///
+/// # Safety
+/// With `AVX2`, the CPU supports AVX2.
+#[inline(always)]
+unsafe fn spread_particle<const AVX2: bool, E: NodeValue>(
+    st: &Stencil,
+    v: E,
+    lo: usize,
+    field: &mut [E],
+    top: &mut [E],
+) {
     let len = field.len();
-    for &p in s.order {
-        let p = p as usize;
-        let st: Stencil = s.map.stencil(s.particles.position(p));
-        let v = (s.value)(p);
-        // corners 0–3 (dz = 0) lie on the particle's own cell plane, which is in the piece;
-        // corners 4–7 (dz = 1) on the next plane (a stencil's corners never leave their two
-        // planes), which is in the piece too or, for a particle in the slab's last cell plane,
-        // the shared plane `top`: one choice per particle
-        // instead of one per corner (issue #16: half the particles take each side, so the
-        // per-corner test was a mispredicted branch per particle and four tests more)
-        // one test per plane of corners instead of a bounds check per corner (issue #16)
-        assert!(
-            st.corners_within(0, 3, s.lo, len),
-            "the particle's cell plane is the slab's"
-        );
-        for c in 0..4 {
-            // SAFETY: the corner is in `field` (the assertion above); the caller guarantees
-            // AVX2 where `AVX2`
-            unsafe { add_weighted::<AVX2, E>(field, st.idx[c] - s.lo, st.w[c], &v) };
-        }
-        let (upper, start) = if st.idx[4] - s.lo < len {
-            (&mut *field, s.lo)
-        } else {
-            (&mut *top, s.lo + len)
-        };
-        assert!(
-            st.corners_within(4, 7, start, upper.len()),
-            "the particle's upper corners are the slab's or its shared plane's"
-        );
-        for c in 4..8 {
-            // SAFETY: as above
-            unsafe { add_weighted::<AVX2, E>(upper, st.idx[c] - start, st.w[c], &v) };
-        }
+    // corners 0–3 (dz = 0) lie on the particle's own cell plane, which is in the piece;
+    // corners 4–7 (dz = 1) on the next plane (a stencil's corners never leave their two
+    // planes), which is in the piece too or, for a particle in the slab's last cell plane,
+    // the shared plane `top`: one choice per particle instead of one per corner (issue #16:
+    // half the particles take each side, so the per-corner test was a mispredicted branch per
+    // particle and four tests more); and one test of the corners per plane instead of a bounds
+    // check per corner
+    assert!(
+        st.corners_within(0, 3, lo, len),
+        "the particle's cell plane is the slab's"
+    );
+    for c in 0..4 {
+        // SAFETY: the corner is in `field` (the assertion above); the caller guarantees
+        // AVX2 where `AVX2`
+        unsafe { add_weighted::<AVX2, E>(field, st.idx[c] - lo, st.w[c], &v) };
+    }
+    let (upper, start) = if st.idx[4] - lo < len {
+        (&mut *field, lo)
+    } else {
+        (&mut *top, lo + len)
+    };
+    assert!(
+        st.corners_within(4, 7, start, upper.len()),
+        "the particle's upper corners are the slab's or its shared plane's"
+    );
+    for c in 4..8 {
+        // SAFETY: as above
+        unsafe { add_weighted::<AVX2, E>(upper, st.idx[c] - start, st.w[c], &v) };
     }
 }
 
