@@ -152,7 +152,8 @@ unsafe fn spread_slab<const AVX2: bool, E: NodeValue, V: Fn(usize) -> E>(
         let stencils = s.map.stencils(x);
         for j in 0..batch.len() {
             let st = stencils.get(j);
-            spread_particle::<AVX2, E>(&st, (s.value)(particle(j)), s.lo, field, top);
+            // SAFETY: the caller guarantees AVX2 where `AVX2`
+            unsafe { spread_particle::<AVX2, E>(&st, (s.value)(particle(j)), s.lo, field, top) };
         }
     }
 }
