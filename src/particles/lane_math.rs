@@ -65,20 +65,44 @@ const INV_FACTORIAL: [f64; 12] = [
     0.5,
 ];
 
+/// `f` lane by lane: one operation over the whole batch. The functions below are written
+/// as sequences of such whole-batch steps, not as one loop over the lanes with the whole formula
+/// inside: the compiler turns each step into one 4-wide instruction, where it split the
+/// per-lane loops into 2-wide and scalar parts (issue #16; the same operations in the same
+/// order per lane, so the same bits).
+#[inline(always)]
+fn map(x: V, f: impl Fn(f64) -> f64) -> V {
+    std::array::from_fn(|i| f(x[i]))
+}
+
+/// `f` lane by lane over two batches.
+#[inline(always)]
+fn zip(a: V, b: V, f: impl Fn(f64, f64) -> f64) -> V {
+    std::array::from_fn(|i| f(a[i], b[i]))
+}
+
+/// Whether `f` holds in any lane.
+#[inline(always)]
+fn any(x: V, f: impl Fn(f64) -> bool) -> bool {
+    x.iter().fold(false, |acc, &v| acc | f(v))
+}
+
 /// `(2^n, e^r − 1)` with `x = n ln 2 + r` (valid for `|x| ≤ EXP_LIMIT`).
 #[inline(always)]
-fn reduced(x: f64) -> (f64, f64) {
-    let t = x * LOG2_E + ROUND;
-    let n = t - ROUND;
-    let n_int = t.to_bits().wrapping_sub(ROUND.to_bits()) as i64;
-    let r = (x - n * LN2_HI) - n * LN2_LO;
+fn reduced(x: V) -> (V, V) {
+    let t = map(x, |x| x * LOG2_E + ROUND);
+    let n = map(t, |t| t - ROUND);
+    let r = zip(x, n, |x, n| (x - n * LN2_HI) - n * LN2_LO);
     // r + r² (1/2 + r/6 + … + r^11/13!)
-    let mut q = INV_FACTORIAL[0];
+    let mut q = [INV_FACTORIAL[0]; WIDTH];
     for c in &INV_FACTORIAL[1..] {
-        q = q * r + c;
+        q = zip(q, r, |q, r| q * r + c);
     }
-    let p = r + r * r * q;
-    let scale = f64::from_bits(((n_int + 1023) as u64) << 52);
+    let p = zip(r, q, |r, q| r + r * r * q);
+    let scale = map(t, |t| {
+        let n_int = t.to_bits().wrapping_sub(ROUND.to_bits()) as i64;
+        f64::from_bits(((n_int + 1023) as u64) << 52)
+    });
     (scale, p)
 }
 
@@ -91,14 +115,9 @@ fn exp_domain(x: f64) -> bool {
 /// `combine(2^n, e^r − 1)` per lane, the C library's `library` outside [`exp_domain`].
 #[inline(always)]
 fn from_reduced(x: V, combine: impl Fn(f64, f64) -> f64, library: fn(f64) -> f64) -> V {
-    let mut out = [0.0; WIDTH];
-    let mut outside = false;
-    for i in 0..WIDTH {
-        let (scale, p) = reduced(x[i].clamp(-EXP_LIMIT, EXP_LIMIT));
-        out[i] = combine(scale, p);
-        outside |= !exp_domain(x[i]);
-    }
-    if outside {
+    let (scale, p) = reduced(map(x, |x| x.clamp(-EXP_LIMIT, EXP_LIMIT)));
+    let mut out = zip(scale, p, combine);
+    if any(x, |x| !exp_domain(x)) {
         library_where(&mut out, x, |x| !exp_domain(x), library);
     }
     out
@@ -129,28 +148,29 @@ pub fn ln(x: V) -> V {
     const ONE: u64 = 1023 << 52;
     // the exponent field as a double: its 11 bits in the mantissa of 2^52, minus 2^52
     const TWO_52: f64 = 4_503_599_627_370_496.0;
-    let mut out = [0.0; WIDTH];
-    let mut outside = false;
-    for i in 0..WIDTH {
-        let xi = if ln_domain(x[i]) { x[i] } else { 1.0 };
-        let bits = xi.to_bits();
-        let m1 = f64::from_bits((bits & MANTISSA) | ONE); // in [1, 2)
-        let k1 = f64::from_bits((bits >> 52) | TWO_52.to_bits()) - TWO_52 - 1023.0;
-        let high = m1 > std::f64::consts::SQRT_2;
-        let m = if high { m1 * 0.5 } else { m1 };
-        let k = if high { k1 + 1.0 } else { k1 };
-        let f = m - 1.0;
-        let s = f / (2.0 + f);
-        let z = s * s;
-        let w = z * z;
-        let t1 = w * (LG[1] + w * (LG[3] + w * LG[5]));
-        let t2 = z * (LG[0] + w * (LG[2] + w * (LG[4] + w * LG[6])));
-        let r = t2 + t1;
-        let hfsq = 0.5 * f * f;
-        out[i] = k * LN2_HI - ((hfsq - (s * (hfsq + r) + k * LN2_LO)) - f);
-        outside |= !ln_domain(x[i]);
-    }
-    if outside {
+    let xi = map(x, |x| if ln_domain(x) { x } else { 1.0 });
+    let m1 = map(xi, |x| f64::from_bits((x.to_bits() & MANTISSA) | ONE)); // in [1, 2)
+    let k1 = map(xi, |x| {
+        f64::from_bits((x.to_bits() >> 52) | TWO_52.to_bits()) - TWO_52 - 1023.0
+    });
+    let high = |m1: f64| m1 > std::f64::consts::SQRT_2;
+    let m = map(m1, |m1| if high(m1) { m1 * 0.5 } else { m1 });
+    let k = zip(m1, k1, |m1, k1| if high(m1) { k1 + 1.0 } else { k1 });
+    let f = map(m, |m| m - 1.0);
+    let s = map(f, |f| f / (2.0 + f));
+    let z = map(s, |s| s * s);
+    let w = map(z, |z| z * z);
+    let t1 = map(w, |w| w * (LG[1] + w * (LG[3] + w * LG[5])));
+    let t2 = zip(z, w, |z, w| {
+        z * (LG[0] + w * (LG[2] + w * (LG[4] + w * LG[6])))
+    });
+    let r = zip(t2, t1, |t2, t1| t2 + t1);
+    let hfsq = map(f, |f| 0.5 * f * f);
+    let inner = zip(s, zip(hfsq, r, |h, r| h + r), |s, hr| s * hr);
+    let lo = zip(inner, k, |inner, k| inner + k * LN2_LO);
+    let hi = zip(hfsq, lo, |h, lo| h - lo);
+    let mut out: V = std::array::from_fn(|i| k[i] * LN2_HI - (hi[i] - f[i]));
+    if any(x, |x| !ln_domain(x)) {
         library_where(&mut out, x, |x| !ln_domain(x), f64::ln);
     }
     out
@@ -161,7 +181,7 @@ pub fn ln(x: V) -> V {
 #[inline(always)]
 pub fn powf(x: V, e: f64) -> V {
     let l = ln(x);
-    let y: V = std::array::from_fn(|i| e * l[i]);
+    let y = map(l, |l| e * l);
     let mut out = exp(y);
     let special = |i: usize| !ln_domain(x[i]) || !exp_domain(y[i]);
     if (0..WIDTH).any(special) {
