@@ -23,7 +23,7 @@ use crate::fluid::fast::SimdLevel;
 use crate::fluid::simd::simd_variants;
 use crate::fluid::Grid;
 use crate::memory::PlacedArray;
-use crate::particles::lanes::{Lanes, WIDTH};
+use crate::particles::lanes::{Lanes, Real, WIDTH};
 use crate::particles::motion::FluidSample;
 use crate::particles::store::wrap;
 use crate::particles::{Integrator, ParticleModel, Particles};
@@ -223,9 +223,9 @@ fn advance_chunk<const AVX2: bool>(
     // the chunk's positions, and every per-particle slice cut to the chunk's length where the
     // batches index them (one bounds check each per chunk instead of per particle)
     let pos: [&[f64]; 3] = x.each_ref().map(|c| &c[first..first + len]);
-    let f = f.map(|c| &mut c[..len]);
-    let v = v.map(|c| &mut c[..len]);
-    let x_next = x_next.map(|c| &mut c[..len]);
+    let mut f = f.map(|c| &mut c[..len]);
+    let mut v = v.map(|c| &mut c[..len]);
+    let mut x_next = x_next.map(|c| &mut c[..len]);
     for batch in (0..len).step_by(WIDTH) {
         let filled = (len - batch).min(WIDTH);
         let mut sample = FluidSample::<Lanes>::default();
@@ -243,27 +243,80 @@ fn advance_chunk<const AVX2: bool>(
             sample.phi.0[lane] = one.phi;
         }
         let step = inp.model.advance(inp.integrator, v0, &sample, dt);
-        let fg = step.gravity;
         // the force on the fluid, −I/Δt, lane by lane in one division per component
         let to_fluid = step.impulse.map(|c| -c / dt);
-        for lane in 0..filled {
-            let k = batch + lane;
-            let new_v = step.v.map(|c| c.0[lane]);
-            if sums.non_finite.is_none() && !new_v.iter().all(|v| v.is_finite()) {
-                sums.non_finite = Some(first + k);
-            }
-            for a in 0..3 {
-                let to_fluid = to_fluid[a].0[lane];
-                v[a][k] = new_v[a];
-                f[a][k] = to_fluid;
-                x_next[a][k] = wrap(pos[a][k] + step.dx[a].0[lane], box_length[a]);
-                gravity[k][a] = fg[a].0[lane];
-                sums.gravity[a] += fg[a].0[lane];
-                sums.interphase[a] -= to_fluid;
-            }
+        if sums.non_finite.is_none() {
+            let finite = step.v[0].is_finite() & step.v[1].is_finite() & step.v[2].is_finite();
+            sums.non_finite = (0..filled)
+                .find(|&lane| !finite.lane(lane))
+                .map(|lane| first + batch + lane);
+        }
+        // a whole batch with its count known to the compiler (whole-register stores), the
+        // chunk's last one with its own
+        let outputs = BatchOutputs {
+            v: &mut v,
+            f: &mut f,
+            x_next: &mut x_next,
+            gravity: &mut gravity[..],
+            pos: &pos,
+            box_length,
+        };
+        if filled == WIDTH {
+            store_batch(outputs, &step, &to_fluid, batch, WIDTH, &mut sums);
+        } else {
+            store_batch(outputs, &step, &to_fluid, batch, filled, &mut sums);
         }
     }
     sums
+}
+
+/// The per-particle outputs of a chunk and what their positions are formed from.
+struct BatchOutputs<'c, 'o> {
+    v: &'c mut [&'o mut [f64]; 3],
+    f: &'c mut [&'o mut [f64]; 3],
+    x_next: &'c mut [&'o mut [f64]; 3],
+    gravity: &'c mut [[f64; 3]],
+    pos: &'c [&'o [f64]; 3],
+    box_length: [f64; 3],
+}
+
+/// Stores the first `filled` lanes of a batch's step at particles `batch..batch + filled` of
+/// the chunk and adds them to the chunk's sums in lane order (per component, the order of
+/// the particles).
+#[inline(always)]
+fn store_batch(
+    out: BatchOutputs,
+    step: &crate::particles::motion::Step<Lanes>,
+    to_fluid: &[Lanes; 3],
+    batch: usize,
+    filled: usize,
+    sums: &mut ParticleSums,
+) {
+    let at = batch..batch + filled;
+    for a in 0..3 {
+        out.v[a][at.clone()].copy_from_slice(&step.v[a].0[..filled]);
+        out.f[a][at.clone()].copy_from_slice(&to_fluid[a].0[..filled]);
+        let moved: [f64; WIDTH] = std::array::from_fn(|lane| {
+            out.pos[a][(batch + lane).min(batch + filled - 1)] + step.dx[a].0[lane]
+        });
+        let l = out.box_length[a];
+        // within the box in every lane (the usual case): `wrap` is the identity there
+        let x_next = &mut out.x_next[a][at.clone()];
+        if moved.iter().all(|&x| (0.0..l).contains(&x)) {
+            x_next.copy_from_slice(&moved[..filled]);
+        } else {
+            for (x, &m) in x_next.iter_mut().zip(&moved) {
+                *x = wrap(m, l);
+            }
+        }
+        for lane in 0..filled {
+            sums.gravity[a] += step.gravity[a].0[lane];
+            sums.interphase[a] -= to_fluid[a].0[lane];
+        }
+    }
+    for (lane, g) in out.gravity[at].iter_mut().enumerate() {
+        *g = step.gravity.map(|c| c.0[lane]);
+    }
 }
 
 simd_variants! {
