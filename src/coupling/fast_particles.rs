@@ -157,15 +157,15 @@ unsafe fn gather_avx2(packed: &[PackedNode], st: &Stencil) -> [f64; PACKED] {
 }
 
 /// What particle `p` sees of the fluid: Eq. (17) over the packed node values, with the
-/// self-interaction correction if applied (`own`: the force it gave the fluid last step).
-/// `AVX2`: gather with [`gather_avx2`] (only where the CPU has it; the same bits).
+/// self-interaction correction if applied (`own`: the force it gave the fluid last step, read
+/// only then). `AVX2`: gather with [`gather_avx2`] (only where the CPU has it; the same bits).
 #[inline(always)]
 fn sample_particle<const AVX2: bool>(
     inp: &ParticleInputs,
     map: &StencilMap,
     packed: &[PackedNode],
     pos: [f64; 3],
-    own: [f64; 3],
+    own: impl Fn() -> [f64; 3],
     volume: f64,
 ) -> FluidSample {
     let st = map.stencil(pos);
@@ -188,7 +188,7 @@ fn sample_particle<const AVX2: bool>(
         si.correct(
             &st,
             pos,
-            own,
+            own(),
             inp.volume_fraction_terms,
             volume,
             &mut sample,
@@ -232,7 +232,7 @@ fn advance_chunk<const AVX2: bool>(
         let mut v0 = [Lanes::default(); 3];
         for lane in 0..WIDTH {
             let k = (batch + lane).min(len - 1);
-            let own = [f[0][k], f[1][k], f[2][k]];
+            let own = || [f[0][k], f[1][k], f[2][k]];
             let one = sample_particle::<AVX2>(inp, &map, packed, pos.map(|c| c[k]), own, volume);
             for a in 0..3 {
                 sample.u[a].0[lane] = one.u[a];
