@@ -8,6 +8,7 @@ use crate::fluid::parallel::PARALLEL_MIN_NODES;
 use crate::fluid::simd::simd_variants;
 use crate::fluid::{Grid, ScalarField, VectorField};
 use crate::particles::closures::FluidAcceleration;
+use crate::particles::lanes::{Lanes, Real, WIDTH};
 use rayon::prelude::*;
 
 /// Runs `f(row, index of its x = 0)` for every interior row, with `arrays` (grid layout)
@@ -31,9 +32,45 @@ pub fn for_rows_mut<const N: usize>(
 
 /// The second-order central difference `(q₊ − q₋)/2` of the values one node either side (the
 /// one formula of every derivative on the grid, per node or along a row).
+/// Generic over [`Real`] so that a row can take [`WIDTH`] nodes at a time ([`Lanes`]), with
+/// the bits of each node alone.
 #[inline(always)]
-pub(super) fn half_difference(plus: f64, minus: f64) -> f64 {
-    0.5 * (plus - minus)
+pub(super) fn half_difference<T: Real>(plus: T, minus: T) -> T {
+    (plus - minus) * 0.5
+}
+
+/// A node value of a row read as `T`: one node (`f64`) or [`WIDTH`] consecutive ones
+/// ([`Lanes`], one unaligned vector load).
+trait RowValue: Real {
+    /// Nodes per value.
+    const NODES: usize;
+    /// The value at `x` of `row` (for [`Lanes`], `x .. x + WIDTH`).
+    ///
+    /// # Safety
+    /// `x + Self::NODES <= row.len()` (the callers test it once per value of a row, not once
+    /// per row they read: issue #16).
+    unsafe fn at(row: &[f64], x: usize) -> Self;
+}
+
+impl RowValue for f64 {
+    const NODES: usize = 1;
+    #[inline(always)]
+    unsafe fn at(row: &[f64], x: usize) -> f64 {
+        debug_assert!(x < row.len());
+        // SAFETY: the caller guarantees `x < row.len()`
+        unsafe { *row.get_unchecked(x) }
+    }
+}
+
+impl RowValue for Lanes {
+    const NODES: usize = WIDTH;
+    #[inline(always)]
+    unsafe fn at(row: &[f64], x: usize) -> Lanes {
+        debug_assert!(x + WIDTH <= row.len());
+        // SAFETY: the caller guarantees `x + WIDTH <= row.len()`; `Lanes` is `[f64; WIDTH]`
+        // (read unaligned: a row starts anywhere)
+        unsafe { Lanes(row.as_ptr().add(x).cast::<[f64; WIDTH]>().read_unaligned()) }
+    }
 }
 
 /// `∂_b q` at allocated index `idx` by central differences (`step` = index step along b).
@@ -101,6 +138,8 @@ fn fill_vector(grid: &Grid, out: &mut VectorField, value: impl Fn(usize) -> [f64
 /// The neighbours of one interior row of a vector field that central differences need: for
 /// each component, the row with one cell either side in x, and the rows at `y ± 1`, `z ± 1`.
 struct RowStencil<'a> {
+    /// Interior nodes of the row.
+    nx: usize,
     x: [&'a [f64]; 3],
     y: [(&'a [f64], &'a [f64]); 3],
     z: [(&'a [f64], &'a [f64]); 3],
@@ -114,6 +153,7 @@ impl<'a> RowStencil<'a> {
         let [_, sy, sz] = steps(grid);
         let run = |a: usize, start: usize, len: usize| &u.comp[a][start..start + len];
         Self {
+            nx,
             x: std::array::from_fn(|a| run(a, first - 1, nx + 2)),
             y: std::array::from_fn(|a| (run(a, first + sy, nx), run(a, first - sy, nx))),
             z: std::array::from_fn(|a| (run(a, first + sz, nx), run(a, first - sz, nx))),
@@ -125,6 +165,7 @@ impl<'a> RowStencil<'a> {
     #[inline(always)]
     fn exact(&self, nx: usize) -> Self {
         Self {
+            nx,
             x: self.x.map(|r| &r[..nx + 2]),
             y: self.y.map(|(p, m)| (&p[..nx], &m[..nx])),
             z: self.z.map(|(p, m)| (&p[..nx], &m[..nx])),
@@ -133,12 +174,24 @@ impl<'a> RowStencil<'a> {
 
     /// `g[b][a] = ∂_b u_a` at `x` of the row (second-order central differences).
     #[inline(always)]
-    fn gradient(&self, x: usize) -> [[f64; 3]; 3] {
+    fn gradient<T: RowValue>(&self, x: usize) -> [[T; 3]; 3] {
+        assert!(x + T::NODES <= self.nx, "nodes beyond the row");
+        // SAFETY: the x runs hold nx + 2 values, the y and z rows nx (`new`, `exact`), and the
+        // nodes read end at x + NODES + 1 ≤ nx + 1 and x + NODES − 1 < nx (the assertion)
+        let at = |row, x| unsafe { T::at(row, x) };
         [
-            std::array::from_fn(|a| half_difference(self.x[a][x + 2], self.x[a][x])),
-            std::array::from_fn(|a| half_difference(self.y[a].0[x], self.y[a].1[x])),
-            std::array::from_fn(|a| half_difference(self.z[a].0[x], self.z[a].1[x])),
+            std::array::from_fn(|a| half_difference(at(self.x[a], x + 2), at(self.x[a], x))),
+            std::array::from_fn(|a| half_difference(at(self.y[a].0, x), at(self.y[a].1, x))),
+            std::array::from_fn(|a| half_difference(at(self.z[a].0, x), at(self.z[a].1, x))),
         ]
+    }
+
+    /// u* at `x` of the row (the centre of its x run).
+    #[inline(always)]
+    fn centre<T: RowValue>(&self, x: usize) -> [T; 3] {
+        assert!(x + T::NODES <= self.nx, "nodes beyond the row");
+        // SAFETY: the x runs hold nx + 2 values, and x + 1 + NODES ≤ nx + 1 (the assertion)
+        self.x.map(|c| unsafe { T::at(c, x + 1) })
     }
 }
 
@@ -150,13 +203,13 @@ fn velocity_gradient(u: &VectorField, i: usize, s: [usize; 3]) -> [[f64; 3]; 3] 
 
 /// `∇ × u` from the velocity gradient `g[b][a] = ∂_b u_a`.
 #[inline(always)]
-fn curl(g: &[[f64; 3]; 3]) -> [f64; 3] {
+fn curl<T: Real>(g: &[[T; 3]; 3]) -> [T; 3] {
     [g[1][2] - g[2][1], g[2][0] - g[0][2], g[0][1] - g[1][0]]
 }
 
 /// `(v·∇)u` from the velocity gradient `g[b][a] = ∂_b u_a`.
 #[inline(always)]
-fn advect(v: [f64; 3], g: &[[f64; 3]; 3]) -> [f64; 3] {
+fn advect<T: Real>(v: [T; 3], g: &[[T; 3]; 3]) -> [T; 3] {
     std::array::from_fn(|a| v[0] * g[0][a] + v[1] * g[1][a] + v[2] * g[2][a])
 }
 
@@ -193,7 +246,7 @@ pub fn vorticity_and_acceleration(
         for x in 0..nx {
             let i = first + x;
             let prev = u_prev.map(|p| [0, 1, 2].map(|a| p.comp[a][i]));
-            let (w, acc) = node_gradients(&st, x, prev, advective, dt);
+            let (w, acc) = node_gradients::<f64>(&st, x, prev, advective, dt);
             for a in 0..3 {
                 row.slices[a][h + x] = w[a];
                 row.slices[3 + a][h + x] = acc[a];
@@ -205,18 +258,19 @@ pub fn vorticity_and_acceleration(
 /// `(ω, ∂_t u + (u·∇)u)` at `x` of a row: the advective part only if `advective`, `∂_t u =
 /// (u − u_prev)/Δt` with `prev` the previous u there (zero without one, the first step).
 #[inline(always)]
-fn node_gradients(
+fn node_gradients<T: RowValue>(
     st: &RowStencil,
     x: usize,
-    prev: Option<[f64; 3]>,
+    prev: Option<[T; 3]>,
     advective: bool,
     dt: f64,
-) -> ([f64; 3], [f64; 3]) {
+) -> ([T; 3], [T; 3]) {
+    let zero = T::splat(0.0);
     let g = st.gradient(x);
     let w = curl(&g);
-    let v = [st.x[0][x + 1], st.x[1][x + 1], st.x[2][x + 1]];
-    let adv = if advective { advect(v, &g) } else { [0.0; 3] };
-    let acc = std::array::from_fn(|a| prev.map_or(0.0, |p| (v[a] - p[a]) / dt) + adv[a]);
+    let v = st.centre(x);
+    let adv = if advective { advect(v, &g) } else { [zero; 3] };
+    let acc = std::array::from_fn(|a| prev.map_or(zero, |p| (v[a] - p[a]) / dt) + adv[a]);
     (w, acc)
 }
 
@@ -270,21 +324,61 @@ struct PackRow<'a> {
 }
 
 /// Packs one interior row into `out` (its `nx` nodes): the arithmetic of
-/// [`vorticity_and_acceleration`] per node, u* from the row stencil's centre.
+/// [`vorticity_and_acceleration`] per node, u* from the row stencil's centre; [`WIDTH`] nodes
+/// at a time in [`Lanes`] (issue #16: one vector instruction per operation for four nodes,
+/// each with its own bits), the row's last `nx mod WIDTH` one by one.
 #[inline(always)]
 fn pack_row(row: &PackRow, out: &mut [PackedNode]) {
     let nx = out.len();
     let st = row.st.exact(nx);
     let phi = &row.phi[..nx];
     let prev = row.prev.map(|p| p.map(|c| &c[..nx]));
-    for (x, node) in out.iter_mut().enumerate() {
-        let prev = prev.map(|p| [p[0][x], p[1][x], p[2][x]]);
-        let (w, acc) = node_gradients(&st, x, prev, row.advective, row.dt);
-        let u = [st.x[0][x + 1], st.x[1][x + 1], st.x[2][x + 1]];
-        *node = PackedNode([
-            u[0], u[1], u[2], w[0], w[1], w[2], acc[0], acc[1], acc[2], phi[x], 0.0, 0.0,
-        ]);
+    let whole = nx - nx % WIDTH;
+    for x in (0..whole).step_by(WIDTH) {
+        let values = packed_values::<Lanes>(row, &st, phi, prev, x);
+        for (j, node) in out[x..x + WIDTH].iter_mut().enumerate() {
+            *node = PackedNode(std::array::from_fn(|q| values[q].0[j]));
+        }
     }
+    for (x, node) in out.iter_mut().enumerate().skip(whole) {
+        *node = PackedNode(packed_values::<f64>(row, &st, phi, prev, x));
+    }
+}
+
+/// One node's packed values, or [`WIDTH`] nodes' from `x` on ([`RowValue`]).
+#[inline(always)]
+fn packed_values<T: RowValue>(
+    row: &PackRow,
+    st: &RowStencil,
+    phi: &[f64],
+    prev: Option<[&[f64]; 3]>,
+    x: usize,
+) -> [T; PACKED] {
+    let fits = |c: &[f64]| x + T::NODES <= c.len();
+    assert!(
+        fits(phi) && prev.is_none_or(|p| p.iter().all(|c| fits(c))),
+        "nodes beyond the row"
+    );
+    // SAFETY: x + NODES ≤ the rows' lengths (the assertion)
+    let at = |c, x| unsafe { T::at(c, x) };
+    let prev = prev.map(|p| p.map(|c| at(c, x)));
+    let (w, acc) = node_gradients(st, x, prev, row.advective, row.dt);
+    let u = st.centre::<T>(x);
+    let zero = T::splat(0.0);
+    [
+        u[0],
+        u[1],
+        u[2],
+        w[0],
+        w[1],
+        w[2],
+        acc[0],
+        acc[1],
+        acc[2],
+        at(phi, x),
+        zero,
+        zero,
+    ]
 }
 
 simd_variants! {
@@ -359,10 +453,12 @@ mod tests {
 
     /// The packed values equal the separate fields of the reference path, halo included, bit
     /// for bit, for every way of forming `D_t u`, at every instruction-set level (those this
-    /// CPU lacks run as the baseline).
+    /// CPU lacks run as the baseline), in a row's blocks of `WIDTH` nodes and in its remainder
+    /// (nx = 6: one block and two nodes one by one).
     #[test]
     fn packed_values_equal_the_reference_fields() {
         let grid = Grid::periodic_box([6, 5, 7]);
+        assert_eq!(grid.n()[0] % WIDTH, 2);
         let pairs = grid.periodic_halo_pairs();
         let wave = |x: [usize; 3], s: f64| {
             let [a, b, c] = x.map(|v| v as f64);
