@@ -227,7 +227,9 @@ impl CoupledSystem {
         budget.gravity = [total[0], total[1], total[2]];
         budget.interphase = [total[3], total[4], total[5]];
         if self.options.two_way {
-            let ff = &self.particles.fluid_force;
+            // cut to one length: one bounds check per particle instead of three
+            let n = self.particles.len();
+            let ff: [&[f64]; 3] = std::array::from_fn(|a| &self.particles.fluid_force[a][..n]);
             let [fx, fy, fz] = &mut w.force.comp;
             self.fast.distribute_vector(
                 grid,

@@ -138,15 +138,19 @@ unsafe fn spread_slab<const AVX2: bool, E: NodeValue, V: Fn(usize) -> E>(
     field: &mut [E],
     top: &mut [E],
 ) {
+    // the three coordinate arrays cut to one length, so that a particle's position takes one
+    // bounds check instead of three
+    let n = s.particles.len();
+    let coords: [&[f64]; 3] = std::array::from_fn(|a| &s.particles.x[a][..n]);
     // the stencils of BATCH particles at a time (the last batch padded with its last
     // particle, whose stencil is not used), each with the bits of its own
     for batch in s.order.chunks(BATCH) {
         let particle = |j: usize| batch[j.min(batch.len() - 1)] as usize;
         let mut x = [[0.0; BATCH]; 3];
         for j in 0..BATCH {
-            let position = s.particles.position(particle(j));
+            let p = particle(j);
             for a in 0..3 {
-                x[a][j] = position[a];
+                x[a][j] = coords[a][p];
             }
         }
         let stencils = s.map.stencils(x);
