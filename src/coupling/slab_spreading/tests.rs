@@ -1,0 +1,163 @@
+//! Tests of the slab spreading (`super`): split from `slab_spreading.rs` to keep it short.
+
+use super::*;
+
+/// The bucketing is the particle indices stably sorted by slab, with each slab's start,
+/// on the serial and the parallel path; so is the kept order after an unchanged bucketing,
+/// and the order after slabs changed, a particle was added, or two particles of one slab
+/// were swapped.
+#[test]
+fn a_kept_bucketing_is_a_fresh_one() {
+    let grid = Grid::periodic_box([4, 4, 9]);
+    let place = |n: usize, shift: f64| -> Vec<[f64; 3]> {
+        (0..n)
+            .map(|p| {
+                let t = p as f64;
+                [
+                    (t * 1.37) % 4.0,
+                    (t * 2.71) % 4.0,
+                    (t * 0.913 + shift) % 9.0,
+                ]
+            })
+            .collect()
+    };
+    // the definition: the indices stably sorted by slab, and where each slab starts
+    let fresh = |particles: &Particles| {
+        let slab_of: Vec<u32> = particles.x[2]
+            .iter()
+            .map(|&z| (z as usize).min(8) as u32 / SLAB as u32)
+            .collect();
+        let mut order: Vec<u32> = (0..slab_of.len() as u32).collect();
+        order.sort_by_key(|&p| slab_of[p as usize]);
+        let mut start = vec![0usize; 9usize.div_ceil(SLAB) + 1];
+        for &s in &slab_of {
+            start[s as usize + 1] += 1;
+        }
+        for k in 1..start.len() {
+            start[k] += start[k - 1];
+        }
+        (slab_of, order, start)
+    };
+    let mut fast = FastParticles::default();
+    let mut check = |particles: &Particles, what: &str| {
+        fast.bucket(&grid, particles);
+        let kept = (
+            fast.slab_of.clone(),
+            fast.slab_order.clone(),
+            fast.slab_start.clone(),
+        );
+        assert_eq!(kept, fresh(particles), "{what}");
+    };
+    // more than PARALLEL_MIN_BUCKETING particles: the parallel chunks (and a last chunk that
+    // is not full)
+    let many = PARALLEL_MIN_BUCKETING + 1000;
+    check(
+        &Particles::at_rest(&place(many, 0.7), [4.0, 4.0, 9.0]),
+        "many",
+    );
+    check(
+        &Particles::at_rest(&place(many, 0.9), [4.0, 4.0, 9.0]),
+        "many, moved",
+    );
+    let base = place(5000, 0.0);
+    check(&Particles::at_rest(&base, [4.0, 4.0, 9.0]), "first");
+    check(&Particles::at_rest(&base, [4.0, 4.0, 9.0]), "unchanged");
+    check(
+        &Particles::at_rest(&place(5000, 0.3), [4.0, 4.0, 9.0]),
+        "moved",
+    );
+    check(
+        &Particles::at_rest(&place(5001, 0.3), [4.0, 4.0, 9.0]),
+        "one more",
+    );
+    // two particles of one slab swapped: no index changes its slab, and the kept order
+    // (indices in storage order per slab) is still the order
+    let mut swapped = place(5001, 0.3);
+    let same: Vec<usize> = (0..swapped.len())
+        .filter(|&p| (swapped[p][2] as usize) / SLAB == (swapped[0][2] as usize) / SLAB)
+        .collect();
+    swapped.swap(same[0], same[1]);
+    check(
+        &Particles::at_rest(&swapped, [4.0, 4.0, 9.0]),
+        "swapped within a slab",
+    );
+}
+
+/// A vector spread through the interleaved buffer gives each component the bits of a
+/// scalar spread of that component into a zeroed array (the coupled step's use), adds to
+/// what the targets held, and leaves the buffer zero for the next call (a second call adds
+/// the same values again: exactly twice the first).
+#[test]
+fn a_vector_spread_equals_three_scalar_spreads_bit_for_bit() {
+    let grid = Grid::periodic_box([6, 5, 7]);
+    // enough particles for parallel slabs, on and between nodes and next to the seam
+    let pos: Vec<[f64; 3]> = (0..6000)
+        .map(|p| {
+            let t = p as f64;
+            [(t * 1.37) % 6.0, (t * 2.71) % 5.0, (t * 0.913) % 7.0]
+        })
+        .collect();
+    let particles = Particles::at_rest(&pos, [6.0, 5.0, 7.0]);
+    let value = |p: usize| {
+        let t = p as f64;
+        [(t * 0.7).sin(), 1e-3 * (t * 1.3).cos(), -1.0 / (1.0 + t)]
+    };
+    let mut fast = FastParticles::default();
+    fast.bucket(&grid, &particles);
+    let start = vec![0.0; grid.len()];
+    let mut scalar = [start.clone(), start.clone(), start.clone()];
+    for (a, target) in scalar.iter_mut().enumerate() {
+        fast.distribute_scalar(&grid, &particles, |p| value(p)[a], target);
+    }
+    let mut vector = [start.clone(), start.clone(), start];
+    for round in 0..2 {
+        let [x, y, z] = &mut vector;
+        fast.distribute_vector(&grid, &particles, value, [x, y, z]);
+        if round == 0 {
+            for a in 0..3 {
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&vector[a]), bits(&scalar[a]), "component {a}");
+            }
+        }
+    }
+    // the second call added the spread once more
+    for a in 0..3 {
+        for i in 0..grid.len() {
+            assert_eq!(vector[a][i], 2.0 * scalar[a][i], "component {a}, node {i}");
+        }
+    }
+    assert!(fast.interleaved.iter().all(|n| n.0 == [0.0; 4]));
+}
+
+/// The slab of a height equals the truncation to usize it replaced,
+/// `(z as usize).min(nz − 1) / SLAB`, for positions in the box, at its edges and for broken
+/// ones (NaN, negative, infinite, far beyond the top).
+#[test]
+fn the_slab_of_a_height_is_that_of_the_integer_truncation() {
+    let nz = 9;
+    let last = (nz - 1) as f64;
+    let old = |z: f64| ((z as usize).min(nz - 1) / SLAB) as u32;
+    let mut zs = vec![
+        f64::NAN,
+        -0.0,
+        0.0,
+        -5.0,
+        -0.5,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    zs.extend([
+        last + 0.999,
+        nz as f64,
+        nz as f64 - 1e-12,
+        1e300,
+        4.0,
+        3.999_999_999,
+    ]);
+    zs.extend((0..900).map(|k| k as f64 * 0.01));
+    for z in zs {
+        assert_eq!(slab_of_height(z, 0.0, last), old(z), "z = {z}");
+    }
+    // a subdomain's origin
+    assert_eq!(slab_of_height(13.5, 10.0, last), old(3.5));
+}
