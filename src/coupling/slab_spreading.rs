@@ -257,18 +257,25 @@ impl FastParticles {
     pub fn slab_sums(&self, particles: &Particles) -> Vec<[f64; 7]> {
         let slabs = self.slab_start.len() - 1;
         let (order, starts, fg) = (&self.slab_order, &self.slab_start, &self.gravity);
+        // the per-particle arrays cut to one length (one bounds check per particle and array)
+        let n = particles.len();
+        let fg = &fg[..n];
+        let ff: [&[f64]; 3] = std::array::from_fn(|a| &particles.fluid_force[a][..n]);
+        let v: [&[f64]; 3] = std::array::from_fn(|a| &particles.v[a][..n]);
         let sum = |k: usize| {
             let mut acc = [0.0; 7];
+            // `0 · v` is ±0 for a finite v and NaN otherwise: summed without a branch per
+            // component, NaN at the end if any velocity of the slab is not finite
+            let mut not_finite = 0.0;
             for &p in &order[starts[k]..starts[k + 1]] {
                 let p = p as usize;
                 for a in 0..3 {
                     acc[a] += fg[p][a];
-                    acc[3 + a] -= particles.fluid_force[a][p];
-                    if !particles.v[a][p].is_finite() {
-                        acc[6] = 1.0;
-                    }
+                    acc[3 + a] -= ff[a][p];
+                    not_finite += 0.0 * v[a][p];
                 }
             }
+            acc[6] = if not_finite.is_nan() { 1.0 } else { 0.0 };
             acc
         };
         if particles.len() < PARALLEL_MIN_SPREADS {
