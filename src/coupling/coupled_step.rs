@@ -17,7 +17,7 @@ use super::SelfInteraction;
 use crate::fluid::{FluidKernel, Forcing, VectorField};
 use crate::particles::closures::FluidAcceleration;
 use crate::particles::motion::FluidSample;
-use crate::particles::store::wrap;
+use crate::particles::store::{components, wrap};
 use std::time::Instant;
 
 /// The self-interaction correction, if on: only a particle that acts on the fluid disturbs
@@ -227,9 +227,7 @@ impl CoupledSystem {
         budget.gravity = [total[0], total[1], total[2]];
         budget.interphase = [total[3], total[4], total[5]];
         if self.options.two_way {
-            // cut to one length: one bounds check per particle instead of three
-            let n = self.particles.len();
-            let ff: [&[f64]; 3] = std::array::from_fn(|a| &self.particles.fluid_force[a][..n]);
+            let ff = components(&self.particles.fluid_force, self.particles.len());
             let [fx, fy, fz] = &mut w.force.comp;
             self.fast.distribute_vector(
                 grid,

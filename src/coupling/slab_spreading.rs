@@ -14,6 +14,7 @@ use super::fast_particles::{FastParticles, CHUNK, PARALLEL_MIN_BUCKETING};
 use super::mapping::{Stencil, StencilMap, BATCH};
 use crate::fluid::simd::simd_variants;
 use crate::fluid::Grid;
+use crate::particles::store::components;
 use crate::particles::Particles;
 use rayon::prelude::*;
 
@@ -138,10 +139,7 @@ unsafe fn spread_slab<const AVX2: bool, E: NodeValue, V: Fn(usize) -> E>(
     field: &mut [E],
     top: &mut [E],
 ) {
-    // the three coordinate arrays cut to one length, so that a particle's position takes one
-    // bounds check instead of three
-    let n = s.particles.len();
-    let coords: [&[f64]; 3] = std::array::from_fn(|a| &s.particles.x[a][..n]);
+    let coords = components(&s.particles.x, s.particles.len());
     // the stencils of BATCH particles at a time (the last batch padded with its last
     // particle, whose stencil is not used), each with the bits of its own
     for batch in s.order.chunks(BATCH) {
@@ -260,8 +258,10 @@ impl FastParticles {
         // the per-particle arrays cut to one length (one bounds check per particle and array)
         let n = particles.len();
         let fg = &fg[..n];
-        let ff: [&[f64]; 3] = std::array::from_fn(|a| &particles.fluid_force[a][..n]);
-        let v: [&[f64]; 3] = std::array::from_fn(|a| &particles.v[a][..n]);
+        let (ff, v) = (
+            components(&particles.fluid_force, n),
+            components(&particles.v, n),
+        );
         let sum = |k: usize| {
             let mut acc = [0.0; 7];
             // `0 · v` is ±0 for a finite v and NaN otherwise: summed without a branch per

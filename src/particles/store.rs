@@ -86,6 +86,14 @@ impl Particles {
     }
 }
 
+/// The three component arrays of a per-particle vector (`x`, `v`, `fluid_force`) cut to one
+/// length `n`: indexed together, a particle's three components then take one bounds check
+/// instead of three (issue #16).
+#[inline]
+pub fn components(arrays: &[PlacedArray; 3], n: usize) -> [&[f64]; 3] {
+    std::array::from_fn(|a| &arrays[a][..n])
+}
+
 /// `x` wrapped into `[0, l)`, robust to the rounding of `rem_euclid` onto `l` itself.
 #[inline]
 pub fn wrap(x: f64, l: f64) -> f64 {
