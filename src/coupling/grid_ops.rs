@@ -47,8 +47,8 @@ trait RowValue: Real {
     /// The value at `x` of `row` (for [`Lanes`], `x .. x + WIDTH`).
     ///
     /// # Safety
-    /// `x + Self::NODES <= row.len()` (the callers test it once per value of a row, not once
-    /// per row they read: issue #16).
+    /// `x + Self::NODES <= row.len()` (the callers test it once per block of nodes for all
+    /// the rows they read, not once per row: issue #16).
     unsafe fn at(row: &[f64], x: usize) -> Self;
 }
 

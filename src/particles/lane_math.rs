@@ -69,15 +69,16 @@ const INV_FACTORIAL: [f64; 12] = [
 /// as sequences of such whole-batch steps, not as one loop over the lanes with the whole formula
 /// inside: the compiler turns each step into one 4-wide instruction, where it split the
 /// per-lane loops into 2-wide and scalar parts (issue #16; the same operations in the same
-/// order per lane, so the same bits).
+/// order per lane, so the same bits). [`super::lanes::Lanes`]' arithmetic is built on these
+/// two.
 #[inline(always)]
-fn map(x: V, f: impl Fn(f64) -> f64) -> V {
+pub(super) fn map(x: V, f: impl Fn(f64) -> f64) -> V {
     std::array::from_fn(|i| f(x[i]))
 }
 
 /// `f` lane by lane over two batches.
 #[inline(always)]
-fn zip(a: V, b: V, f: impl Fn(f64, f64) -> f64) -> V {
+pub(super) fn zip(a: V, b: V, f: impl Fn(f64, f64) -> f64) -> V {
     std::array::from_fn(|i| f(a[i], b[i]))
 }
 

@@ -197,11 +197,11 @@ impl LaneMask {
 impl Lanes {
     #[inline(always)]
     fn map(self, f: impl Fn(f64) -> f64) -> Self {
-        Self(std::array::from_fn(|i| f(self.0[i])))
+        Self(lane_math::map(self.0, f))
     }
     #[inline(always)]
     fn zip(self, other: Self, f: impl Fn(f64, f64) -> f64) -> Self {
-        Self(std::array::from_fn(|i| f(self.0[i], other.0[i])))
+        Self(lane_math::zip(self.0, other.0, f))
     }
     #[inline(always)]
     fn test(self, other: Self, f: impl Fn(f64, f64) -> bool) -> LaneMask {
