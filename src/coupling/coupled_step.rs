@@ -67,8 +67,13 @@ impl CoupledSystem {
 
         // 3. particles: sample, advance, distribute the interphase impulse
         let mut budget = StepBudget::default();
-        for c in &mut self.work.force.comp {
-            c.fill(0.0);
+        // the fast path's spread of the interphase force overwrites the arrays (issue #16: no
+        // serial fill of them first); the reference path adds particle by particle, and
+        // one-way coupling leaves them zero
+        if !(fast && self.options.two_way) {
+            for c in &mut self.work.force.comp {
+                c.fill(0.0);
+            }
         }
         if fast {
             self.advance_fast(dt, &mut budget)?;
@@ -85,7 +90,7 @@ impl CoupledSystem {
         // 4.–5. φ_p at x^{n+1}, spread in slabs on either path (as at the start, so that ∂_t φ
         // has no round-off part from two summation orders); force density; mass source
         let volume = self.model.sphere.volume();
-        w.phi_next.data.fill(0.0);
+        // (the spread overwrites φ_p^{n+1}: each slab zeroes its own planes first)
         self.fast.bucket(&w.grid, &self.particles);
         self.fast
             .distribute_scalar(&w.grid, &self.particles, |_| volume, &mut w.phi_next.data);

@@ -17,7 +17,7 @@
 use super::decomposition::{Faces, Halo};
 use super::grid_ops::{pack_node_fields, packed_flat_mut, PackInputs, PackedNode, PACKED};
 use super::mapping::{Stencil, StencilMap};
-use super::self_interaction::SelfInteraction;
+use super::self_interaction::{Own, SelfInteraction};
 use super::slab_spreading::Interleaved;
 use crate::fluid::fast::SimdLevel;
 use crate::fluid::simd::simd_variants;
@@ -60,7 +60,8 @@ pub struct FastParticles {
     pub(super) tops: Vec<f64>,
     /// The same for a vector distribution.
     pub(super) vector_tops: Vec<Interleaved>,
-    /// A vector distribution's target, `[x, y, z, 0]` per allocated node (zero between calls).
+    /// A vector distribution's target, `[x, y, z, 0]` per allocated node (each slab zeroes its
+    /// planes as it starts).
     pub(super) interleaved: Vec<Interleaved>,
     /// On a slab of a decomposition: each particle's place in the one list of all ranks'
     /// particles, ascending in storage order (empty on a whole box).
@@ -156,18 +157,16 @@ unsafe fn gather_avx2(packed: &[PackedNode], st: &Stencil) -> [f64; PACKED] {
     out.0
 }
 
-/// What particle `p` sees of the fluid: Eq. (17) over the packed node values, with the
-/// self-interaction correction if applied (`own`: the force it gave the fluid last step, read
-/// only then). `AVX2`: gather with [`gather_avx2`] (only where the CPU has it; the same bits).
+/// What a particle at `pos` sees of the fluid: Eq. (17) over the packed node values,
+/// before any self-interaction correction (applied to the whole batch), with the stencil's
+/// weights for it. `AVX2`: gather with [`gather_avx2`] (only where the CPU has it; the same
+/// bits).
 #[inline(always)]
 fn sample_particle<const AVX2: bool>(
-    inp: &ParticleInputs,
     map: &StencilMap,
     packed: &[PackedNode],
     pos: [f64; 3],
-    own: impl Fn() -> [f64; 3],
-    volume: f64,
-) -> FluidSample {
+) -> (FluidSample, [f64; 8]) {
     let st = map.stencil(pos);
     #[cfg(target_arch = "x86_64")]
     let acc = if AVX2 {
@@ -178,23 +177,13 @@ fn sample_particle<const AVX2: bool>(
     };
     #[cfg(not(target_arch = "x86_64"))]
     let acc = gather_scalar(packed, &st);
-    let mut sample = FluidSample {
+    let sample = FluidSample {
         u: [acc[0], acc[1], acc[2]],
         omega: [acc[3], acc[4], acc[5]],
         accel: [acc[6], acc[7], acc[8]],
         phi: acc[9],
     };
-    if let Some(si) = inp.correction {
-        si.correct(
-            &st,
-            pos,
-            own(),
-            inp.volume_fraction_terms,
-            volume,
-            &mut sample,
-        );
-    }
-    sample
+    (sample, st.w)
 }
 
 /// Samples and advances one chunk, [`WIDTH`] particles at a time in SIMD lanes (the last
@@ -229,18 +218,44 @@ fn advance_chunk<const AVX2: bool>(
     for batch in (0..len).step_by(WIDTH) {
         let filled = (len - batch).min(WIDTH);
         let mut sample = FluidSample::<Lanes>::default();
-        let mut v0 = [Lanes::default(); 3];
+        let mut weights = [Lanes::default(); 8];
+        // the batch's positions and velocities as whole vectors (one bounds test each)
+        let x = [
+            batch_lanes(pos[0], batch),
+            batch_lanes(pos[1], batch),
+            batch_lanes(pos[2], batch),
+        ];
+        let v0 = [
+            batch_lanes(v[0], batch),
+            batch_lanes(v[1], batch),
+            batch_lanes(v[2], batch),
+        ];
         for lane in 0..WIDTH {
-            let k = (batch + lane).min(len - 1);
-            let own = || [f[0][k], f[1][k], f[2][k]];
-            let one = sample_particle::<AVX2>(inp, &map, packed, pos.map(|c| c[k]), own, volume);
+            let at = [x[0].0[lane], x[1].0[lane], x[2].0[lane]];
+            let (one, w) = sample_particle::<AVX2>(&map, packed, at);
+            for (corner, w) in weights.iter_mut().zip(w) {
+                corner.0[lane] = w;
+            }
             for a in 0..3 {
                 sample.u[a].0[lane] = one.u[a];
                 sample.omega[a].0[lane] = one.omega[a];
                 sample.accel[a].0[lane] = one.accel[a];
-                v0[a].0[lane] = v[a][k];
             }
             sample.phi.0[lane] = one.phi;
+        }
+        if let Some(si) = inp.correction {
+            // in lanes: each particle's own correction, bit for bit (issue #16: per particle
+            // it was a third of a corrected step's instructions); its last force read only here
+            let own = Own {
+                w: &weights,
+                s: [x[0], x[1]],
+                given: [
+                    batch_lanes(f[0], batch),
+                    batch_lanes(f[1], batch),
+                    batch_lanes(f[2], batch),
+                ],
+            };
+            si.correct_at(own, inp.volume_fraction_terms, volume, &mut sample);
         }
         let step = inp.model.advance(inp.integrator, v0, &sample, dt);
         // the force on the fluid, −I/Δt, lane by lane in one division per component
@@ -268,6 +283,22 @@ fn advance_chunk<const AVX2: bool>(
         }
     }
     sums
+}
+
+/// A batch's values of a per-particle slice of the chunk, `c[batch + lane]`, the last
+/// particle's repeated in a partial batch's padding.
+#[inline(always)]
+fn batch_lanes(c: &[f64], batch: usize) -> Lanes {
+    let mut out = Lanes::default();
+    match c.get(batch..batch + WIDTH) {
+        Some(whole) => out.0.copy_from_slice(whole),
+        None => {
+            for (lane, v) in out.0.iter_mut().enumerate() {
+                *v = c[(batch + lane).min(c.len() - 1)];
+            }
+        }
+    }
+    out
 }
 
 /// The per-particle outputs of a chunk and what their positions are formed from.

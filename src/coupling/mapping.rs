@@ -12,6 +12,7 @@
 //! the same on a whole box and on a slab of a decomposition.
 
 use crate::fluid::{Grid, ScalarField, VectorField};
+use crate::particles::lanes::Real;
 
 /// The 8 nodes around a particle and their weights (Eq. 18).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -228,9 +229,17 @@ impl Stencil {
     }
 
     /// `Σ_j w_j²`: how much of what a particle distributes it reads back itself.
+    #[inline(always)]
     pub fn self_overlap(&self) -> f64 {
-        self.w.iter().map(|w| w * w).sum()
+        self_overlap(&self.w)
     }
+}
+
+/// `Σ_j w_j²` of stencil weights `w`, summed in corner order (the bits of `Iterator::sum`,
+/// whose −0 start leaves the first term's), for one particle or a batch in lanes.
+#[inline(always)]
+pub fn self_overlap<R: Real>(w: &[R; 8]) -> R {
+    w[1..].iter().fold(w[0] * w[0], |acc, &v| acc + v * v)
 }
 
 /// Copies the periodic images of the interior into the halo (`pairs` from

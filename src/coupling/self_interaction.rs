@@ -31,12 +31,13 @@
 //! Exact for a single particle settling steadily along −z at the calibration speed; for a
 //! suspension it removes the mean self-interaction of particles moving near that speed.
 
-use super::mapping::Stencil;
+use super::mapping::{self_overlap, Stencil};
 use crate::fluid::collision::{collide, node_values, SchemeParams};
 use crate::lattice::moments::{
     moments_to_populations, populations_to_moments, J, NM, PI, PI_PAIRS,
 };
 use crate::lattice::{C, Q};
+use crate::particles::lanes::{Lanes, Mask, Real, WIDTH};
 use crate::particles::motion::FluidSample;
 use nalgebra::{Complex, SMatrix};
 use rayon::prelude::*;
@@ -65,9 +66,12 @@ pub struct SelfInteraction {
     /// [`Self::static_mobility`]).
     by_magnitude: [[[f64; 3]; 3]; 8],
     /// Motion correction of the column average, on the `COLUMN_TABLE²` grid of `(s_x, s_y)`
-    /// (`s_x` fastest).
-    motion: Vec<[[f64; 3]; 3]>,
+    /// (`s_x` fastest); each row padded with a zero, so that a row is one 4-wide operation.
+    motion: Vec<[Row; 3]>,
 }
+
+/// A row of a 3×3 matrix and a zero.
+type Row = [f64; 4];
 
 impl SelfInteraction {
     /// Calibrates on a periodic box of `n` nodes per side for the scheme `params`, for a
@@ -95,33 +99,36 @@ impl SelfInteraction {
         Self {
             response,
             by_magnitude,
-            motion: cal.motion,
+            motion: cal
+                .motion
+                .iter()
+                .map(|m| m.map(|r| [r[0], r[1], r[2], 0.0]))
+                .collect(),
         }
     }
 
     /// The motion correction at horizontal cell position `(s_x, s_y)` (bilinear in the table).
+    #[inline(always)]
     pub fn motion_correction(&self, s: [f64; 2]) -> [[f64; 3]; 3] {
-        let t = (COLUMN_TABLE - 1) as f64;
-        // truncation is the floor of `pos` ≥ 0: the same bits without a library floor call
-        let pos = s.map(|v| (cell_fraction(v) * t).min(t));
-        let i0 = pos.map(|p| (p as usize).min(COLUMN_TABLE - 2));
-        let f = [pos[0] - i0[0] as f64, pos[1] - i0[1] as f64];
-        let at = |i: usize, j: usize| self.motion[j * COLUMN_TABLE + i];
-        let mut m = [[0.0; 3]; 3];
-        for (di, dj, w) in [
-            (0, 0, (1.0 - f[0]) * (1.0 - f[1])),
-            (1, 0, f[0] * (1.0 - f[1])),
-            (0, 1, (1.0 - f[0]) * f[1]),
-            (1, 1, f[0] * f[1]),
-        ] {
-            let c = at(i0[0] + di, i0[1] + dj);
-            for a in 0..3 {
-                for b in 0..3 {
-                    m[a][b] += w * c[a][b];
-                }
-            }
-        }
-        m
+        self.motion_correction_at(s)
+    }
+
+    /// [`Self::motion_correction`] for one particle (`f64`) or a batch in lanes, the same
+    /// operations lane by lane (issue #16: in lanes a quarter of the arithmetic).
+    #[inline(always)]
+    pub fn motion_correction_at<R: TableReal>(&self, s: [R; 2]) -> [[R; 3]; 3] {
+        // (no closures in the lanes' path: the compiler may keep one out of line, compiled
+        // without the SIMD variant's instruction set)
+        let (i0, f) = (table_position(s[0]), table_position(s[1]));
+        let (i0, f) = ([i0.0, f.0], [i0.1, f.1]);
+        let one = R::splat(1.0);
+        let w = [
+            (one - f[0]) * (one - f[1]),
+            f[0] * (one - f[1]),
+            (one - f[0]) * f[1],
+            f[0] * f[1],
+        ];
+        R::bilinear(&self.motion, i0, w)
     }
 
     /// The response at node offset `r` (each component in −1..=1).
@@ -132,11 +139,18 @@ impl SelfInteraction {
     /// The self-mobility of a particle at `x` with stencil `st`: the static
     /// `Σ_jk w_j w_k R_loc(x_j − x_k)` plus the motion correction of its column.
     pub fn mobility(&self, st: &Stencil, x: [f64; 3]) -> [[f64; 3]; 3] {
-        let mut m = self.static_mobility(st);
-        let d = self.motion_correction([x[0], x[1]]);
+        self.mobility_at(&st.w, [x[0], x[1]])
+    }
+
+    /// [`Self::mobility`] from the stencil weights `w` and the horizontal position `s`, for
+    /// one particle or a batch in lanes.
+    #[inline(always)]
+    fn mobility_at<R: TableReal>(&self, w: &[R; 8], s: [R; 2]) -> [[R; 3]; 3] {
+        let mut m = self.static_mobility_at(w);
+        let d = self.motion_correction_at(s);
         for a in 0..3 {
             for b in 0..3 {
-                m[a][b] += d[a][b];
+                m[a][b] = m[a][b] + d[a][b];
             }
         }
         m
@@ -153,24 +167,18 @@ impl SelfInteraction {
     /// step's instructions) or the 64 pairs (equal to the pair sum to round-off,
     /// `factored_mobility_equals_the_pair_sum`). The axis factors are the stencil's marginal
     /// weights (the sums of `w` over the corners with `d_a = 0` and with `d_a = 1`).
-    #[inline]
     pub fn static_mobility(&self, st: &Stencil) -> [[f64; 3]; 3] {
-        let w = &st.w;
-        let marginal = |bit: usize| {
-            let far: f64 = (0..8).filter(|k| k & bit != 0).map(|k| w[k]).sum();
-            let near: f64 = (0..8).filter(|k| k & bit == 0).map(|k| w[k]).sum();
-            // c(0), c(±1)
-            [near * near + far * far, near * far]
-        };
-        let c = [marginal(1), marginal(2), marginal(4)];
-        let mut m = [[0.0; 3]; 3];
+        self.static_mobility_at(&st.w)
+    }
+
+    /// [`Self::static_mobility`] from the stencil weights, for one particle or a batch in lanes.
+    #[inline(always)]
+    fn static_mobility_at<R: Real>(&self, w: &[R; 8]) -> [[R; 3]; 3] {
+        let c = [marginal(w, 0), marginal(w, 1), marginal(w, 2)];
+        let mut m = [[R::splat(0.0); 3]; 3];
         for (p, group) in self.by_magnitude.iter().enumerate() {
             let weight = c[2][p >> 2] * c[1][(p >> 1) & 1] * c[0][p & 1];
-            for a in 0..3 {
-                for b in 0..3 {
-                    m[a][b] += weight * group[a][b];
-                }
-            }
+            add_scaled_entries(&mut m, weight, group);
         }
         m
     }
@@ -188,29 +196,204 @@ impl SelfInteraction {
         volume: f64,
         sample: &mut FluidSample,
     ) {
-        let liquid = if volume_fraction_terms {
-            1.0 - sample.phi
-        } else {
-            1.0
+        let own = Own {
+            w: &st.w,
+            s: [x[0], x[1]],
+            given,
         };
-        let own_force = given.map(|f| f / liquid);
-        let m = self.mobility(st, x);
-        for a in 0..3 {
-            sample.u[a] -= (0..3).map(|b| m[a][b] * own_force[b]).sum::<f64>();
-        }
-        sample.phi -= volume * st.self_overlap();
+        self.correct_at(own, volume_fraction_terms, volume, sample);
     }
+
+    /// [`Self::correct`] for one particle or a batch in lanes (the fast path's chunks), the
+    /// same operations lane by lane: each particle gets the bits of its own correction.
+    #[inline(always)]
+    pub fn correct_at<R: TableReal>(
+        &self,
+        own: Own<R>,
+        volume_fraction_terms: bool,
+        volume: f64,
+        sample: &mut FluidSample<R>,
+    ) {
+        let liquid = if volume_fraction_terms {
+            R::splat(1.0) - sample.phi
+        } else {
+            R::splat(1.0)
+        };
+        let g = own.given;
+        let own_force = [g[0] / liquid, g[1] / liquid, g[2] / liquid];
+        let m = self.mobility_at(own.w, own.s);
+        for a in 0..3 {
+            // summed in order (as `Iterator::sum`: its −0 start leaves the first term's bits)
+            let du = m[a][0] * own_force[0] + m[a][1] * own_force[1] + m[a][2] * own_force[2];
+            sample.u[a] = sample.u[a] - du;
+        }
+        sample.phi = sample.phi - self_overlap(own.w) * volume;
+    }
+}
+
+/// What a particle's self-interaction correction needs of it: its stencil weights `w`, its
+/// horizontal position `s = (x, y)`, and the force `given` it gave the fluid in the last step
+/// (one particle, or a batch in lanes).
+#[derive(Clone, Copy, Debug)]
+pub struct Own<'a, R> {
+    /// The stencil weights of Eq. (18).
+    pub w: &'a [R; 8],
+    /// The horizontal position `(x, y)`.
+    pub s: [R; 2],
+    /// The force given to the fluid in the last step.
+    pub given: [R; 3],
+}
+
+/// What the motion correction needs beyond arithmetic, for one particle (`f64`) or a batch
+/// ([`Lanes`]): the fraction of a coordinate in its cell, the integer part, and the bilinear
+/// sum over a cell of the table, whose entries differ from lane to lane.
+pub trait TableReal: Real {
+    /// `v.rem_euclid(1.0)` with the same bits ([`cell_fraction`]).
+    fn cell_fraction(self) -> Self;
+    /// The integer part, `v.trunc()` (for `v ≥ 0` what a truncation to an integer gives).
+    fn trunc(self) -> Self;
+    /// `Σ_c w_c · table[(i + di_c) + COLUMN_TABLE·(j + dj_c)]` over the corners `(di, dj)` =
+    /// (0, 0), (1, 0), (0, 1), (1, 1) of the table cell at the integer values `cell = (i, j)`,
+    /// in that order from zero, per lane (panics for a cell outside the table).
+    fn bilinear(table: &[[Row; 3]], cell: [Self; 2], w: [Self; 4]) -> [[Self; 3]; 3];
+}
+
+impl TableReal for f64 {
+    #[inline(always)]
+    fn cell_fraction(self) -> f64 {
+        cell_fraction(self)
+    }
+    #[inline(always)]
+    fn trunc(self) -> f64 {
+        f64::trunc(self)
+    }
+    #[inline(always)]
+    fn bilinear(table: &[[Row; 3]], cell: [f64; 2], w: [f64; 4]) -> [[f64; 3]; 3] {
+        // the index formed exactly in f64 (small integers), one conversion
+        let base = (cell[1] * COLUMN_TABLE as f64 + cell[0]) as usize;
+        let corners = &table[base..base + COLUMN_TABLE + 2];
+        let mut m = [[0.0; 4]; 3];
+        for (c, w) in [0, 1, COLUMN_TABLE, COLUMN_TABLE + 1].into_iter().zip(w) {
+            for (row, t) in m.iter_mut().zip(&corners[c]) {
+                // `m += w·c` a row at a time (one 4-wide product and sum, the same bits)
+                for (x, &y) in row.iter_mut().zip(t) {
+                    *x += w * y;
+                }
+            }
+        }
+        [
+            [m[0][0], m[0][1], m[0][2]],
+            [m[1][0], m[1][1], m[1][2]],
+            [m[2][0], m[2][1], m[2][2]],
+        ]
+    }
+}
+
+impl TableReal for Lanes {
+    #[inline(always)]
+    fn cell_fraction(self) -> Lanes {
+        // every lane in the exact range (the usual case): whole-register operations
+        let inside = Lanes::splat(0.0).cmp_le(self) & self.cmp_lt(Lanes::splat(9.0e15));
+        if inside.all() {
+            self - self.trunc()
+        } else {
+            let mut out = self;
+            for v in &mut out.0 {
+                *v = cell_fraction(*v);
+            }
+            out
+        }
+    }
+    #[inline(always)]
+    fn trunc(self) -> Lanes {
+        let mut out = self;
+        for v in &mut out.0 {
+            *v = v.trunc();
+        }
+        out
+    }
+    /// Lane by lane the one particle's sum (its four corners are its own), then transposed:
+    /// nine values per particle moved into lanes instead of the 36 entries.
+    #[inline(always)]
+    fn bilinear(table: &[[Row; 3]], cell: [Lanes; 2], w: [Lanes; 4]) -> [[Lanes; 3]; 3] {
+        let mut out = [[Lanes::default(); 3]; 3];
+        for l in 0..WIDTH {
+            let cell = [cell[0].0[l], cell[1].0[l]];
+            let m = f64::bilinear(table, cell, [w[0].0[l], w[1].0[l], w[2].0[l], w[3].0[l]]);
+            for a in 0..3 {
+                for b in 0..3 {
+                    out[a][b].0[l] = m[a][b];
+                }
+            }
+        }
+        out
+    }
+}
+
+/// The table cell and the fraction within it, `(i0, f)`, along one axis at coordinate `v`:
+/// the cell fraction scaled to the table, `pos`, its integer part (as a truncation to an
+/// integer, `pos` ≥ 0) capped at the last cell, and `pos − i0`.
+#[inline(always)]
+fn table_position<R: TableReal>(v: R) -> (R, R) {
+    let t = (COLUMN_TABLE - 1) as f64;
+    let pos = (v.cell_fraction() * t).min(R::splat(t));
+    let i0 = pos.trunc().min(R::splat((COLUMN_TABLE - 2) as f64));
+    (i0, pos - i0)
+}
+
+/// `[c(0), c(±1)]` of axis `a`: from the stencil's marginal weights `near`, `far` (each side's
+/// four corner weights summed in corner order, as `Iterator::sum`, whose −0 start leaves the
+/// first term's bits), `[near² + far², near·far]`.
+#[inline(always)]
+fn marginal<R: Real>(w: &[R; 8], a: usize) -> [R; 2] {
+    let (f, n) = (SIDES[a][1], SIDES[a][0]);
+    let far = w[f[0]] + w[f[1]] + w[f[2]] + w[f[3]];
+    let near = w[n[0]] + w[n[1]] + w[n[2]] + w[n[3]];
+    [near * near + far * far, near * far]
+}
+
+/// `SIDES[a][d]`: the four stencil corners on side `d_a = d` of axis `a`, in increasing order
+/// (constants: the corner indices known to the compiler).
+const SIDES: [[[usize; 4]; 2]; 3] = [
+    [side(1, false), side(1, true)],
+    [side(2, false), side(2, true)],
+    [side(4, false), side(4, true)],
+];
+
+/// The four stencil corners, in increasing order, on the far (`d_a = 1`) or the near side of
+/// the axis whose corner bit is `bit`.
+const fn side(bit: usize, far: bool) -> [usize; 4] {
+    let mut out = [0; 4];
+    let (mut n, mut k) = (0, 0);
+    while k < 8 {
+        if (k & bit != 0) == far {
+            out[n] = k;
+            n += 1;
+        }
+        k += 1;
+    }
+    out
 }
 
 /// `v.rem_euclid(1.0)`, the fraction of a coordinate within its cell, with the same bits: for
 /// `0 ≤ v < 2^53` (positions lie in `[0, L)`) `v − trunc(v)` is exact, without the library's
 /// `fmod` call per component (with `floor`, ~15% of a corrected step; issue #16).
-#[inline]
+#[inline(always)]
 fn cell_fraction(v: f64) -> f64 {
     if (0.0..9.0e15).contains(&v) {
         v - (v as i64) as f64
     } else {
         v.rem_euclid(1.0)
+    }
+}
+
+/// `m += w·c`, entry by entry (`c` constant, `w` per lane).
+#[inline(always)]
+fn add_scaled_entries<R: Real>(m: &mut [[R; 3]; 3], w: R, c: &[[f64; 3]; 3]) {
+    for a in 0..3 {
+        for b in 0..3 {
+            m[a][b] = m[a][b] + w * c[a][b];
+        }
     }
 }
 
@@ -744,6 +927,76 @@ mod tests {
         for a in 0..3 {
             for b in 0..3 {
                 assert!((m[a][b] - m[b][a]).abs() < 1e-12 * m[0][0]);
+            }
+        }
+    }
+
+    /// The correction in lanes (the fast path's batches) gives each particle the bits of its
+    /// own correction (the reference path's), with and without the volume-fraction terms and
+    /// with a motion table that is not zero; the lanes' cell fraction gives the scalar one's
+    /// bits inside its exact range and, lane by lane, outside it.
+    #[test]
+    fn a_batch_is_corrected_as_its_particles_bit_for_bit() {
+        let n = 8;
+        let params = SchemeParams::paper(3e-3);
+        let si = SelfInteraction::calibrate(&params, n, 0.0125, 1.0);
+        assert!(si.motion_correction([0.3, 0.6])[2][2] != 0.0);
+        let grid = Grid::periodic_box([n, n, n]);
+        let xs = [
+            [2.0, 3.0, 4.0],
+            [2.3, 3.6, 4.1],
+            [0.5, 0.5, 0.5],
+            [7.999_999, 0.000_001, 3.25],
+            [1.9, 5.1, 6.73],
+            [0.0, 7.5, 0.25],
+            [4.75, 4.125, 2.0],
+            [6.01, 1.99, 5.5],
+        ];
+        let given = |p: usize| [1e-3 * (p as f64 + 1.0), -2e-4, 5e-3 - p as f64 * 1e-3];
+        let sample = |p: usize| {
+            let t = p as f64;
+            FluidSample {
+                u: [0.01 * t, -0.002, 0.003 + 1e-4 * t],
+                omega: [1e-4, 2e-4 * t, -3e-4],
+                accel: [0.0, 1e-6 * t, 0.0],
+                phi: 0.01 + 0.003 * t,
+            }
+        };
+        let lanes = |f: &dyn Fn(usize) -> f64| Lanes(std::array::from_fn(f));
+        for vf in [false, true] {
+            for (b, batch) in xs.chunks(WIDTH).enumerate() {
+                let p = |l: usize| b * WIDTH + l;
+                let st: Vec<Stencil> = batch.iter().map(|&x| stencil(&grid, x)).collect();
+                let w: [Lanes; 8] = std::array::from_fn(|k| lanes(&|l| st[l].w[k]));
+                let mut together = FluidSample {
+                    u: std::array::from_fn(|a| lanes(&|l| sample(p(l)).u[a])),
+                    omega: std::array::from_fn(|a| lanes(&|l| sample(p(l)).omega[a])),
+                    accel: std::array::from_fn(|a| lanes(&|l| sample(p(l)).accel[a])),
+                    phi: lanes(&|l| sample(p(l)).phi),
+                };
+                let own = Own {
+                    w: &w,
+                    s: [lanes(&|l| batch[l][0]), lanes(&|l| batch[l][1])],
+                    given: std::array::from_fn(|a| lanes(&|l| given(p(l))[a])),
+                };
+                si.correct_at(own, vf, 0.05, &mut together);
+                for (l, x) in batch.iter().enumerate() {
+                    let mut alone = sample(p(l));
+                    si.correct(&st[l], *x, given(p(l)), vf, 0.05, &mut alone);
+                    for a in 0..3 {
+                        assert_eq!(together.u[a].0[l].to_bits(), alone.u[a].to_bits());
+                        assert_eq!(together.omega[a].0[l], alone.omega[a]);
+                    }
+                    assert_eq!(together.phi.0[l].to_bits(), alone.phi.to_bits());
+                    assert!(alone.u != sample(p(l)).u && alone.phi < sample(p(l)).phi);
+                }
+            }
+        }
+        for v in [[0.0, 0.5, 7.999, 1e15], [-0.25, 3.5, 1e16, f64::NAN]] {
+            let f = TableReal::cell_fraction(Lanes(v));
+            for l in 0..WIDTH {
+                assert_eq!(f.0[l].to_bits(), cell_fraction(v[l]).to_bits(), "{}", v[l]);
+                assert_eq!(Lanes(v).trunc().0[l].to_bits(), v[l].trunc().to_bits());
             }
         }
     }

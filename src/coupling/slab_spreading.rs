@@ -7,8 +7,9 @@
 //! the particles to the slab of their current cell; within a slab they are taken in storage
 //! order. A node's sum is thus formed the same way whether the slab below is on this subdomain
 //! or another, and for any thread count. A vector is spread as one `[x, y, z, 0]` per node
-//! (one 4-wide update and one cache line per corner instead of three), then added to its three
-//! arrays: into zeroed arrays, each component gets the bits of a spread into its own array.
+//! (one 4-wide update and one cache line per corner instead of three), then written to its
+//! three arrays: each component gets the bits of a spread into its own zeroed array. A spread
+//! overwrites its target (each slab zeroes its own planes first), so no caller zeroes one.
 
 use super::fast_particles::{FastParticles, CHUNK, PARALLEL_MIN_BUCKETING};
 use super::mapping::{Stencil, StencilMap, BATCH};
@@ -412,8 +413,9 @@ impl FastParticles {
         self.bucket_offsets = offsets;
     }
 
-    /// Adds `value(p)` with the weights of Eq. (18) at each particle's current position to the
-    /// scalar field `target` (one array in the grid's layout).
+    /// Writes `value(p)` spread with the weights of Eq. (18) at each particle's current
+    /// position into the scalar field `target` (one array in the grid's layout; what it held is
+    /// overwritten: the bits of a spread into a zeroed array).
     pub fn distribute_scalar(
         &mut self,
         grid: &Grid,
@@ -424,10 +426,11 @@ impl FastParticles {
         self.distribute(grid, particles, value, target);
     }
 
-    /// Adds `value(p)` with the weights of Eq. (18) at each particle's current position to the
-    /// three fields `targets`: spread as one array of `[x, y, z, 0]` per node (kept zero
-    /// between calls), then added component by component. Into zeroed targets (the coupled
-    /// step's force) each component gets the bits of a spread into its own array.
+    /// Writes `value(p)` spread with the weights of Eq. (18) at each particle's current position
+    /// into the three fields `targets` (what they held is overwritten): spread as one array of
+    /// `[x, y, z, 0]` per node, then written component by component as `0 + s`, so that each
+    /// component gets the bits of a spread into its own zeroed array (and the coupled step
+    /// zeroes no force arrays before it: issue #16).
     pub fn distribute_vector(
         &mut self,
         grid: &Grid,
@@ -450,7 +453,7 @@ impl FastParticles {
             },
             &mut nodes,
         );
-        // onto the targets, leaving the buffer zero; by planes on the pool
+        // into the targets; by planes on the pool
         let plane = grid.plane_len();
         let [tx, ty, tz] = targets;
         let work: Vec<PlaneParts> = nodes
@@ -463,11 +466,11 @@ impl FastParticles {
             .map(|(n, ((x, y), z))| (n, [x, y, z]))
             .collect();
         let unpack = |(n, [x, y, z]): PlaneParts| {
-            for (i, node) in n.iter_mut().enumerate() {
-                x[i] += node.0[0];
-                y[i] += node.0[1];
-                z[i] += node.0[2];
-                *node = Interleaved::default();
+            for (i, node) in n.iter().enumerate() {
+                // `0 + s`: a zeroed array's sum (−0 becomes +0, as it would there)
+                x[i] = 0.0 + node.0[0];
+                y[i] = 0.0 + node.0[1];
+                z[i] = 0.0 + node.0[2];
             }
         };
         if particles.len() < PARALLEL_MIN_SPREADS {
@@ -478,8 +481,12 @@ impl FastParticles {
         self.interleaved = nodes;
     }
 
-    /// Adds `value(p)` with the weights of Eq. (18) at each particle's current position to
-    /// `target` (one node value per allocated node, in the grid's layout).
+    /// Writes `value(p)` spread with the weights of Eq. (18) at each particle's current position
+    /// into `target` (one node value per allocated node, in the grid's layout), overwriting it:
+    /// each slab zeroes its own planes before it spreads (in parallel, and into its cache,
+    /// instead of a serial fill of the whole array before the call: issue #16), the planes
+    /// outside every slab (the halo planes below, any above the shared top plane) are zeroed
+    /// here.
     ///
     /// Slab `k` (cell planes `kS .. kS + S`) adds its particles, in storage order, to its own
     /// planes `kS .. kS + S` and to a private copy of plane `kS + S`, which it shares with the
@@ -511,7 +518,8 @@ impl FastParticles {
         let mut tops = tops_buffer.chunks_mut(plane);
         // the disjoint plane ranges [kS, kS + S) (the last slab's up to the top halo plane)
         let mut pieces: Vec<(usize, usize, &mut [E], &mut [E])> = Vec::with_capacity(slabs);
-        let (_, mut rest) = target.split_at_mut(halo * plane);
+        let (below, mut rest) = target.split_at_mut(halo * plane);
+        below.fill(E::default());
         for k in 0..slabs {
             let lo = (k * SLAB + halo) * plane;
             let hi = if k + 1 == slabs {
@@ -528,7 +536,9 @@ impl FastParticles {
             };
             pieces.push((k, lo, mine, top));
         }
+        rest.fill(E::default());
         let spread = |(k, lo, field, top): &mut (usize, usize, &mut [E], &mut [E])| {
+            field.fill(E::default());
             let slab = SlabSpread {
                 map,
                 particles,

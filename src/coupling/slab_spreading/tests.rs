@@ -84,9 +84,9 @@ fn a_kept_bucketing_is_a_fresh_one() {
 }
 
 /// A vector spread through the interleaved buffer gives each component the bits of a
-/// scalar spread of that component into a zeroed array (the coupled step's use), adds to
-/// what the targets held, and leaves the buffer zero for the next call (a second call adds
-/// the same values again: exactly twice the first).
+/// scalar spread of that component into a zeroed array (the coupled step's use), whatever the
+/// targets held before (both overwrite: a second call, and a call into targets holding other
+/// values, give the same bits again).
 #[test]
 fn a_vector_spread_equals_three_scalar_spreads_bit_for_bit() {
     let grid = Grid::periodic_box([6, 5, 7]);
@@ -104,29 +104,31 @@ fn a_vector_spread_equals_three_scalar_spreads_bit_for_bit() {
     };
     let mut fast = FastParticles::default();
     fast.bucket(&grid, &particles);
-    let start = vec![0.0; grid.len()];
-    let mut scalar = [start.clone(), start.clone(), start.clone()];
+    let zeroed = vec![0.0; grid.len()];
+    let mut scalar = [zeroed.clone(), zeroed.clone(), zeroed.clone()];
     for (a, target) in scalar.iter_mut().enumerate() {
         fast.distribute_scalar(&grid, &particles, |p| value(p)[a], target);
     }
-    let mut vector = [start.clone(), start.clone(), start];
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    // a scalar spread into an array holding other values (NaN, −0, ones) overwrites it too
+    let held: Vec<f64> = (0..grid.len())
+        .map(|i| [f64::NAN, -0.0, 1.0][i % 3])
+        .collect();
+    let mut again = held.clone();
+    fast.distribute_scalar(&grid, &particles, |p| value(p)[0], &mut again);
+    assert_eq!(bits(&again), bits(&scalar[0]), "scalar, into held values");
+    let mut vector = [zeroed.clone(), held.clone(), held];
     for round in 0..2 {
         let [x, y, z] = &mut vector;
         fast.distribute_vector(&grid, &particles, value, [x, y, z]);
-        if round == 0 {
-            for a in 0..3 {
-                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                assert_eq!(bits(&vector[a]), bits(&scalar[a]), "component {a}");
-            }
+        for a in 0..3 {
+            assert_eq!(
+                bits(&vector[a]),
+                bits(&scalar[a]),
+                "round {round}, component {a}"
+            );
         }
     }
-    // the second call added the spread once more
-    for a in 0..3 {
-        for i in 0..grid.len() {
-            assert_eq!(vector[a][i], 2.0 * scalar[a][i], "component {a}, node {i}");
-        }
-    }
-    assert!(fast.interleaved.iter().all(|n| n.0 == [0.0; 4]));
 }
 
 /// The slab of a height equals the truncation to usize it replaced,
