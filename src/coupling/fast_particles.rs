@@ -233,8 +233,11 @@ fn advance_chunk<const AVX2: bool>(
         for lane in 0..WIDTH {
             let at = [x[0].0[lane], x[1].0[lane], x[2].0[lane]];
             let (one, w) = sample_particle::<AVX2>(&map, packed, at);
-            for (corner, w) in weights.iter_mut().zip(w) {
-                corner.0[lane] = w;
+            // (the weights only where the correction reads them)
+            if inp.correction.is_some() {
+                for (corner, w) in weights.iter_mut().zip(w) {
+                    corner.0[lane] = w;
+                }
             }
             for a in 0..3 {
                 sample.u[a].0[lane] = one.u[a];
