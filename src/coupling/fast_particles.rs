@@ -7,7 +7,9 @@
 //!   bytes on a 32-byte boundary), so one stencil walk reads two cache lines per corner instead
 //!   of ten arrays, as three 4-wide vectors with AVX2.
 //! * Particles are advanced in fixed chunks on the thread pool; per-chunk sums are combined in
-//!   chunk order.
+//!   chunk order. Within a chunk they go in batches of [`WIDTH`] in SIMD lanes: the closures,
+//!   the integrator and the self-interaction correction ([`SelfInteraction::correct_at`]) are
+//!   each one formula over one particle or a batch, with each particle's bits in any lane.
 //! * Distribution to the grid runs by slabs of cell planes ([`super::slab_spreading`]).
 //!
 //! Chunks, slabs and orders are fixed independently of the number of threads, so results are

@@ -114,7 +114,7 @@ impl SelfInteraction {
     }
 
     /// [`Self::motion_correction`] for one particle (`f64`) or a batch in lanes, the same
-    /// operations lane by lane (issue #16: in lanes a quarter of the arithmetic).
+    /// operations lane by lane (issue #16: the weights in lanes, the table per lane).
     #[inline(always)]
     pub fn motion_correction_at<R: TableReal>(&self, s: [R; 2]) -> [[R; 3]; 3] {
         // (no closures in the lanes' path: the compiler may keep one out of line, compiled
