@@ -278,7 +278,7 @@ fn advance_chunk<const AVX2: bool>(
             f: &mut f,
             x_next: &mut x_next,
             gravity: &mut gravity[..],
-            pos: &pos,
+            x,
             box_length,
         };
         if filled == WIDTH {
@@ -306,13 +306,14 @@ fn batch_lanes(c: &[f64], batch: usize) -> Lanes {
     out
 }
 
-/// The per-particle outputs of a chunk and what their positions are formed from.
+/// The per-particle outputs of a chunk and what their positions are formed from: the batch's
+/// positions `x` (in lanes, as the batch read them) and the box.
 struct BatchOutputs<'c, 'o> {
     v: &'c mut [&'o mut [f64]; 3],
     f: &'c mut [&'o mut [f64]; 3],
     x_next: &'c mut [&'o mut [f64]; 3],
     gravity: &'c mut [[f64; 3]],
-    pos: &'c [&'o [f64]; 3],
+    x: [Lanes; 3],
     box_length: [f64; 3],
 }
 
@@ -332,9 +333,7 @@ fn store_batch(
     for a in 0..3 {
         out.v[a][at.clone()].copy_from_slice(&step.v[a].0[..filled]);
         out.f[a][at.clone()].copy_from_slice(&to_fluid[a].0[..filled]);
-        let moved: [f64; WIDTH] = std::array::from_fn(|lane| {
-            out.pos[a][(batch + lane).min(batch + filled - 1)] + step.dx[a].0[lane]
-        });
+        let moved = (out.x[a] + step.dx[a]).0;
         let l = out.box_length[a];
         // within the box in every lane (the usual case): `wrap` is the identity there
         let x_next = &mut out.x_next[a][at.clone()];
