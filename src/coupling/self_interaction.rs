@@ -70,8 +70,9 @@ pub struct SelfInteraction {
     motion: Vec<[Row; 3]>,
 }
 
-/// A row of a 3×3 matrix and a zero.
-type Row = [f64; 4];
+/// A row of a 3×3 matrix padded with a zero: the layout of the motion table's entries, which
+/// [`TableReal::bilinear`] reads (one 4-wide product and sum per row).
+pub type Row = [f64; 4];
 
 impl SelfInteraction {
     /// Calibrates on a periodic box of `n` nodes per side for the scheme `params`, for a
