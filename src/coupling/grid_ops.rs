@@ -381,13 +381,133 @@ fn packed_values<T: RowValue>(
     ]
 }
 
+/// [`pack_row`] with its blocks of four nodes in AVX2 instructions (issue #16: from the
+/// generic lanes the compiler built the arithmetic largely of 2-wide and scalar instructions
+/// and stored the packed nodes value by value, ~90 instructions per node): the operations of
+/// [`packed_values`] in the same order, none fused, so every value has the same bits; the
+/// block's 12 vectors of four nodes transposed in registers into its four packed nodes.
+///
+/// # Safety
+/// The CPU supports AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn pack_row_avx2(row: &PackRow, out: &mut [PackedNode]) {
+    use std::arch::x86_64::{
+        _mm256_add_pd, _mm256_div_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_permute2f128_pd,
+        _mm256_set1_pd, _mm256_setzero_pd, _mm256_store_pd, _mm256_sub_pd, _mm256_unpackhi_pd,
+        _mm256_unpacklo_pd,
+    };
+    let nx = out.len();
+    // every run cut to the row (the x runs to nx + 2: x − 1 ..= nx), so each block's reads,
+    // x .. x + 4 (x .. x + 6 on the x runs) with x + 4 ≤ nx, lie within them
+    let st = row.st.exact(nx);
+    let phi = &row.phi[..nx];
+    let prev = row.prev.map(|p| p.map(|c| &c[..nx]));
+    let whole = nx - nx % WIDTH;
+    let (half, dt, zero) = (
+        _mm256_set1_pd(0.5),
+        _mm256_set1_pd(row.dt),
+        _mm256_setzero_pd(),
+    );
+    // no closures here: one kept out of line would be compiled without AVX2
+    macro_rules! at {
+        ($c:expr, $i:expr) => {
+            _mm256_loadu_pd($c.as_ptr().add($i))
+        };
+    }
+    macro_rules! diff {
+        ($plus:expr, $minus:expr) => {
+            _mm256_mul_pd(_mm256_sub_pd($plus, $minus), half)
+        };
+    }
+    for x in (0..whole).step_by(WIDTH) {
+        // SAFETY: the reads lie within the runs (above); `PackedNode` is 32-byte aligned and
+        // holds three vectors
+        unsafe {
+            // RowStencil::gradient: g[b][a] = ∂_b u_a as (plus − minus) · 0.5
+            let mut g = [[zero; 3]; 3];
+            let mut v = [zero; 3];
+            for a in 0..3 {
+                g[0][a] = diff!(at!(st.x[a], x + 2), at!(st.x[a], x));
+                g[1][a] = diff!(at!(st.y[a].0, x), at!(st.y[a].1, x));
+                g[2][a] = diff!(at!(st.z[a].0, x), at!(st.z[a].1, x));
+                v[a] = at!(st.x[a], x + 1);
+            }
+            // curl
+            let w = [
+                _mm256_sub_pd(g[1][2], g[2][1]),
+                _mm256_sub_pd(g[2][0], g[0][2]),
+                _mm256_sub_pd(g[0][1], g[1][0]),
+            ];
+            // D_t u: (u − u_prev)/Δt (or 0) + (u·∇)u (or 0), left to right
+            let mut acc = [zero; 3];
+            for a in 0..3 {
+                let local = match prev {
+                    Some(p) => _mm256_div_pd(_mm256_sub_pd(v[a], at!(p[a], x)), dt),
+                    None => zero,
+                };
+                let adv = if row.advective {
+                    let first =
+                        _mm256_add_pd(_mm256_mul_pd(v[0], g[0][a]), _mm256_mul_pd(v[1], g[1][a]));
+                    _mm256_add_pd(first, _mm256_mul_pd(v[2], g[2][a]))
+                } else {
+                    zero
+                };
+                acc[a] = _mm256_add_pd(local, adv);
+            }
+            let values = [
+                [v[0], v[1], v[2], w[0]],
+                [w[1], w[2], acc[0], acc[1]],
+                [acc[2], at!(phi, x), zero, zero],
+            ];
+            // each group of four values: four vectors of the four nodes into the nodes' parts
+            for (part, r) in values.iter().enumerate() {
+                let lo01 = _mm256_unpacklo_pd(r[0], r[1]);
+                let hi01 = _mm256_unpackhi_pd(r[0], r[1]);
+                let lo23 = _mm256_unpacklo_pd(r[2], r[3]);
+                let hi23 = _mm256_unpackhi_pd(r[2], r[3]);
+                let nodes = [
+                    _mm256_permute2f128_pd::<0x20>(lo01, lo23),
+                    _mm256_permute2f128_pd::<0x20>(hi01, hi23),
+                    _mm256_permute2f128_pd::<0x31>(lo01, lo23),
+                    _mm256_permute2f128_pd::<0x31>(hi01, hi23),
+                ];
+                for (j, node) in nodes.iter().enumerate() {
+                    _mm256_store_pd(out[x + j].0.as_mut_ptr().add(4 * part), *node);
+                }
+            }
+        }
+    }
+    for (x, node) in out.iter_mut().enumerate().skip(whole) {
+        *node = PackedNode(packed_values::<f64>(row, &st, phi, prev, x));
+    }
+}
+
+/// [`pack_row`] where the CPU has AVX2 (the same bits).
+///
+/// # Safety
+/// The CPU supports AVX2 (ignored off x86-64).
+#[inline(always)]
+unsafe fn pack_row_wide(row: &PackRow, out: &mut [PackedNode]) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: the caller guarantees AVX2
+    unsafe {
+        pack_row_avx2(row, out)
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    pack_row(row, out);
+}
+
 simd_variants! {
-    /// [`pack_row`] compiled for each instruction-set level (issue #16: the scalar arithmetic
-    /// in the AVX encoding, no product and sum fused, so the same bits at every level).
+    /// [`pack_row`] compiled for each instruction-set level, the blocks of four nodes in AVX2
+    /// instructions where the CPU has them ([`pack_row_avx2`]; no product and sum fused, so
+    /// the same bits at every level).
     pack_row_variants ['a, 'b] (row: &'a PackRow<'a>, out: &'b mut [PackedNode]) {
         baseline: pack_row(row, out),
-        avx2: pack_row(row, out),
-        avx512: pack_row(row, out),
+        // SAFETY: these variants run only on CPUs with AVX2
+        avx2: unsafe { pack_row_wide(row, out) },
+        avx512: unsafe { pack_row_wide(row, out) },
     }
 }
 
@@ -454,90 +574,103 @@ mod tests {
     /// The packed values equal the separate fields of the reference path, halo included, bit
     /// for bit, for every way of forming `D_t u`, at every instruction-set level (those this
     /// CPU lacks run as the baseline), in a row's blocks of `WIDTH` nodes and in its remainder
-    /// (nx = 6: one block and two nodes one by one).
+    /// (nx = 6: one block and two nodes one by one; nx = 11: two blocks and three).
     #[test]
     fn packed_values_equal_the_reference_fields() {
-        let grid = Grid::periodic_box([6, 5, 7]);
-        assert_eq!(grid.n()[0] % WIDTH, 2);
-        let pairs = grid.periodic_halo_pairs();
-        let wave = |x: [usize; 3], s: f64| {
-            let [a, b, c] = x.map(|v| v as f64);
-            [
-                (0.3 * b + s).sin() * 1e-3,
-                (0.5 * c - s).cos() * 2e-3,
-                (0.7 * a + b).sin() * 1e-3,
-            ]
-        };
-        let mut u = VectorField::from_fn(&grid, |x| wave(x, 0.0));
-        let mut prev = VectorField::from_fn(&grid, |x| wave(x, 0.1));
-        for a in 0..3 {
-            fill_halo(&mut u.comp[a], &pairs);
-            fill_halo(&mut prev.comp[a], &pairs);
-        }
-        let mut phi = ScalarField::from_fn(&grid, |x| 0.01 * (1.0 + x[0] as f64));
-        fill_halo(&mut phi.data, &pairs);
-        for mode in [
-            FluidAcceleration::Material,
-            FluidAcceleration::Local,
-            FluidAcceleration::Zero,
-        ] {
-            let mut w = VectorField::filled(&grid, [0.0; 3]);
-            let mut acc = VectorField::filled(&grid, [0.0; 3]);
-            let reference_prev = (mode != FluidAcceleration::Zero).then_some(&prev);
-            let advective = mode == FluidAcceleration::Material;
-            vorticity_and_acceleration(&grid, &u, reference_prev, advective, 1.0, &mut w, &mut acc);
-            for a in 0..3 {
-                fill_halo(&mut w.comp[a], &pairs);
-                fill_halo(&mut acc.comp[a], &pairs);
-            }
-            let inputs = PackInputs {
-                u: &u,
-                u_prev: Some(&prev),
-                acceleration: mode,
-                dt: 1.0,
-                phi: &phi,
-                pairs: &pairs,
+        // (not 1: a time step that divides every time derivative's last bits)
+        const DT: f64 = 0.7;
+        // rows of one block and two nodes, and of two blocks and three
+        for n in [[6, 5, 7], [11, 4, 5]] {
+            let grid = Grid::periodic_box(n);
+            assert!(grid.n()[0] % WIDTH >= 2);
+            let pairs = grid.periodic_halo_pairs();
+            let wave = |x: [usize; 3], s: f64| {
+                let [a, b, c] = x.map(|v| v as f64);
+                [
+                    (0.3 * b + s).sin() * 1e-3,
+                    (0.5 * c - s).cos() * 2e-3,
+                    (0.7 * a + b).sin() * 1e-3,
+                ]
             };
-            for level in [SimdLevel::Baseline, SimdLevel::Avx2, SimdLevel::Avx512] {
-                let mut packed = Vec::new();
-                pack_node_fields(&grid, &inputs, level, &mut packed);
-                let mut checked = 0;
-                let halo: Vec<usize> = pairs.iter().map(|p| p.0).collect();
-                let interior = grid
-                    .interior()
-                    .map(|x| grid.interior_index(x[0], x[1], x[2]));
-                for i in interior.chain(halo) {
-                    let want = [
-                        u.comp[0][i],
-                        u.comp[1][i],
-                        u.comp[2][i],
-                        w.comp[0][i],
-                        w.comp[1][i],
-                        w.comp[2][i],
-                        acc.comp[0][i],
-                        acc.comp[1][i],
-                        acc.comp[2][i],
-                        phi.data[i],
-                        0.0,
-                        0.0,
-                    ];
-                    assert_eq!(
-                        packed[i].0.map(f64::to_bits),
-                        want.map(f64::to_bits),
-                        "{mode:?} {level:?} node {i}"
-                    );
-                    checked += 1;
-                }
-                assert!(checked > grid.interior_len());
-                assert_eq!(
-                    packed.as_ptr() as usize % 32,
-                    0,
-                    "nodes on 32-byte boundaries"
+            let mut u = VectorField::from_fn(&grid, |x| wave(x, 0.0));
+            let mut prev = VectorField::from_fn(&grid, |x| wave(x, 0.1));
+            for a in 0..3 {
+                fill_halo(&mut u.comp[a], &pairs);
+                fill_halo(&mut prev.comp[a], &pairs);
+            }
+            let mut phi = ScalarField::from_fn(&grid, |x| 0.01 * (1.0 + x[0] as f64));
+            fill_halo(&mut phi.data, &pairs);
+            for mode in [
+                FluidAcceleration::Material,
+                FluidAcceleration::Local,
+                FluidAcceleration::Zero,
+            ] {
+                let mut w = VectorField::filled(&grid, [0.0; 3]);
+                let mut acc = VectorField::filled(&grid, [0.0; 3]);
+                let reference_prev = (mode != FluidAcceleration::Zero).then_some(&prev);
+                let advective = mode == FluidAcceleration::Material;
+                vorticity_and_acceleration(
+                    &grid,
+                    &u,
+                    reference_prev,
+                    advective,
+                    DT,
+                    &mut w,
+                    &mut acc,
                 );
-                if mode == FluidAcceleration::Zero {
-                    assert!(packed.iter().all(|p| p.0[6..9] == [0.0; 3]));
-                } else {
-                    assert!(packed.iter().any(|p| p.0[6] != 0.0));
+                for a in 0..3 {
+                    fill_halo(&mut w.comp[a], &pairs);
+                    fill_halo(&mut acc.comp[a], &pairs);
+                }
+                let inputs = PackInputs {
+                    u: &u,
+                    u_prev: Some(&prev),
+                    acceleration: mode,
+                    dt: DT,
+                    phi: &phi,
+                    pairs: &pairs,
+                };
+                for level in [SimdLevel::Baseline, SimdLevel::Avx2, SimdLevel::Avx512] {
+                    let mut packed = Vec::new();
+                    pack_node_fields(&grid, &inputs, level, &mut packed);
+                    let mut checked = 0;
+                    let halo: Vec<usize> = pairs.iter().map(|p| p.0).collect();
+                    let interior = grid
+                        .interior()
+                        .map(|x| grid.interior_index(x[0], x[1], x[2]));
+                    for i in interior.chain(halo) {
+                        let want = [
+                            u.comp[0][i],
+                            u.comp[1][i],
+                            u.comp[2][i],
+                            w.comp[0][i],
+                            w.comp[1][i],
+                            w.comp[2][i],
+                            acc.comp[0][i],
+                            acc.comp[1][i],
+                            acc.comp[2][i],
+                            phi.data[i],
+                            0.0,
+                            0.0,
+                        ];
+                        assert_eq!(
+                            packed[i].0.map(f64::to_bits),
+                            want.map(f64::to_bits),
+                            "{mode:?} {level:?} node {i}"
+                        );
+                        checked += 1;
+                    }
+                    assert!(checked > grid.interior_len());
+                    assert_eq!(
+                        packed.as_ptr() as usize % 32,
+                        0,
+                        "nodes on 32-byte boundaries"
+                    );
+                    if mode == FluidAcceleration::Zero {
+                        assert!(packed.iter().all(|p| p.0[6..9] == [0.0; 3]));
+                    } else {
+                        assert!(packed.iter().any(|p| p.0[6] != 0.0));
+                    }
                 }
             }
         }

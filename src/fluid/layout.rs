@@ -22,6 +22,25 @@ pub enum Layout {
     Swapped,
 }
 
+/// `v` wrapped into `[0, n)` where it lies at most one period outside (`−n ≤ v < 2n`): the
+/// value of `v.rem_euclid(n)` there, without its integer division (issue #16: the arriving
+/// moments' row set-up wrapped 72 indices per row of 50 nodes, each an `idiv` of tens of
+/// cycles).
+#[inline(always)]
+pub fn wrap_once(v: isize, n: isize) -> isize {
+    debug_assert!(
+        -n <= v && v < 2 * n,
+        "{v} is more than one period outside [0, {n})"
+    );
+    if v < 0 {
+        v + n
+    } else if v >= n {
+        v - n
+    } else {
+        v
+    }
+}
+
 /// For one interior row `(y, z)` and direction `i` of the swapped layout: where the arriving
 /// populations of the row are read.
 #[derive(Clone, Copy, Debug)]
@@ -48,7 +67,7 @@ pub fn swapped_sources(grid: &Grid, y_boundary: YBoundary, y: usize, z: usize) -
         let sz = if grid.splits_z() {
             z as isize - c[2] as isize
         } else {
-            (z as isize - c[2] as isize).rem_euclid(nz as isize)
+            wrap_once(z as isize - c[2] as isize, nz as isize)
         };
         let through_wall =
             y_boundary == YBoundary::BounceBackWalls && !(0..global_ny).contains(&(gy0 + sy));
@@ -60,7 +79,7 @@ pub fn swapped_sources(grid: &Grid, y_boundary: YBoundary, y: usize, z: usize) -
             }
         } else {
             RowSource {
-                row: grid.index(0, sy.rem_euclid(ny as isize), sz),
+                row: grid.index(0, wrap_once(sy, ny as isize), sz),
                 slot: opposite(i),
                 shift: c[0],
             }
@@ -168,7 +187,7 @@ pub fn row_moments<'a>(
     });
     // node x reads rows[i][(x − shift_i) mod nx]
     let read = |i: usize, x: usize| {
-        let src = (x as isize - sources[i].shift as isize).rem_euclid(nx as isize);
+        let src = wrap_once(x as isize - sources[i].shift as isize, nx as isize);
         rows[i][src as usize]
     };
     let [rho, jx, jy, jz] = out;
@@ -285,6 +304,17 @@ pub fn shifted_read(src: &[f64], shift: i32, dst: &mut [f64]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Wrapping once is `rem_euclid` wherever it applies: every value within one period of
+    /// `[0, n)`, for periods 1 to 64.
+    #[test]
+    fn wrapping_once_is_rem_euclid_within_one_period() {
+        for n in 1..=64isize {
+            for v in -n..2 * n {
+                assert_eq!(wrap_once(v, n), v.rem_euclid(n), "v = {v}, n = {n}");
+            }
+        }
+    }
 
     /// The moments of one node are those of the velocity set, and their bits those of the
     /// sums written out term by term in order of i (the form before the table): values of
