@@ -112,6 +112,22 @@ pub struct StencilBatch {
 pub const BATCH: usize = 4;
 
 impl StencilBatch {
+    /// Particle `j`'s base-corner index (its corner 0).
+    #[inline(always)]
+    pub fn first(&self, j: usize) -> usize {
+        self.first[j]
+    }
+    /// The weight of corner `k` of particle `j`.
+    #[inline(always)]
+    pub fn weight(&self, k: usize, j: usize) -> f64 {
+        self.w[k][j]
+    }
+    /// The offset of corner `k` from the base corner (the same for every particle; growing with
+    /// `k`).
+    #[inline(always)]
+    pub fn offset(&self, k: usize) -> usize {
+        self.offsets[k]
+    }
     /// The stencil of particle `j` of the batch.
     #[inline(always)]
     pub fn get(&self, j: usize) -> Stencil {

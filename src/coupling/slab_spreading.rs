@@ -12,7 +12,7 @@
 //! overwrites its target (each slab zeroes its own planes first), so no caller zeroes one.
 
 use super::fast_particles::{FastParticles, CHUNK, PARALLEL_MIN_BUCKETING};
-use super::mapping::{Stencil, StencilMap, BATCH};
+use super::mapping::{StencilBatch, StencilMap, BATCH};
 use crate::fluid::simd::simd_variants;
 use crate::fluid::Grid;
 use crate::particles::store::components;
@@ -154,55 +154,66 @@ unsafe fn spread_slab<const AVX2: bool, E: NodeValue, V: Fn(usize) -> E>(
         }
         let stencils = s.map.stencils(x);
         for j in 0..batch.len() {
-            let st = stencils.get(j);
             // SAFETY: the caller guarantees AVX2 where `AVX2`
-            unsafe { spread_particle::<AVX2, E>(&st, (s.value)(particle(j)), s.lo, field, top) };
+            unsafe {
+                spread_particle::<AVX2, E>(&stencils, j, (s.value)(particle(j)), s.lo, field, top)
+            };
         }
     }
 }
 
-/// One particle's share of [`spread_slab`]: `v` with the weights of stencil `st` to `field`
-/// (which starts at allocated index `lo`) or, for corners beyond it, to `top`.
+/// One particle's share of [`spread_slab`], particle `j` of a batch of stencils (read from
+/// the batch: issue #16, forming each particle's [`super::mapping::Stencil`] first was ~40 instructions per
+/// particle and spread): `v` with the stencil's weights to `field` (which starts at allocated
+/// index `lo`) or, for corners beyond it, to `top`.
 ///
 /// # Safety
 /// With `AVX2`, the CPU supports AVX2.
 #[inline(always)]
 unsafe fn spread_particle<const AVX2: bool, E: NodeValue>(
-    st: &Stencil,
+    b: &StencilBatch,
+    j: usize,
     v: E,
     lo: usize,
     field: &mut [E],
     top: &mut [E],
 ) {
     let len = field.len();
-    // corners 0–3 (dz = 0) lie on the particle's own cell plane, which is in the piece;
-    // corners 4–7 (dz = 1) on the next plane (a stencil's corners never leave their two
-    // planes), which is in the piece too or, for a particle in the slab's last cell plane,
-    // the shared plane `top`: one choice per particle instead of one per corner (issue #16:
-    // half the particles take each side, so the per-corner test was a mispredicted branch per
-    // particle and four tests more); and one test of the corners per plane instead of a bounds
-    // check per corner
+    let (o3, o4, o7) = (b.offset(3), b.offset(4), b.offset(7));
+    // corner 0 relative to the piece: below it (or the wrapped index of a position outside
+    // the allocation) this wraps beyond any length; the offsets grow with the corner number,
+    // so one test of the last corner covers the four (issue #16: one subtraction and one
+    // comparison, where testing both ends against the piece took ~15 instructions)
+    let rel = b.first(j).wrapping_sub(lo);
+    // corners 0–3 (dz = 0) lie on the particle's own cell plane, which is in the piece:
+    // rel + o3 < len, without an overflow
     assert!(
-        st.corners_within(0, 3, lo, len),
+        rel < len.saturating_sub(o3),
         "the particle's cell plane is the slab's"
     );
     for c in 0..4 {
-        // SAFETY: the corner is in `field` (the assertion above); the caller guarantees
-        // AVX2 where `AVX2`
-        unsafe { add_weighted::<AVX2, E>(field, st.idx[c] - lo, st.w[c], &v) };
+        // SAFETY: rel + offset(c) ≤ rel + o3 < len (the assertion above); the caller
+        // guarantees AVX2 where `AVX2`
+        unsafe { add_weighted::<AVX2, E>(field, rel + b.offset(c), b.weight(c, j), &v) };
     }
-    let (upper, start) = if st.idx[4] - lo < len {
-        (&mut *field, lo)
+    // corners 4–7 (dz = 1) on the next plane (a stencil's corners never leave their two
+    // planes), which is in the piece too or, for a particle in the slab's last cell plane,
+    // the shared plane `top` (which continues the piece): one choice per particle instead of
+    // one per corner (issue #16: half the particles take each side, so a per-corner test was
+    // a mispredicted branch per particle); rel < len, so `up` does not overflow
+    let up = rel + o4;
+    let (upper, at4) = if up < len {
+        (&mut *field, up)
     } else {
-        (&mut *top, lo + len)
+        (&mut *top, up - len)
     };
     assert!(
-        st.corners_within(4, 7, start, upper.len()),
+        at4 < upper.len().saturating_sub(o7 - o4),
         "the particle's upper corners are the slab's or its shared plane's"
     );
     for c in 4..8 {
-        // SAFETY: as above
-        unsafe { add_weighted::<AVX2, E>(upper, st.idx[c] - start, st.w[c], &v) };
+        // SAFETY: at4 + offset(c) − o4 ≤ at4 + o7 − o4 < upper.len() (the assertion above)
+        unsafe { add_weighted::<AVX2, E>(upper, at4 + (b.offset(c) - o4), b.weight(c, j), &v) };
     }
 }
 

@@ -163,3 +163,90 @@ fn the_slab_of_a_height_is_that_of_the_integer_truncation() {
     // a subdomain's origin
     assert_eq!(slab_of_height(13.5, 10.0, last), old(3.5));
 }
+
+/// A slab spread puts each particle's value on its own stencil's corners, with its weights:
+/// against particle-by-particle accumulation with `Stencil` into a zeroed array, allocated node
+/// by allocated node (halo planes included, before any fold), equal to round-off (the sums run
+/// in another order), for particles on and between nodes, in each slab's first and last cell
+/// plane (whose upper corners are the shared plane's), at the box's faces, and with scalars
+/// and vectors.
+#[test]
+fn a_slab_spread_puts_each_particle_on_its_stencil() {
+    let grid = Grid::periodic_box([5, 6, 9]);
+    let l = [5.0, 6.0, 9.0];
+    let heights = [
+        0.0,
+        1e-12,
+        0.5,
+        1.0 - 1e-12,
+        1.0,
+        1.999_999,
+        2.0,
+        3.5,
+        8.0,
+        9.0 - 1e-9,
+    ];
+    let pos: Vec<[f64; 3]> = (0..5000)
+        .map(|p| {
+            let t = p as f64;
+            let z = if p % 3 == 0 {
+                heights[p % heights.len()] + 2.0 * ((p / 7) % 4) as f64
+            } else {
+                (t * 0.913) % 9.0
+            };
+            [(t * 1.37) % 5.0, (t * 2.71) % 6.0, z.min(9.0 - 1e-9)]
+        })
+        .collect();
+    let particles = Particles::at_rest(&pos, l);
+    let value = |p: usize| {
+        [
+            1.0 + (p % 7) as f64,
+            0.5 + (p % 3) as f64,
+            2.0 - 0.1 * (p % 5) as f64,
+        ]
+    };
+    let map = StencilMap::new(&grid);
+    let mut want = [
+        vec![0.0; grid.len()],
+        vec![0.0; grid.len()],
+        vec![0.0; grid.len()],
+    ];
+    for (p, &x) in pos.iter().enumerate() {
+        let st = map.stencil(x);
+        for c in 0..8 {
+            for a in 0..3 {
+                want[a][st.idx[c]] += st.w[c] * value(p)[a];
+            }
+        }
+    }
+    let mut fast = FastParticles::default();
+    fast.bucket(&grid, &particles);
+    let mut scalar = vec![f64::NAN; grid.len()];
+    fast.distribute_scalar(&grid, &particles, |p| value(p)[0], &mut scalar);
+    let mut vector = [
+        vec![1.0; grid.len()],
+        vec![1.0; grid.len()],
+        vec![1.0; grid.len()],
+    ];
+    let [x, y, z] = &mut vector;
+    fast.distribute_vector(&grid, &particles, value, [x, y, z]);
+    let total: f64 = want[0].iter().sum();
+    assert!((total - (0..pos.len()).map(|p| value(p)[0]).sum::<f64>()).abs() < 1e-9);
+    for i in 0..grid.len() {
+        let near = |got: f64, want: f64| (got - want).abs() <= 1e-13 * (1.0 + want.abs());
+        assert!(
+            near(scalar[i], want[0][i]),
+            "scalar, node {i}: {} against {}",
+            scalar[i],
+            want[0][i]
+        );
+        for a in 0..3 {
+            assert!(
+                near(vector[a][i], want[a][i]),
+                "vector component {a}, node {i}: {} against {}",
+                vector[a][i],
+                want[a][i]
+            );
+        }
+    }
+}
