@@ -220,12 +220,13 @@ impl CoupledSystem {
             correction: correction(&self.options, &self.self_interaction),
             volume_fraction_terms: self.options.two_way && self.options.volume_fraction_terms,
         };
-        let sums = self.fast.advance(&inputs, &mut self.particles, dt);
+        let non_finite = self.fast.advance(&inputs, &mut self.particles, dt);
         self.fast.bucket(grid, &self.particles);
-        let total = w.halo.ordered_total(&self.fast.slab_sums(&self.particles));
+        let sums = self.fast.slab_sums(&self.particles, non_finite.is_some());
+        let total = w.halo.ordered_total(&sums);
         if total[6] != 0.0 {
             return Err(CouplingError::NonFinite {
-                particle: sums.non_finite.unwrap_or(usize::MAX),
+                particle: non_finite.unwrap_or(usize::MAX),
                 step: self.fluid.time(),
             });
         }

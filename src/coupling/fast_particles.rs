@@ -73,17 +73,6 @@ pub struct FastParticles {
 /// Doubles per migrating particle: position, velocity, fluid force, id, order key.
 const MIGRANT: usize = 11;
 
-/// Per-chunk sums of the particle phase.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct ParticleSums {
-    /// `Σ F_G`.
-    pub gravity: [f64; 3],
-    /// `Σ I/Δt` received by the particles.
-    pub interphase: [f64; 3],
-    /// The first particle with a non-finite velocity, if any.
-    pub non_finite: Option<usize>,
-}
-
 /// What the particle phase reads from the coupled system.
 pub struct ParticleInputs<'a> {
     /// The grid.
@@ -189,8 +178,9 @@ fn sample_particle<const AVX2: bool>(
 }
 
 /// Samples and advances one chunk, [`WIDTH`] particles at a time in SIMD lanes (the last
-/// batch is padded with copies of its last particle, whose results are dropped); the sums run
-/// over the particles in storage order.
+/// batch is padded with copies of its last particle, whose results are dropped). Returns the
+/// chunk's first particle with a non-finite velocity, if any (the step's sums are formed by
+/// slab afterwards, [`FastParticles::slab_sums`]).
 #[inline(always)]
 fn advance_chunk<const AVX2: bool>(
     inp: &ParticleInputs,
@@ -199,7 +189,7 @@ fn advance_chunk<const AVX2: bool>(
     out: ChunkOutputs,
     volume: f64,
     dt: f64,
-) -> ParticleSums {
+) -> Option<usize> {
     let ChunkOutputs {
         first,
         x_next,
@@ -207,7 +197,7 @@ fn advance_chunk<const AVX2: bool>(
         v,
         fluid_force: f,
     } = out;
-    let mut sums = ParticleSums::default();
+    let mut non_finite = None;
     let len = gravity.len();
     let map = StencilMap::new(inp.grid);
     let box_length = inp.grid.global().map(|n| n as f64);
@@ -265,9 +255,9 @@ fn advance_chunk<const AVX2: bool>(
         let step = inp.model.advance(inp.integrator, v0, &sample, dt);
         // the force on the fluid, −I/Δt, lane by lane in one division per component
         let to_fluid = step.impulse.map(|c| -c / dt);
-        if sums.non_finite.is_none() {
+        if non_finite.is_none() {
             let finite = step.v[0].is_finite() & step.v[1].is_finite() & step.v[2].is_finite();
-            sums.non_finite = (0..filled)
+            non_finite = (0..filled)
                 .find(|&lane| !finite.lane(lane))
                 .map(|lane| first + batch + lane);
         }
@@ -282,12 +272,12 @@ fn advance_chunk<const AVX2: bool>(
             box_length,
         };
         if filled == WIDTH {
-            store_batch(outputs, &step, &to_fluid, batch, WIDTH, &mut sums);
+            store_batch(outputs, &step, &to_fluid, batch, WIDTH);
         } else {
-            store_batch(outputs, &step, &to_fluid, batch, filled, &mut sums);
+            store_batch(outputs, &step, &to_fluid, batch, filled);
         }
     }
-    sums
+    non_finite
 }
 
 /// A batch's values of a per-particle slice of the chunk, `c[batch + lane]`, the last
@@ -318,8 +308,7 @@ struct BatchOutputs<'c, 'o> {
 }
 
 /// Stores the first `filled` lanes of a batch's step at particles `batch..batch + filled` of
-/// the chunk and adds them to the chunk's sums in lane order (per component, the order of
-/// the particles).
+/// the chunk.
 #[inline(always)]
 fn store_batch(
     out: BatchOutputs,
@@ -327,7 +316,6 @@ fn store_batch(
     to_fluid: &[Lanes; 3],
     batch: usize,
     filled: usize,
-    sums: &mut ParticleSums,
 ) {
     let at = batch..batch + filled;
     for a in 0..3 {
@@ -343,10 +331,6 @@ fn store_batch(
             for (x, &m) in x_next.iter_mut().zip(&moved) {
                 *x = wrap(m, l);
             }
-        }
-        for lane in 0..filled {
-            sums.gravity[a] += step.gravity[a].0[lane];
-            sums.interphase[a] -= to_fluid[a].0[lane];
         }
     }
     for (lane, g) in out.gravity[at].iter_mut().enumerate() {
@@ -364,7 +348,7 @@ simd_variants! {
         out: ChunkOutputs<'b>,
         volume: f64,
         dt: f64,
-    ) -> ParticleSums {
+    ) -> Option<usize> {
         baseline: advance_chunk::<false>(inp, packed, x, out, volume, dt),
         avx2: advance_chunk::<true>(inp, packed, x, out, volume, dt),
         avx512: advance_chunk::<true>(inp, packed, x, out, volume, dt),
@@ -584,13 +568,14 @@ impl FastParticles {
 
     /// Samples, advances and stores every particle's new velocity, its end-of-step position
     /// (kept here until [`Self::move_particles`]) and the force it gives the fluid; the
-    /// positions are not yet moved. Returns the sums of the step.
+    /// positions are not yet moved. Returns the first particle with a non-finite velocity, if
+    /// any (the step's sums: [`Self::slab_sums`]).
     pub fn advance(
         &mut self,
         inp: &ParticleInputs,
         particles: &mut Particles,
         dt: f64,
-    ) -> ParticleSums {
+    ) -> Option<usize> {
         let n = particles.len();
         if self.x_next.as_ref().is_none_or(|x| x[0].len() != n) {
             self.x_next = Some([0; 3].map(|_| PlacedArray::new(n, 0.0)));
@@ -620,7 +605,7 @@ impl FastParticles {
             )
             .enumerate()
             .collect();
-        let sums: Vec<ParticleSums> = work
+        let non_finite: Vec<Option<usize>> = work
             .into_par_iter()
             .map(
                 |(c, (((((n0, n1), n2), gravity), ((v0, v1), v2)), ((f0, f1), f2)))| {
@@ -636,17 +621,7 @@ impl FastParticles {
                 },
             )
             .collect();
-        let mut total = ParticleSums::default();
-        for s in sums {
-            for a in 0..3 {
-                total.gravity[a] += s.gravity[a];
-                total.interphase[a] += s.interphase[a];
-            }
-            if total.non_finite.is_none() {
-                total.non_finite = s.non_finite;
-            }
-        }
-        total
+        non_finite.into_iter().flatten().next()
     }
 
     /// Moves the particles to the positions at the step's end that [`Self::advance`] wrote

@@ -260,34 +260,29 @@ simd_variants! {
 }
 
 impl FastParticles {
-    /// Per slab, in slab order: `[Σ F_G (3), Σ I/Δt received by the particles (3), 1 if a
-    /// velocity is not finite]` over its particles in storage order (after [`Self::bucket`]
-    /// at the positions of the step's start). Added in slab order over all ranks, these are
-    /// the step's sums on any decomposition.
-    pub fn slab_sums(&self, particles: &Particles) -> Vec<[f64; 7]> {
+    /// Per slab, in slab order: `[Σ F_G (3), Σ I/Δt received by the particles (3), a flag]`
+    /// over its particles in storage order (after [`Self::bucket`] at the positions of the
+    /// step's start); the flag is 1 in the first slab where `non_finite` (this subdomain's
+    /// particle phase found a velocity that is not finite, [`Self::advance`]), 0 elsewhere.
+    /// Added in slab order over all ranks, these are the step's sums on any decomposition, and
+    /// the flag's sum is nonzero where any rank found one.
+    pub fn slab_sums(&self, particles: &Particles, non_finite: bool) -> Vec<[f64; 7]> {
         let slabs = self.slab_start.len() - 1;
         let (order, starts, fg) = (&self.slab_order, &self.slab_start, &self.gravity);
         // the per-particle arrays cut to one length (one bounds check per particle and array)
         let n = particles.len();
         let fg = &fg[..n];
-        let (ff, v) = (
-            components(&particles.fluid_force, n),
-            components(&particles.v, n),
-        );
+        let ff = components(&particles.fluid_force, n);
         let sum = |k: usize| {
             let mut acc = [0.0; 7];
-            // `0 · v` is ±0 for a finite v and NaN otherwise: summed without a branch per
-            // component, NaN at the end if any velocity of the slab is not finite
-            let mut not_finite = 0.0;
             for &p in &order[starts[k]..starts[k + 1]] {
                 let p = p as usize;
                 for a in 0..3 {
                     acc[a] += fg[p][a];
                     acc[3 + a] -= ff[a][p];
-                    not_finite += 0.0 * v[a][p];
                 }
             }
-            acc[6] = if not_finite.is_nan() { 1.0 } else { 0.0 };
+            acc[6] = if non_finite && k == 0 { 1.0 } else { 0.0 };
             acc
         };
         if particles.len() < PARALLEL_MIN_SPREADS {
