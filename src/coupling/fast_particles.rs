@@ -18,7 +18,7 @@
 
 use super::decomposition::{Faces, Halo};
 use super::grid_ops::{pack_node_fields, packed_flat_mut, PackInputs, PackedNode, PACKED};
-use super::mapping::{Stencil, StencilMap};
+use super::mapping::{Stencil, StencilBatch, StencilMap, BATCH};
 use super::self_interaction::{Own, SelfInteraction};
 use super::slab_spreading::Interleaved;
 use crate::fluid::fast::SimdLevel;
@@ -30,6 +30,9 @@ use crate::particles::motion::FluidSample;
 use crate::particles::store::wrap;
 use crate::particles::{Integrator, ParticleModel, Particles};
 use rayon::prelude::*;
+
+// a batch of stencils is a batch of lanes
+const _: () = assert!(BATCH == WIDTH);
 
 /// Steps between two sorts of the particles by cell.
 pub const SORT_INTERVAL: u64 = 64;
@@ -111,29 +114,35 @@ fn gather_scalar(packed: &[PackedNode], st: &Stencil) -> [f64; PACKED] {
     acc
 }
 
-/// [`gather_scalar`] as three 4-wide AVX2 vectors per corner (issue #16): the same products and
-/// sums in the same order, unfused, so the same bits, in a third of the instructions (left to
-/// itself the compiler splits the sums into ten scalar chains).
+/// [`gather_scalar`] of particle `j` of a batch of stencils, as three 4-wide AVX2 vectors per
+/// corner (issue #16): the same products and sums in the same order, unfused, so the same bits,
+/// in a third of the instructions (left to itself the compiler splits the sums into ten scalar
+/// chains); the corners and weights read from the batch (forming the particle's [`Stencil`]
+/// first cost more than the test of its corners, which is one comparison: the offsets grow
+/// with the corner).
 ///
 /// # Safety
 /// The CPU supports AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
-unsafe fn gather_avx2(packed: &[PackedNode], st: &Stencil) -> [f64; PACKED] {
+unsafe fn gather_avx2(packed: &[PackedNode], b: &StencilBatch, j: usize) -> [f64; PACKED] {
     use std::arch::x86_64::{
         _mm256_add_pd, _mm256_load_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_setzero_pd,
         _mm256_store_pd,
     };
     let mut acc = [_mm256_setzero_pd(); 3];
+    let first = b.first(j);
+    // corner 7 is the last: first + offset(7) < len, without an overflow (the wrapped index of
+    // a position outside the allocation is beyond any length)
     assert!(
-        st.corners_within(0, 7, 0, packed.len()),
+        first < packed.len().saturating_sub(b.offset(7)),
         "a stencil corner outside the packed nodes"
     );
     for corner in 0..8 {
-        // SAFETY: every corner is within `packed` (the assertion above)
-        let node = unsafe { packed.get_unchecked(st.idx[corner]) };
-        let w = _mm256_set1_pd(st.w[corner]);
+        // SAFETY: first + offset(corner) ≤ first + offset(7) < len (the assertion above)
+        let node = unsafe { packed.get_unchecked(first + b.offset(corner)) };
+        let w = _mm256_set1_pd(b.weight(corner, j));
         for (v, part) in acc.iter_mut().enumerate() {
             // SAFETY: `PackedNode` is 32-byte aligned and holds 3·4 doubles
             let values = unsafe { _mm256_load_pd(node.0.as_ptr().add(4 * v)) };
@@ -148,33 +157,30 @@ unsafe fn gather_avx2(packed: &[PackedNode], st: &Stencil) -> [f64; PACKED] {
     out.0
 }
 
-/// What a particle at `pos` sees of the fluid: Eq. (17) over the packed node values,
-/// before any self-interaction correction (applied to the whole batch), with the stencil's
-/// weights for it. `AVX2`: gather with [`gather_avx2`] (only where the CPU has it; the same
-/// bits).
+/// What particle `j` of a batch of stencils sees of the fluid: Eq. (17) over the packed node
+/// values, before any self-interaction correction (applied to the whole batch). `AVX2`:
+/// gather with [`gather_avx2`] (only where the CPU has it; the same bits).
 #[inline(always)]
 fn sample_particle<const AVX2: bool>(
-    map: &StencilMap,
     packed: &[PackedNode],
-    pos: [f64; 3],
-) -> (FluidSample, [f64; 8]) {
-    let st = map.stencil(pos);
+    stencils: &StencilBatch,
+    j: usize,
+) -> FluidSample {
     #[cfg(target_arch = "x86_64")]
     let acc = if AVX2 {
         // SAFETY: `AVX2` is set only in the variants compiled for, and run on, AVX2 CPUs
-        unsafe { gather_avx2(packed, &st) }
+        unsafe { gather_avx2(packed, stencils, j) }
     } else {
-        gather_scalar(packed, &st)
+        gather_scalar(packed, &stencils.get(j))
     };
     #[cfg(not(target_arch = "x86_64"))]
-    let acc = gather_scalar(packed, &st);
-    let sample = FluidSample {
+    let acc = gather_scalar(packed, &stencils.get(j));
+    FluidSample {
         u: [acc[0], acc[1], acc[2]],
         omega: [acc[3], acc[4], acc[5]],
         accel: [acc[6], acc[7], acc[8]],
         phi: acc[9],
-    };
-    (sample, st.w)
+    }
 }
 
 /// Samples and advances one chunk, [`WIDTH`] particles at a time in SIMD lanes (the last
@@ -222,15 +228,17 @@ fn advance_chunk<const AVX2: bool>(
             batch_lanes(v[1], batch),
             batch_lanes(v[2], batch),
         ];
-        for lane in 0..WIDTH {
-            let at = [x[0].0[lane], x[1].0[lane], x[2].0[lane]];
-            let (one, w) = sample_particle::<AVX2>(&map, packed, at);
-            // (the weights only where the correction reads them)
-            if inp.correction.is_some() {
-                for (corner, w) in weights.iter_mut().zip(w) {
-                    corner.0[lane] = w;
-                }
+        // the batch's stencils at once, each with the bits of its own (a partial batch's
+        // padding lanes repeat its last particle)
+        let stencils = map.stencils([x[0].0, x[1].0, x[2].0]);
+        // (the weights, a batch's lanes per corner, only where the correction reads them)
+        if inp.correction.is_some() {
+            for (k, corner) in weights.iter_mut().enumerate() {
+                *corner = Lanes(stencils.weights(k));
             }
+        }
+        for lane in 0..WIDTH {
+            let one = sample_particle::<AVX2>(packed, &stencils, lane);
             for a in 0..3 {
                 sample.u[a].0[lane] = one.u[a];
                 sample.omega[a].0[lane] = one.omega[a];
@@ -671,11 +679,13 @@ mod tests {
                 [2.0, 1.0, 3.0],
                 [1.3, 2.7, 0.123_456_789],
             ];
-            for x in positions {
-                let st = stencil(&grid, x);
-                let scalar = gather_scalar(&packed, &st);
+            let batch = StencilMap::new(&grid).stencils(std::array::from_fn(|a| {
+                std::array::from_fn(|j| positions[j][a])
+            }));
+            for (j, x) in positions.into_iter().enumerate() {
+                let scalar = gather_scalar(&packed, &stencil(&grid, x));
                 // SAFETY: AVX2 was detected above
-                let vector = unsafe { gather_avx2(&packed, &st) };
+                let vector = unsafe { gather_avx2(&packed, &batch, j) };
                 assert_eq!(
                     scalar.map(f64::to_bits),
                     vector.map(f64::to_bits),

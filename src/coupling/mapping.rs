@@ -122,6 +122,11 @@ impl StencilBatch {
     pub fn weight(&self, k: usize, j: usize) -> f64 {
         self.w[k][j]
     }
+    /// The weights of corner `k` of the batch's particles.
+    #[inline(always)]
+    pub fn weights(&self, k: usize) -> [f64; BATCH] {
+        self.w[k]
+    }
     /// The offset of corner `k` from the base corner (the same for every particle; growing with
     /// `k`).
     #[inline(always)]
