@@ -117,9 +117,8 @@ fn gather_scalar(packed: &[PackedNode], st: &Stencil) -> [f64; PACKED] {
 /// [`gather_scalar`] of particle `j` of a batch of stencils, as three 4-wide AVX2 vectors per
 /// corner (issue #16): the same products and sums in the same order, unfused, so the same bits,
 /// in a third of the instructions (left to itself the compiler splits the sums into ten scalar
-/// chains); the corners and weights read from the batch (forming the particle's [`Stencil`]
-/// first cost more than the test of its corners, which is one comparison: the offsets grow
-/// with the corner).
+/// chains); the corners and weights read from the batch rather than from a formed [`Stencil`],
+/// and one test of the last corner for all eight (the offsets grow with the corner).
 ///
 /// # Safety
 /// The CPU supports AVX2.

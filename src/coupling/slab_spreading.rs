@@ -162,10 +162,10 @@ unsafe fn spread_slab<const AVX2: bool, E: NodeValue, V: Fn(usize) -> E>(
     }
 }
 
-/// One particle's share of [`spread_slab`], particle `j` of a batch of stencils (read from
-/// the batch: issue #16, forming each particle's [`super::mapping::Stencil`] first was ~40 instructions per
-/// particle and spread): `v` with the stencil's weights to `field` (which starts at allocated
-/// index `lo`) or, for corners beyond it, to `top`.
+/// One particle's share of [`spread_slab`], particle `j` of a batch of stencils, read from the
+/// batch (issue #16: forming each particle's [`super::mapping::Stencil`] first cost ~10
+/// instructions per particle and spread): `v` with the stencil's weights to `field` (which
+/// starts at allocated index `lo`) or, for corners beyond it, to `top`.
 ///
 /// # Safety
 /// With `AVX2`, the CPU supports AVX2.
@@ -183,7 +183,7 @@ unsafe fn spread_particle<const AVX2: bool, E: NodeValue>(
     // corner 0 relative to the piece: below it (or the wrapped index of a position outside
     // the allocation) this wraps beyond any length; the offsets grow with the corner number,
     // so one test of the last corner covers the four (issue #16: one subtraction and one
-    // comparison, where testing both ends against the piece took ~15 instructions)
+    // comparison, where testing both ends against the piece took ~11 instructions)
     let rel = b.first(j).wrapping_sub(lo);
     // corners 0–3 (dz = 0) lie on the particle's own cell plane, which is in the piece:
     // rel + o3 < len, without an overflow
