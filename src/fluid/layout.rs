@@ -27,7 +27,7 @@ pub enum Layout {
 /// moments' row set-up wrapped 72 indices per row of 50 nodes, each an `idiv` of tens of
 /// cycles).
 #[inline(always)]
-pub fn wrap_once(v: isize, n: isize) -> isize {
+fn wrap_once(v: isize, n: isize) -> isize {
     debug_assert!(
         -n <= v && v < 2 * n,
         "{v} is more than one period outside [0, {n})"
