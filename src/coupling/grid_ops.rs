@@ -325,8 +325,9 @@ struct PackRow<'a> {
 
 /// Packs one interior row into `out` (its `nx` nodes): the arithmetic of
 /// [`vorticity_and_acceleration`] per node, u* from the row stencil's centre; [`WIDTH`] nodes
-/// at a time in [`Lanes`] (issue #16: one vector instruction per operation for four nodes,
-/// each with its own bits), the row's last `nx mod WIDTH` one by one.
+/// at a time in [`Lanes`] (each with its own bits), the row's last `nx mod WIDTH` one by one.
+/// The baseline form; with AVX2 the blocks run as [`pack_row_avx2`] (the same bits), since
+/// the compiler built these lanes largely of 2-wide and scalar instructions.
 #[inline(always)]
 fn pack_row(row: &PackRow, out: &mut [PackedNode]) {
     let nx = out.len();

@@ -238,17 +238,6 @@ impl Stencil {
         }
     }
 
-    /// Whether the corners `first..=last` all lie in `[lo, lo + len)`, tested at the two ends
-    /// only: a stencil's indices grow with the corner number (`idx[k] = idx[0] + dx + dy·sy +
-    /// dz·sz` with non-negative offsets), and `idx[first] <= idx[last]` rules out an index
-    /// that wrapped. One test instead of one bounds check per corner (issue #16), for the
-    /// unchecked indexing of the gather and the spreads.
-    #[inline(always)]
-    pub fn corners_within(&self, first: usize, last: usize, lo: usize, len: usize) -> bool {
-        let (a, b) = (self.idx[first], self.idx[last]);
-        lo <= a && a <= b && b - lo < len
-    }
-
     /// `Σ_j w_j²`: how much of what a particle distributes it reads back itself.
     #[inline(always)]
     pub fn self_overlap(&self) -> f64 {

@@ -249,7 +249,7 @@ pub struct Own<'a, R> {
 /// ([`Lanes`]): the fraction of a coordinate in its cell, the integer part, and the bilinear
 /// sum over a cell of the table, whose entries differ from lane to lane.
 pub trait TableReal: Real {
-    /// `v.rem_euclid(1.0)` with the same bits ([`cell_fraction`]).
+    /// `v.rem_euclid(1.0)` with the same bits (`cell_fraction`).
     fn cell_fraction(self) -> Self;
     /// The integer part, `v.trunc()` (for `v ≥ 0` what a truncation to an integer gives).
     fn trunc(self) -> Self;

@@ -293,9 +293,9 @@ impl FastParticles {
     }
 
     /// Assigns the particles to the slabs of their current cells (counting sort, storage order
-    /// kept within a slab); [`Self::distribute`] and [`Self::slab_sums`] read it. The slab of
-    /// each particle is found, and the counting and placing done, in chunks of [`CHUNK`]
-    /// particles (in parallel from [`PARALLEL_MIN_BUCKETING`] on), the chunks' pieces joined in
+    /// kept within a slab); `Self::distribute` and [`Self::slab_sums`] read it. The slab of
+    /// each particle is found, and the counting and placing done, in chunks of `CHUNK`
+    /// particles (in parallel from `PARALLEL_MIN_BUCKETING` on), the chunks' pieces joined in
     /// chunk order: the order of one serial stable sort by slab. The order is a function of the
     /// slabs alone (`slab_of`), so where no particle's slab changed since the last call it is
     /// kept as it is (issue #16: the step's first bucketing, at the positions where the last step's

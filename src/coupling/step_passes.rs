@@ -101,7 +101,7 @@ simd_variants! {
 }
 
 /// Step 1: `ρ*` and `u*` at every interior node from the arriving moments and the last
-/// step's forcing ([`lagged_row`]), rows at instruction-set `level` (every level gives the
+/// step's forcing (`lagged_row`), rows at instruction-set `level` (every level gives the
 /// same bits; one this CPU lacks falls back to the baseline). The halo is not written.
 pub fn lagged_velocity(
     grid: &Grid,
@@ -168,7 +168,7 @@ simd_variants! {
 }
 
 /// Step 4: the force density `f = F/φ_l` (Eq. 10) from the spread force `F` in `force`, in
-/// place, with per interior z-plane the sums `[Σ F, Σ f, flag]` of [`force_density_row`]
+/// place, with per interior z-plane the sums `[Σ F, Σ f, flag]` of `force_density_row`
 /// (rows added in row order, [`plane_sums_rows_mut`]); rows at instruction-set `level`.
 pub fn force_density(
     grid: &Grid,

@@ -1,5 +1,5 @@
 //! The instruction-set levels of the fast path and the one way its hot functions are compiled
-//! for each: [`simd_variants!`] compiles a body for the x86-64 baseline, AVX2 and AVX-512 (both
+//! for each: `simd_variants!` compiles a body for the x86-64 baseline, AVX2 and AVX-512 (both
 //! with FMA enabled) and chooses among them at run time, so no `target-cpu=native` is needed.
 //!
 //! Enabling FMA never changes a result by itself: Rust does not contract a product and a sum

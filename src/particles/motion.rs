@@ -91,7 +91,7 @@ impl ParticleModel {
     }
 
     /// The lift closure `F_L` (Table I) at `slip` and `omega`; with
-    /// [`LiftModel::SaffmanMeiLateral`] (issue #17's diagnostic) its component along `g` is
+    /// [`super::closures::LiftModel::SaffmanMeiLateral`] (issue #17's diagnostic) its component along `g` is
     /// removed, `F_L − (F_L·ĝ)ĝ`, which with `g` along an axis zeroes that component exactly.
     #[inline(always)]
     fn lift_force<T: Real>(&self, slip: [T; 3], omega: [T; 3]) -> [T; 3] {
