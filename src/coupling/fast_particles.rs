@@ -25,7 +25,7 @@ use crate::fluid::fast::SimdLevel;
 use crate::fluid::simd::simd_variants;
 use crate::fluid::Grid;
 use crate::memory::PlacedArray;
-use crate::particles::lanes::{Lanes, Real, WIDTH};
+use crate::particles::lanes::{Lanes, Mask, Real, WIDTH};
 use crate::particles::motion::FluidSample;
 use crate::particles::store::wrap;
 use crate::particles::{Integrator, ParticleModel, Particles};
@@ -114,6 +114,18 @@ fn gather_scalar(packed: &[PackedNode], st: &Stencil) -> [f64; PACKED] {
     acc
 }
 
+/// The distances in bytes of a stencil's corners from its base corner in the packed nodes
+/// ([`StencilMap::offsets`] times the size of a [`PackedNode`]): the same for every stencil of a
+/// map, so formed once per chunk.
+#[derive(Clone, Copy, Debug)]
+struct CornerBytes([usize; 8]);
+
+impl CornerBytes {
+    fn new(map: &StencilMap) -> Self {
+        Self(map.offsets().map(|o| o * std::mem::size_of::<PackedNode>()))
+    }
+}
+
 /// [`gather_scalar`] of particle `j` of a batch of stencils, as three 4-wide AVX2 vectors per
 /// corner (issue #16): the same products and sums in the same order, unfused, so the same bits,
 /// in a third of the instructions (left to itself the compiler splits the sums into ten scalar
@@ -125,7 +137,12 @@ fn gather_scalar(packed: &[PackedNode], st: &Stencil) -> [f64; PACKED] {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
-unsafe fn gather_avx2(packed: &[PackedNode], b: &StencilBatch, j: usize) -> [f64; PACKED] {
+unsafe fn gather_avx2(
+    packed: &[PackedNode],
+    b: &StencilBatch,
+    j: usize,
+    bytes: &CornerBytes,
+) -> [f64; PACKED] {
     use std::arch::x86_64::{
         _mm256_add_pd, _mm256_load_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_setzero_pd,
         _mm256_store_pd,
@@ -138,9 +155,15 @@ unsafe fn gather_avx2(packed: &[PackedNode], b: &StencilBatch, j: usize) -> [f64
         first < packed.len().saturating_sub(b.offset(7)),
         "a stencil corner outside the packed nodes"
     );
+    debug_assert!((0..8).all(|c| bytes.0[c] == b.offset(c) * std::mem::size_of::<PackedNode>()));
+    // the corners as the base corner's node plus each offset's distance in bytes, formed once
+    // per chunk (issue #16: the compiler formed `(first + offset) · size` per corner, ~14
+    // instructions per particle)
+    let base = packed.as_ptr().wrapping_add(first);
     for corner in 0..8 {
-        // SAFETY: first + offset(corner) ≤ first + offset(7) < len (the assertion above)
-        let node = unsafe { packed.get_unchecked(first + b.offset(corner)) };
+        // SAFETY: first + offset(corner) ≤ first + offset(7) < len (the assertion above;
+        // `bytes` holds the same offsets in bytes)
+        let node = unsafe { &*base.byte_add(bytes.0[corner]) };
         let w = _mm256_set1_pd(b.weight(corner, j));
         for (v, part) in acc.iter_mut().enumerate() {
             // SAFETY: `PackedNode` is 32-byte aligned and holds 3·4 doubles
@@ -164,11 +187,12 @@ fn sample_particle<const AVX2: bool>(
     packed: &[PackedNode],
     stencils: &StencilBatch,
     j: usize,
+    bytes: &CornerBytes,
 ) -> FluidSample {
     #[cfg(target_arch = "x86_64")]
     let acc = if AVX2 {
         // SAFETY: `AVX2` is set only in the variants compiled for, and run on, AVX2 CPUs
-        unsafe { gather_avx2(packed, stencils, j) }
+        unsafe { gather_avx2(packed, stencils, j, bytes) }
     } else {
         gather_scalar(packed, &stencils.get(j))
     };
@@ -205,6 +229,7 @@ fn advance_chunk<const AVX2: bool>(
     let mut non_finite = None;
     let len = gravity.len();
     let map = StencilMap::new(inp.grid);
+    let bytes = CornerBytes::new(&map);
     let box_length = inp.grid.global().map(|n| n as f64);
     // the chunk's positions, and every per-particle slice cut to the chunk's length where the
     // batches index them (one bounds check each per chunk instead of per particle)
@@ -237,7 +262,7 @@ fn advance_chunk<const AVX2: bool>(
             }
         }
         for lane in 0..WIDTH {
-            let one = sample_particle::<AVX2>(packed, &stencils, lane);
+            let one = sample_particle::<AVX2>(packed, &stencils, lane, &bytes);
             for a in 0..3 {
                 sample.u[a].0[lane] = one.u[a];
                 sample.omega[a].0[lane] = one.omega[a];
@@ -262,8 +287,9 @@ fn advance_chunk<const AVX2: bool>(
         let step = inp.model.advance(inp.integrator, v0, &sample, dt);
         // the force on the fluid, −I/Δt, lane by lane in one division per component
         let to_fluid = step.impulse.map(|c| -c / dt);
-        if non_finite.is_none() {
-            let finite = step.v[0].is_finite() & step.v[1].is_finite() & step.v[2].is_finite();
+        let finite = step.v[0].is_finite() & step.v[1].is_finite() & step.v[2].is_finite();
+        // (one whole-mask test per batch; the lanes are searched only where one failed)
+        if non_finite.is_none() && !finite.all() {
             non_finite = (0..filled)
                 .find(|&lane| !finite.lane(lane))
                 .map(|lane| first + batch + lane);
@@ -292,9 +318,11 @@ fn advance_chunk<const AVX2: bool>(
 #[inline(always)]
 fn batch_lanes(c: &[f64], batch: usize) -> Lanes {
     let mut out = Lanes::default();
-    match c.get(batch..batch + WIDTH) {
-        Some(whole) => out.0.copy_from_slice(whole),
-        None => {
+    // (a whole batch as one array: a slice copy compiled to piecewise moves, ~15 instructions
+    // per particle over the batch's reads)
+    match c.get(batch..batch + WIDTH).map(<&[f64; WIDTH]>::try_from) {
+        Some(Ok(whole)) => out.0 = *whole,
+        _ => {
             for (lane, v) in out.0.iter_mut().enumerate() {
                 *v = c[(batch + lane).min(c.len() - 1)];
             }
@@ -331,8 +359,14 @@ fn store_batch(
         let moved = (out.x[a] + step.dx[a]).0;
         let l = out.box_length[a];
         // within the box in every lane (the usual case): `wrap` is the identity there
+        // (`0 ≤ x < l` tested in every lane without stopping at the first, which compiles to
+        // two vector comparisons where the stopping test took ~20 scalar instructions per
+        // particle; issue #16)
         let x_next = &mut out.x_next[a][at.clone()];
-        if moved.iter().all(|&x| (0.0..l).contains(&x)) {
+        let inside = moved
+            .iter()
+            .fold(true, |acc, &x| acc & (x >= 0.0) & (x < l));
+        if inside {
             x_next.copy_from_slice(&moved[..filled]);
         } else {
             for (x, &m) in x_next.iter_mut().zip(&moved) {
@@ -678,13 +712,15 @@ mod tests {
                 [2.0, 1.0, 3.0],
                 [1.3, 2.7, 0.123_456_789],
             ];
-            let batch = StencilMap::new(&grid).stencils(std::array::from_fn(|a| {
+            let map = StencilMap::new(&grid);
+            let batch = map.stencils(std::array::from_fn(|a| {
                 std::array::from_fn(|j| positions[j][a])
             }));
+            let bytes = CornerBytes::new(&map);
             for (j, x) in positions.into_iter().enumerate() {
                 let scalar = gather_scalar(&packed, &stencil(&grid, x));
                 // SAFETY: AVX2 was detected above
-                let vector = unsafe { gather_avx2(&packed, &batch, j) };
+                let vector = unsafe { gather_avx2(&packed, &batch, j, &bytes) };
                 assert_eq!(
                     scalar.map(f64::to_bits),
                     vector.map(f64::to_bits),

@@ -78,19 +78,33 @@ impl StencilMap {
         // the far corners must lie in the allocation (a position at or beyond L is not wrapped)
         debug_assert!((0..3).all(|a| corner[a] >= 0.0 && corner[a] + 1.0 < self.bound[a]));
         // the corner (dx, dy, dz) is `dx + dy·sy + dz·sz` beyond the base corner (whose index
-        // is formed exactly in f64: integers below 2^53; converted through i64, whose
-        // saturating conversion takes fewer instructions than usize's: the same index for
-        // every index of an allocation; a negative one, of a position outside the
-        // allocation, now wraps and fails the caller's bounds check instead of becoming 0),
-        // and its weight the product over a of frac_a
-        // (d_a = 1) or 1 − frac_a (d_a = 0), multiplied in x, y, z order
-        let first =
-            ((corner[2] * self.alloc[1] + corner[1]) * self.alloc[0] + corner[0]) as i64 as usize;
+        // is formed exactly in f64, then converted by `node_index`), and its weight the
+        // product over a of frac_a (d_a = 1) or 1 − frac_a (d_a = 0), multiplied in x, y, z
+        // order
+        let first = node_index((corner[2] * self.alloc[1] + corner[1]) * self.alloc[0] + corner[0]);
         let f: [[f64; 2]; 3] = std::array::from_fn(|a| [1.0 - frac[a], frac[a]]);
         let idx = self.offsets().map(|o| first + o);
         let w = std::array::from_fn(|k| f[0][k & 1] * f[1][(k >> 1) & 1] * f[2][k >> 2]);
         Stencil { idx, w }
     }
+}
+
+/// `2^52`: a whole number `0 ≤ v < 2^52` added to it is exact and lies in the low bits of the
+/// sum's mantissa.
+const TWO_52: f64 = 4_503_599_627_370_496.0;
+
+/// The allocated index a base corner's whole-number `f64` index `v` stands for, without a
+/// float-to-integer conversion (issue #16: Rust's saturating `as` conversion took a scalar
+/// convert, two comparisons and two conditional moves per particle and stencil, ~32
+/// instructions per particle and step over the gather and the two spreads; this is one
+/// vector addition and one integer subtraction for a batch). Exactly `v` for every whole `v`
+/// in `[0, 2^52)`, so for every index of an allocation. A negative, infinite or NaN `v` (of a
+/// position outside the allocation), or one of 2^52 or more, gives an index of at least 2^51,
+/// beyond any allocation, so the caller's bounds check fails (where `as` turned a NaN into
+/// node 0). `v` is whole by construction (a floor plus whole numbers).
+#[inline(always)]
+pub(crate) fn node_index(v: f64) -> usize {
+    (v + TWO_52).to_bits().wrapping_sub(TWO_52.to_bits()) as usize
 }
 
 /// The stencils of [`BATCH`] particles formed at once (issue #16): [`StencilMap::stencil`]'s
@@ -173,8 +187,9 @@ impl StencilMap {
         // instruction-set variants that call this
         let mut first = [0; BATCH];
         for j in 0..BATCH {
-            first[j] = ((corner[2][j] * self.alloc[1] + corner[1][j]) * self.alloc[0]
-                + corner[0][j]) as i64 as usize;
+            first[j] = node_index(
+                (corner[2][j] * self.alloc[1] + corner[1][j]) * self.alloc[0] + corner[0][j],
+            );
         }
         let mut f = [[[0.0; BATCH]; 2]; 3];
         for a in 0..3 {
@@ -272,6 +287,40 @@ pub fn fold_halo(data: &mut [f64], pairs: &[(usize, usize)]) {
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    /// `node_index` is the saturating conversion on every whole index below 2^52, and puts
+    /// every value that is not one beyond any allocation (`usize` at least 2^51).
+    #[test]
+    fn node_indices_are_the_whole_numbers_and_nothing_else_fits() {
+        let mut whole = vec![0.0, 1.0, 2.0, 49.0, 52.0 * 52.0 * 52.0, 1e9, 1e15];
+        whole.extend((0..=52).map(|k| 2f64.powi(k) - 1.0));
+        whole.extend((0..52).map(|k| 2f64.powi(k)));
+        for v in whole {
+            assert_eq!(node_index(v), v as i64 as usize, "{v}");
+        }
+        let outside = [
+            -1.0,
+            -2.0,
+            -1e6,
+            -TWO_52,
+            -1e300,
+            TWO_52,
+            2.0 * TWO_52,
+            1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            -0.0,
+        ];
+        for v in outside {
+            if v == 0.0 {
+                // −0.0 is the whole number 0
+                assert_eq!(node_index(v), 0);
+            } else {
+                assert!(node_index(v) >= 1 << 51, "{v}: {}", node_index(v));
+            }
+        }
+    }
 
     fn grid() -> Grid {
         Grid::periodic_box([5, 4, 6])
