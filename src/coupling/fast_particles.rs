@@ -356,17 +356,15 @@ fn store_batch(
     for a in 0..3 {
         out.v[a][at.clone()].copy_from_slice(&step.v[a].0[..filled]);
         out.f[a][at.clone()].copy_from_slice(&to_fluid[a].0[..filled]);
-        let moved = (out.x[a] + step.dx[a]).0;
+        let moved = out.x[a] + step.dx[a];
         let l = out.box_length[a];
         // within the box in every lane (the usual case): `wrap` is the identity there
-        // (`0 ≤ x < l` tested in every lane without stopping at the first, which compiles to
-        // two vector comparisons where the stopping test took ~20 scalar instructions per
-        // particle; issue #16)
-        let x_next = &mut out.x_next[a][at.clone()];
-        let inside = moved
-            .iter()
-            .fold(true, |acc, &x| acc & (x >= 0.0) & (x < l));
-        if inside {
+        // (`0 ≤ x < l` as two lane comparisons and one whole-mask test, where a test that
+        // stops at the first failing lane compiled to ~20 scalar instructions per particle;
+        // issue #16)
+        let inside = Lanes::splat(0.0).cmp_le(moved) & moved.cmp_lt(Lanes::splat(l));
+        let (moved, x_next) = (moved.0, &mut out.x_next[a][at.clone()]);
+        if inside.all() {
             x_next.copy_from_slice(&moved[..filled]);
         } else {
             for (x, &m) in x_next.iter_mut().zip(&moved) {
