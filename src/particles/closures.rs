@@ -228,11 +228,16 @@ impl Default for ClosureOptions {
 pub fn drag_correction<T: Real>(re: T, law: DragLaw) -> T {
     let one = T::splat(1.0);
     let newton = re.cmp_gt(T::splat(1000.0));
-    let stokes = if law == DragLaw::PaperPiecewise {
-        re.cmp_lt(T::splat(0.5))
+    // Re < 0.5 for the printed law; for Schiller–Naumann Re < −∞, false in every lane (NaN
+    // included), as a constant mask would be: one comparison either way, so that the lanes'
+    // mask is never carried through a branch (issue #16: that compiled the test below to one
+    // extraction and branch per lane, ~8 instructions per particle over a step)
+    let threshold = if law == DragLaw::PaperPiecewise {
+        0.5
     } else {
-        T::splat_mask(false)
+        f64::NEG_INFINITY
     };
+    let stokes = re.cmp_lt(T::splat(threshold));
     if (stokes & !newton).all() {
         return one;
     }
