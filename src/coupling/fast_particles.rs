@@ -162,7 +162,8 @@ unsafe fn gather_avx2(
     let base = packed.as_ptr().wrapping_add(first);
     for corner in 0..8 {
         // SAFETY: first + offset(corner) ≤ first + offset(7) < len (the assertion above;
-        // `bytes` holds the same offsets in bytes)
+        // `bytes` holds the same offsets in bytes: the chunk forms both from one map, and the
+        // debug assertion checks it)
         let node = unsafe { &*base.byte_add(bytes.0[corner]) };
         let w = _mm256_set1_pd(b.weight(corner, j));
         for (v, part) in acc.iter_mut().enumerate() {
@@ -318,8 +319,8 @@ fn advance_chunk<const AVX2: bool>(
 #[inline(always)]
 fn batch_lanes(c: &[f64], batch: usize) -> Lanes {
     let mut out = Lanes::default();
-    // (a whole batch as one array: a slice copy compiled to piecewise moves, ~15 instructions
-    // per particle over the batch's reads)
+    // (a whole batch as one array, where the slice copy compiled to piecewise moves: 2
+    // instructions per particle fewer over the batch's reads, as counted)
     match c.get(batch..batch + WIDTH).map(<&[f64; WIDTH]>::try_from) {
         Some(Ok(whole)) => out.0 = *whole,
         _ => {

@@ -231,7 +231,7 @@ pub fn drag_correction<T: Real>(re: T, law: DragLaw) -> T {
     // Re < 0.5 for the printed law; for Schiller–Naumann Re < −∞, false in every lane (NaN
     // included), as a constant mask would be: one comparison either way, so that the lanes'
     // mask is never carried through a branch (issue #16: that compiled the test below to one
-    // extraction and branch per lane, ~8 instructions per particle over a step)
+    // extraction and branch per lane; the chunk counted 3 instructions per particle fewer)
     let threshold = if law == DragLaw::PaperPiecewise {
         0.5
     } else {
