@@ -115,14 +115,26 @@ fn gather_scalar(packed: &[PackedNode], st: &Stencil) -> [f64; PACKED] {
 }
 
 /// The distances in bytes of a stencil's corners from its base corner in the packed nodes
-/// ([`StencilMap::offsets`] times the size of a [`PackedNode`]): the same for every stencil of a
-/// map, so formed once per chunk.
+/// ([`StencilMap::offsets`] times the size of a [`PackedNode`]), and the last corner's offset
+/// in nodes, which bounds them all (the offsets grow with the corner): the same for every
+/// stencil of a map, so formed once per chunk.
 #[derive(Clone, Copy, Debug)]
-struct CornerBytes([usize; 8]);
+struct CornerBytes {
+    bytes: [usize; 8],
+    last: usize,
+}
 
 impl CornerBytes {
     fn new(map: &StencilMap) -> Self {
-        Self(map.offsets().map(|o| o * std::mem::size_of::<PackedNode>()))
+        let offsets = map.offsets();
+        assert!(
+            offsets.windows(2).all(|w| w[0] <= w[1]),
+            "corner offsets grow"
+        );
+        Self {
+            bytes: offsets.map(|o| o * std::mem::size_of::<PackedNode>()),
+            last: offsets[7],
+        }
     }
 }
 
@@ -149,22 +161,23 @@ unsafe fn gather_avx2(
     };
     let mut acc = [_mm256_setzero_pd(); 3];
     let first = b.first(j);
-    // corner 7 is the last: first + offset(7) < len, without an overflow (the wrapped index of
-    // a position outside the allocation is beyond any length)
+    // corner 7 is the last: first + last < len, without an overflow (the wrapped index of a
+    // position outside the allocation is beyond any length); the test and the addresses below
+    // read the same offsets, `bytes`, so the reads stay in bounds whatever the batch holds
     assert!(
-        first < packed.len().saturating_sub(b.offset(7)),
+        first < packed.len().saturating_sub(bytes.last),
         "a stencil corner outside the packed nodes"
     );
-    debug_assert!((0..8).all(|c| bytes.0[c] == b.offset(c) * std::mem::size_of::<PackedNode>()));
+    // (the batch's stencils are of the same map: its offsets are these)
+    debug_assert!((0..8).all(|c| bytes.bytes[c] == b.offset(c) * std::mem::size_of::<PackedNode>()));
     // the corners as the base corner's node plus each offset's distance in bytes, formed once
-    // per chunk (issue #16: the compiler formed `(first + offset) · size` per corner, ~14
+    // per chunk (issue #16: the compiler formed `(first + offset) · size` per corner, ~15
     // instructions per particle)
     let base = packed.as_ptr().wrapping_add(first);
     for corner in 0..8 {
-        // SAFETY: first + offset(corner) ≤ first + offset(7) < len (the assertion above;
-        // `bytes` holds the same offsets in bytes: the chunk forms both from one map, and the
-        // debug assertion checks it)
-        let node = unsafe { &*base.byte_add(bytes.0[corner]) };
+        // SAFETY: the byte distance of corner c is offset(c)·size ≤ last·size, and
+        // first + last < len (the assertion above), so the node lies in `packed`
+        let node = unsafe { &*base.byte_add(bytes.bytes[corner]) };
         let w = _mm256_set1_pd(b.weight(corner, j));
         for (v, part) in acc.iter_mut().enumerate() {
             // SAFETY: `PackedNode` is 32-byte aligned and holds 3·4 doubles
