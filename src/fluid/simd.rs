@@ -124,3 +124,23 @@ macro_rules! simd_variants {
     };
 }
 pub(crate) use simd_variants;
+
+/// f64 values in one 64-byte cache line.
+pub(crate) const LINE_F64: usize = 8;
+
+/// Asks the CPU to bring the cache line holding `p` into its L1 cache: a hint, which changes
+/// no value and never faults, whatever the address (a no-op off x86-64).
+///
+/// The fast kernel's sweeps read and write 18 population streams at once, more than the
+/// hardware prefetchers follow: without the hint a sweep of a grid beyond the caches waits on
+/// memory (issue #16; measured in `FastKernel`'s documentation).
+#[inline(always)]
+pub(crate) fn prefetch(p: *const f64) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: SSE is in the x86-64 baseline, and a prefetch reads nothing the program sees
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(p.cast())
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}

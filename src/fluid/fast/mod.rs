@@ -28,7 +28,7 @@ use super::grid::Grid;
 use super::kernel::FluidKernel;
 use super::layout::Layout;
 use super::parallel::PARALLEL_MIN_NODES;
-use super::simd::simd_variants;
+use super::simd::{prefetch, simd_variants, LINE_F64};
 use super::state::{FluidLattice, YBoundary};
 use crate::lattice::{opposite, C, Q};
 use collide::{chunk_forcing, collide_lanes, Coeffs};
@@ -96,6 +96,15 @@ impl StepPointers {
         }
     }
 }
+
+/// How far ahead of a chunk, in values along its row, each sweep asks for the lines of its
+/// 18 population streams ([`prefetch`], once per cache line; past a row's end the hint falls on
+/// the next rows, which the sweep reaches next). Without it the hardware prefetchers, which
+/// follow fewer streams than 18 (or 36 in the B step), left a sweep of 128³ waiting on memory.
+/// Measured alternately at 1 / 2 threads, MLUPS (AVX-512 EPYC, 24 Dec 2026): 128³ 79 / 142
+/// without, 173 / 305 at 128 values ahead (157 / — at 32, 170 / 297 at 64, 168 / — at 256);
+/// 64³ 115 / 227 → 166 / 317; 50³ 158 / 279 → 158 / 302. A hint changes no value.
+const PREFETCH_AHEAD: usize = 128;
 
 /// Stores the node values of a chunk.
 ///
@@ -175,6 +184,11 @@ unsafe fn a_rows<const W: usize, const FMA: bool>(
     for r in rows {
         let first = grid.interior_index(0, r % ny, r / ny);
         for x in (0..full).step_by(W) {
+            if x % LINE_F64 < W {
+                for &q in &p.pops {
+                    prefetch(q.wrapping_add(first + x + PREFETCH_AHEAD));
+                }
+            }
             // SAFETY: own nodes of this row
             unsafe { a_chunk::<W, FMA>(&p, first + x, forcing, k, node_values) };
         }
@@ -278,6 +292,12 @@ unsafe fn b_rows<const W: usize, const FMA: bool>(
         let mut x = 0;
         while x < nx {
             if x + W <= nx {
+                if x % LINE_F64 < W {
+                    // the written line of each direction is the read one's, two values on
+                    for &q in &srcp {
+                        prefetch(q.wrapping_add(x + PREFETCH_AHEAD));
+                    }
+                }
                 // SAFETY: offsets x ± 1 stay within the row and its halo cells
                 unsafe { b_chunk::<W, FMA>(&srcp, &dstp, x, &p, first, forcing, k, node_values) };
                 x += W;
