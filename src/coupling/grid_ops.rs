@@ -405,7 +405,9 @@ unsafe fn pack_row_avx2(row: &PackRow, out: &mut [PackedNode]) {
     let st = row.st.exact(nx);
     let phi = &row.phi[..nx];
     let prev = row.prev.map(|p| p.map(|c| &c[..nx]));
-    let whole = nx - nx % WIDTH;
+    // blocks of four nodes, one AVX2 register each, whatever the particle lanes' width
+    const BLOCK: usize = 4;
+    let whole = nx - nx % BLOCK;
     let (half, dt, zero) = (
         _mm256_set1_pd(0.5),
         _mm256_set1_pd(row.dt),
@@ -422,7 +424,7 @@ unsafe fn pack_row_avx2(row: &PackRow, out: &mut [PackedNode]) {
             _mm256_mul_pd(_mm256_sub_pd($plus, $minus), half)
         };
     }
-    for x in (0..whole).step_by(WIDTH) {
+    for x in (0..whole).step_by(BLOCK) {
         // SAFETY: the reads lie within the runs (above); `PackedNode` is 32-byte aligned and
         // holds three vectors
         unsafe {
@@ -574,16 +576,16 @@ mod tests {
 
     /// The packed values equal the separate fields of the reference path, halo included, bit
     /// for bit, for every way of forming `D_t u`, at every instruction-set level (those this
-    /// CPU lacks run as the baseline), in a row's blocks of `WIDTH` nodes and in its remainder
-    /// (nx = 6: one block and two nodes one by one; nx = 11: two blocks and three).
+    /// CPU lacks run as the baseline), in a row's blocks (of `WIDTH` = 8 nodes in the generic
+    /// lanes, of 4 in AVX2) and in its remainder (nx = 11: one block of 8 and three nodes one
+    /// by one, or two of 4 and three; nx = 18: two of 8 and two, or four of 4 and two).
     #[test]
     fn packed_values_equal_the_reference_fields() {
         // (not 1: a time step that divides every time derivative's last bits)
         const DT: f64 = 0.7;
-        // rows of one block and two nodes, and of two blocks and three
-        for n in [[6, 5, 7], [11, 4, 5]] {
+        for n in [[11, 4, 5], [18, 5, 4]] {
             let grid = Grid::periodic_box(n);
-            assert!(grid.n()[0] % WIDTH >= 2);
+            assert!(grid.n()[0] % WIDTH >= 2 && grid.n()[0] % 4 >= 2);
             let pairs = grid.periodic_halo_pairs();
             let wave = |x: [usize; 3], s: f64| {
                 let [a, b, c] = x.map(|v| v as f64);

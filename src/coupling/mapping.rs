@@ -122,8 +122,8 @@ pub struct StencilBatch {
     offsets: [usize; 8],
 }
 
-/// Particles per [`StencilBatch`] (one AVX2 register of f64 per coordinate).
-pub const BATCH: usize = 4;
+/// Particles per [`StencilBatch`]: the particle batch of the fast path.
+pub const BATCH: usize = crate::particles::lanes::WIDTH;
 
 impl StencilBatch {
     /// Particle `j`'s base-corner index (its corner 0).
@@ -384,7 +384,7 @@ mod tests {
 
         #[test]
         fn batched_stencils_equal_the_single_ones_bit_for_bit(
-            xs in proptest::array::uniform4(position()),
+            xs in proptest::array::uniform8(position()),
             on_slab in any::<bool>(),
         ) {
             // a whole box, or a slab of a decomposition (positions up to a plane below it)

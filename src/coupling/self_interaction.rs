@@ -993,7 +993,10 @@ mod tests {
                 }
             }
         }
-        for v in [[0.0, 0.5, 7.999, 1e15], [-0.25, 3.5, 1e16, f64::NAN]] {
+        for v in [
+            [0.0, 0.5, 7.999, 1e15, 2.25, -3.0, 0.999_999, 6.5],
+            [-0.25, 3.5, 1e16, f64::NAN, -1e15, 1e-300, 4.0, -0.0],
+        ] {
             let f = TableReal::cell_fraction(Lanes(v));
             for l in 0..WIDTH {
                 assert_eq!(f.0[l].to_bits(), cell_fraction(v[l]).to_bits(), "{}", v[l]);

@@ -321,7 +321,7 @@ mod tests {
     #[test]
     fn special_arguments_take_the_library_value_lane_by_lane() {
         let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
-        let x = [800.0, -800.0, f64::NAN, 0.25];
+        let x = [800.0, -800.0, f64::NAN, 0.25, 0.25, 0.25, 0.25, 0.25];
         let (e, m1) = (exp(x), exp_m1(x));
         for i in 0..3 {
             assert!(
@@ -329,9 +329,20 @@ mod tests {
                 "lane {i}"
             );
         }
-        assert_eq!(e[3], exp([0.25; WIDTH])[0]);
-        assert_eq!(m1[3], exp_m1([0.25; WIDTH])[0]);
-        let y = [0.0, -1.0, f64::INFINITY, 1e-310];
+        for i in 3..WIDTH {
+            assert_eq!(e[i], exp([0.25; WIDTH])[0], "lane {i}");
+            assert_eq!(m1[i], exp_m1([0.25; WIDTH])[0], "lane {i}");
+        }
+        let y = [
+            0.0,
+            -1.0,
+            f64::INFINITY,
+            1e-310,
+            -0.0,
+            f64::NAN,
+            f64::NEG_INFINITY,
+            5e-324,
+        ];
         let (l, p) = (ln(y), powf(y, -2.65));
         for i in 0..WIDTH {
             assert!(

@@ -16,9 +16,12 @@
 use super::lane_math;
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
-/// Particles per batch of the fast path (four doubles: one AVX2 register; measured faster
-/// than eight on AVX-512, which spills more).
-pub const WIDTH: usize = 4;
+/// Particles per batch of the fast path: eight doubles, one AVX-512 register or two AVX2 ones.
+/// Measured alternately on the AVX-512 EPYC (24 Dec 2026), the base case's whole coupled step
+/// took 10–18% less time than with four (1 and 2 threads), and with the AVX2 code on the same
+/// CPU 1–11% less or 2% more (within the noise); on an earlier AVX-512 machine four had been
+/// faster (eight spilled more). Each particle's bits do not depend on the width.
+pub const WIDTH: usize = 8;
 
 /// A per-lane truth value: `bool` for one particle, [`LaneMask`] for a batch.
 pub trait Mask: Copy + BitAnd<Output = Self> + BitOr<Output = Self> + Not<Output = Self> {
