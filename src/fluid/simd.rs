@@ -133,7 +133,7 @@ pub(crate) const LINE_F64: usize = 8;
 ///
 /// The fast kernel's sweeps read and write 18 population streams at once, more than the
 /// hardware prefetchers follow: without the hint a sweep of a grid beyond the caches waits on
-/// memory (issue #16; measured in `FastKernel`'s documentation).
+/// memory (issue #16; measured at the fast kernel's `PREFETCH_AHEAD`).
 #[inline(always)]
 pub(crate) fn prefetch(p: *const f64) {
     #[cfg(target_arch = "x86_64")]

@@ -19,8 +19,9 @@ use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 /// Particles per batch of the fast path: eight doubles, one AVX-512 register or two AVX2 ones.
 /// Measured alternately on the AVX-512 EPYC (24 Dec 2026), the base case's whole coupled step
 /// took 10–18% less time than with four (1 and 2 threads), and with the AVX2 code on the same
-/// CPU 1–11% less or 2% more (within the noise); on an earlier AVX-512 machine four had been
-/// faster (eight spilled more). Each particle's bits do not depend on the width.
+/// CPU 1–11% less or 2% more (within the noise). On the AVX2-only EPYC of sessions 1–13 eight
+/// was within the noise of four, and on an earlier AVX-512 machine four had been faster (eight
+/// spilled more). Each particle's bits do not depend on the width.
 pub const WIDTH: usize = 8;
 
 /// A per-lane truth value: `bool` for one particle, [`LaneMask`] for a batch.

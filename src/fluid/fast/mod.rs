@@ -293,7 +293,8 @@ unsafe fn b_rows<const W: usize, const FMA: bool>(
         while x < nx {
             if x + W <= nx {
                 if x % LINE_F64 < W {
-                    // the written line of each direction is the read one's, two values on
+                    // the B step writes each array where it reads it (`dst[ī]` is `src[i]`), so
+                    // these lines serve the writes too
                     for &q in &srcp {
                         prefetch(q.wrapping_add(x + PREFETCH_AHEAD));
                     }
