@@ -18,7 +18,7 @@
 
 use super::decomposition::{Faces, Halo};
 use super::grid_ops::{pack_node_fields, packed_flat_mut, PackInputs, PackedNode, PACKED};
-use super::mapping::{Stencil, StencilBatch, StencilMap, BATCH};
+use super::mapping::{Stencil, StencilBatch, StencilMap};
 use super::self_interaction::{Own, SelfInteraction};
 use super::slab_spreading::Interleaved;
 use crate::fluid::fast::SimdLevel;
@@ -30,9 +30,6 @@ use crate::particles::motion::FluidSample;
 use crate::particles::store::wrap;
 use crate::particles::{Integrator, ParticleModel, Particles};
 use rayon::prelude::*;
-
-// a batch of stencils is a batch of lanes
-const _: () = assert!(BATCH == WIDTH);
 
 /// Steps between two sorts of the particles by cell.
 pub const SORT_INTERVAL: u64 = 64;

@@ -128,6 +128,31 @@ unsafe fn store_node_values<const W: usize>(
     }
 }
 
+/// Steps 1–6 for the chunk `n` of the nodes from allocated index `idx` (the arriving
+/// populations in, the leaving ones out; the same in both halves of the AA pattern), with the
+/// chunk's forcing, and its node values stored if asked.
+///
+/// # Safety
+/// `p` must cover the grid's arrays and `idx..idx + W` be this task's own nodes.
+#[inline(always)]
+unsafe fn collide_chunk<const W: usize, const FMA: bool>(
+    n: &mut [[f64; W]; Q],
+    p: &StepPointers,
+    idx: usize,
+    forcing: &Forcing,
+    k: &Coeffs,
+    node_values: bool,
+) {
+    let cf = chunk_forcing::<W>(forcing, idx);
+    let mut rho = [0.0; W];
+    let mut u = [[0.0; W]; 3];
+    collide_lanes::<W, FMA>(n, &cf, k, &mut rho, &mut u);
+    if node_values {
+        // SAFETY: the caller's
+        unsafe { store_node_values(p, idx, &rho, &u) };
+    }
+}
+
 /// The A step for one chunk of `W` nodes from allocated index `idx`: reads `A[x][i]`, writes
 /// the leaving populations to `A[x][ī]`.
 ///
@@ -148,20 +173,14 @@ unsafe fn a_chunk<const W: usize, const FMA: bool>(
             n[i][l] = unsafe { *p.pops[i].add(idx + l) };
         }
     }
-    let cf = chunk_forcing::<W>(forcing, idx);
-    let mut rho = [0.0; W];
-    let mut u = [[0.0; W]; 3];
-    collide_lanes::<W, FMA>(&mut n, &cf, k, &mut rho, &mut u);
+    // SAFETY: see above
+    unsafe { collide_chunk::<W, FMA>(&mut n, p, idx, forcing, k, node_values) };
     for i in 0..Q {
         let dst = p.pops[opposite(i)];
         for l in 0..W {
             // SAFETY: see above
             unsafe { *dst.add(idx + l) = n[i][l] };
         }
-    }
-    if node_values {
-        // SAFETY: see above
-        unsafe { store_node_values(p, idx, &rho, &u) };
     }
 }
 
@@ -345,20 +364,14 @@ unsafe fn b_chunk<const W: usize, const FMA: bool>(
             n[i][l] = unsafe { *q.add(x + l) };
         }
     }
-    let cf = chunk_forcing::<W>(forcing, first + x);
-    let mut rho = [0.0; W];
-    let mut u = [[0.0; W]; 3];
-    collide_lanes::<W, FMA>(&mut n, &cf, k, &mut rho, &mut u);
+    // SAFETY: own nodes
+    unsafe { collide_chunk::<W, FMA>(&mut n, p, first + x, forcing, k, node_values) };
     for i in 0..Q {
         let q = dst[i];
         for l in 0..W {
             // SAFETY: see `b_rows`
             unsafe { *q.add(x + l) = n[i][l] };
         }
-    }
-    if node_values {
-        // SAFETY: own nodes
-        unsafe { store_node_values(p, first + x, &rho, &u) };
     }
 }
 
