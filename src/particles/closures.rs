@@ -10,7 +10,7 @@
 //! a batch of particles in SIMD lanes with the same bits per particle (see `lanes`). Branches
 //! of a closure are evaluated as masks and selected per lane.
 
-use super::lanes::{Mask, Real};
+use super::lanes::{each3, map3, Mask, Real};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 use thiserror::Error;
@@ -356,7 +356,7 @@ impl SpherePhysics {
     #[inline(always)]
     pub fn drag_force<T: Real>(&self, slip: [T; 3], phi: T, options: &ClosureOptions) -> [T; 3] {
         let k = self.drag_factor(norm(slip), phi, options);
-        slip.map(|w| k * w)
+        map3(slip, |w| k * w)
     }
 
     /// Saffman–Mei lift `F_L = π ρ_l r³ C_L [(u − V) × ω]` (Table I), with
@@ -400,7 +400,7 @@ impl SpherePhysics {
         }
         let cross = cross(slip, omega);
         let pre = c_l * (PI * self.rho_l * r.powi(3));
-        cross.map(|c| T::select(vanishes, zero, pre * c))
+        map3(cross, |c| T::select(vanishes, zero, pre * c))
     }
 
     /// Local-average mixture density `ρ̄ = (1 − φ)ρ_l + φρ_p` (App. B).
@@ -413,7 +413,7 @@ impl SpherePhysics {
     #[inline(always)]
     pub fn gravity_force<T: Real>(&self, g: [f64; 3], phi: T) -> [T; 3] {
         let pre = (T::splat(self.rho_p) - self.mixture_density(phi)) * self.volume();
-        g.map(|ga| pre * ga)
+        map3(g, |ga| pre * ga)
     }
 
     /// Stress-gradient force `F_S = ρ_l V_p D_t u + φ_S (ρ_p − ρ_l) V_p g` (Table I, Eq. B5),
@@ -426,7 +426,7 @@ impl SpherePhysics {
         phi_s: T,
     ) -> [T; 3] {
         let vp = self.volume();
-        std::array::from_fn(|a| {
+        each3(|a| {
             fluid_acceleration[a] * (self.rho_l * vp)
                 + phi_s * (self.rho_p - self.rho_l) * vp * g[a]
         })

@@ -22,7 +22,7 @@
 //! the polynomial ranges (`|x| > 708` for `exp`, a `ln` argument that is not a positive normal
 //! number, NaN, infinities) take the C library's value in that lane.
 
-use super::lanes::WIDTH;
+use super::lanes::{each_lane, WIDTH};
 
 type V = [f64; WIDTH];
 
@@ -73,13 +73,13 @@ const INV_FACTORIAL: [f64; 12] = [
 /// two.
 #[inline(always)]
 pub(super) fn map(x: V, f: impl Fn(f64) -> f64) -> V {
-    std::array::from_fn(|i| f(x[i]))
+    each_lane(|i| f(x[i]))
 }
 
 /// `f` lane by lane over two batches.
 #[inline(always)]
 pub(super) fn zip(a: V, b: V, f: impl Fn(f64, f64) -> f64) -> V {
-    std::array::from_fn(|i| f(a[i], b[i]))
+    each_lane(|i| f(a[i], b[i]))
 }
 
 /// Whether `f` holds in any lane.
@@ -170,7 +170,7 @@ pub fn ln(x: V) -> V {
     let inner = zip(s, zip(hfsq, r, |h, r| h + r), |s, hr| s * hr);
     let lo = zip(inner, k, |inner, k| inner + k * LN2_LO);
     let hi = zip(hfsq, lo, |h, lo| h - lo);
-    let mut out: V = std::array::from_fn(|i| k[i] * LN2_HI - (hi[i] - f[i]));
+    let mut out: V = each_lane(|i| k[i] * LN2_HI - (hi[i] - f[i]));
     if any(x, |x| !ln_domain(x)) {
         library_where(&mut out, x, |x| !ln_domain(x), f64::ln);
     }

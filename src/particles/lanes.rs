@@ -24,6 +24,33 @@ use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 /// spilled more). Each particle's bits do not depend on the width.
 pub const WIDTH: usize = 8;
 
+/// `[f(0), f(1), f(2)]`, in that order, always inlined. The closures and the integrator build
+/// their three-component values with this and [`map3`] rather than `std::array::from_fn` and
+/// `<[T; 3]>::map`: over batches those compiled out of line, at the baseline instruction set,
+/// inside the AVX-512 particle chunk (13 calls per batch, each passing three batches through
+/// memory; issue #16). The same operations in the same order, so the same bits.
+#[inline(always)]
+pub fn each3<T>(mut f: impl FnMut(usize) -> T) -> [T; 3] {
+    [f(0), f(1), f(2)]
+}
+
+/// `[f(a[0]), f(a[1]), f(a[2])]`, in that order, always inlined (see [`each3`]).
+#[inline(always)]
+pub fn map3<T: Copy, U>(a: [T; 3], mut f: impl FnMut(T) -> U) -> [U; 3] {
+    [f(a[0]), f(a[1]), f(a[2])]
+}
+
+/// `f(i)` for each lane `i` of a batch, in lane order, as a plain loop (always inlined, where
+/// an array constructor's closure is not always: [`each3`]).
+#[inline(always)]
+pub(super) fn each_lane<T: Copy + Default>(mut f: impl FnMut(usize) -> T) -> [T; WIDTH] {
+    let mut out = [T::default(); WIDTH];
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = f(i);
+    }
+    out
+}
+
 /// A per-lane truth value: `bool` for one particle, [`LaneMask`] for a batch.
 pub trait Mask: Copy + BitAnd<Output = Self> + BitOr<Output = Self> + Not<Output = Self> {
     /// True in every lane.
@@ -185,7 +212,7 @@ impl LaneMask {
     /// The mask of `WIDTH` truth values.
     #[inline(always)]
     pub fn new(b: [bool; WIDTH]) -> Self {
-        Self(b.map(Self::bits))
+        Self(each_lane(|i| Self::bits(b[i])))
     }
     /// Lane `i`'s truth value.
     #[inline(always)]
@@ -209,9 +236,7 @@ impl Lanes {
     }
     #[inline(always)]
     fn test(self, other: Self, f: impl Fn(f64, f64) -> bool) -> LaneMask {
-        LaneMask(std::array::from_fn(|i| {
-            LaneMask::bits(f(self.0[i], other.0[i]))
-        }))
+        LaneMask(each_lane(|i| LaneMask::bits(f(self.0[i], other.0[i]))))
     }
 }
 
@@ -249,7 +274,7 @@ macro_rules! mask_ops {
             type Output = LaneMask;
             #[inline(always)]
             fn $method(self, other: LaneMask) -> LaneMask {
-                LaneMask(std::array::from_fn(|i| self.0[i] $op other.0[i]))
+                LaneMask(each_lane(|i| self.0[i] $op other.0[i]))
             }
         }
     )*};
@@ -260,7 +285,7 @@ impl Not for LaneMask {
     type Output = LaneMask;
     #[inline(always)]
     fn not(self) -> LaneMask {
-        LaneMask(self.0.map(|m| !m))
+        LaneMask(each_lane(|i| !self.0[i]))
     }
 }
 
@@ -335,12 +360,12 @@ impl Real for Lanes {
     }
     #[inline(always)]
     fn is_finite(self) -> LaneMask {
-        LaneMask(self.0.map(|x| LaneMask::bits(x.is_finite())))
+        LaneMask(each_lane(|i| LaneMask::bits(self.0[i].is_finite())))
     }
     #[inline(always)]
     fn select(mask: LaneMask, a: Self, b: Self) -> Self {
         // a bitwise blend: the bits of `a` where the mask is all ones, of `b` where zeros
-        Self(std::array::from_fn(|i| {
+        Self(each_lane(|i| {
             f64::from_bits((a.0[i].to_bits() & mask.0[i]) | (b.0[i].to_bits() & !mask.0[i]))
         }))
     }

@@ -20,7 +20,7 @@
 use super::closures::{
     norm, ClosureOptions, FluidAcceleration, MixtureDensity, SpherePhysics, StressGradientGravity,
 };
-use super::lanes::{Mask, Real};
+use super::lanes::{each3, map3, Mask, Real};
 use serde::{Deserialize, Serialize};
 
 /// What a particle sees of the fluid (interpolated with Eq. 17); `T` is `f64` for one
@@ -103,9 +103,9 @@ impl ParticleModel {
         if g2 == 0.0 {
             return fl;
         }
-        let ghat = self.g.map(|c| c / g2.sqrt());
+        let ghat = map3(self.g, |c| c / g2.sqrt());
         let along = fl[0] * ghat[0] + fl[1] * ghat[1] + fl[2] * ghat[2];
-        std::array::from_fn(|k| fl[k] - along * ghat[k])
+        each3(|k| fl[k] - along * ghat[k])
     }
 
     /// The volume fraction of the drag's hindrance `g(φ)`: the particle's (Table I) or the
@@ -138,7 +138,7 @@ impl ParticleModel {
         let a = self.acceleration(sample);
         let fs = self.sphere.stress_gradient_force(a, self.g, phi_s);
         let am = self.options.added_mass * self.sphere.rho_l * self.sphere.volume();
-        std::array::from_fn(|k| fg[k] + fs[k] + a[k] * am)
+        each3(|k| fg[k] + fs[k] + a[k] * am)
     }
 
     /// Right-hand side `dV/dt` at velocity `v`.
@@ -150,7 +150,7 @@ impl ParticleModel {
             .drag_force(slip, self.hindrance_phi(sample), &self.options);
         let fl = self.lift_force(slip, sample.omega);
         let m = self.effective_mass();
-        std::array::from_fn(|k| (fixed[k] + fd[k] + fl[k]) / m)
+        each3(|k| (fixed[k] + fd[k] + fl[k]) / m)
     }
 
     /// Advances one particle (or a batch: every lane gives the bits it would alone) by `dt`.
@@ -167,10 +167,10 @@ impl ParticleModel {
         let (v1, dx) = match integrator {
             Integrator::ExplicitRk2 => {
                 let k1 = self.rhs(v0, fixed, sample);
-                let v_star: [T; 3] = std::array::from_fn(|k| v0[k] + k1[k] * dt);
+                let v_star: [T; 3] = each3(|k| v0[k] + k1[k] * dt);
                 let k2 = self.rhs(v_star, fixed, sample);
-                let v1: [T; 3] = std::array::from_fn(|k| v0[k] + (k1[k] + k2[k]) * (0.5 * dt));
-                (v1, std::array::from_fn(|k| (v0[k] + v1[k]) * (0.5 * dt)))
+                let v1: [T; 3] = each3(|k| v0[k] + (k1[k] + k2[k]) * (0.5 * dt));
+                (v1, each3(|k| (v0[k] + v1[k]) * (0.5 * dt)))
             }
             Integrator::Exponential => self.exponential(v0, fixed, sample, dt),
         };
@@ -178,7 +178,7 @@ impl ParticleModel {
         Step {
             v: v1,
             dx,
-            impulse: std::array::from_fn(|k| (v1[k] - v0[k]) * mp - fg[k] * dt),
+            impulse: each3(|k| (v1[k] - v0[k]) * mp - fg[k] * dt),
             gravity: fg,
         }
     }
@@ -238,8 +238,8 @@ impl ParticleModel {
             }
         }
         (
-            std::array::from_fn(|a| T::select(single, v_one[a], v[a])),
-            std::array::from_fn(|a| T::select(single, dx_one[a], dx[a])),
+            each3(|a| T::select(single, v_one[a], v[a])),
+            each3(|a| T::select(single, dx_one[a], dx[a])),
         )
     }
 
@@ -272,7 +272,7 @@ impl ParticleModel {
         lift: [T; 3],
         k_start: T,
     ) -> ([T; 3], [T; 3]) {
-        let other: [T; 3] = std::array::from_fn(|k| fixed[k] + lift[k]);
+        let other: [T; 3] = each3(|k| fixed[k] + lift[k]);
         let m = self.effective_mass();
         let mut kd = k_start;
         let mut iterating = T::splat_mask(true);
@@ -284,9 +284,8 @@ impl ParticleModel {
             let em1 = (-h / tau).exp_m1();
             let decay = em1 + 1.0;
             let mean_factor = -em1 * tau / h;
-            let v_inf: [T; 3] = std::array::from_fn(|k| sample.u[k] + other[k] / kd);
-            let v_mean: [T; 3] =
-                std::array::from_fn(|k| v_inf[k] + (v0[k] - v_inf[k]) * mean_factor);
+            let v_inf: [T; 3] = each3(|k| sample.u[k] + other[k] / kd);
+            let v_mean: [T; 3] = each3(|k| v_inf[k] + (v0[k] - v_inf[k]) * mean_factor);
             for k in 0..3 {
                 let v1 = v_inf[k] + (v0[k] - v_inf[k]) * decay;
                 result.0[k] = T::select(iterating, v1, result.0[k]);
