@@ -191,29 +191,28 @@ pub fn row_moments<'a>(
         rows[i][src as usize]
     };
     let [rho, jx, jy, jz] = out;
-    let mut store = |x: usize, m: [f64; 4]| {
+    if nx >= 3 {
+        // the nodes 1 ..= nx − 2 read without wrapping, from slices aligned on x − 1; first,
+        // so that their streaming reads bring in the rows' lines, which the two end nodes then
+        // read from the cache (issue #16: read first, one scalar load at a time, the ends' 36
+        // loads missed the cache and took three quarters of this function's time)
+        let inner: [&[f64]; Q] = std::array::from_fn(|i| {
+            let start = (1 - sources[i].shift) as usize;
+            &rows[i][start..start + nx - 2]
+        });
+        let out = [&mut *rho, &mut *jx, &mut *jy, &mut *jz].map(|o| &mut o[1..nx - 1]);
+        // SAFETY: the level is this CPU's (`detect`)
+        unsafe { inner_moments_variants::run(SimdLevel::detect(), &inner, out) };
+    }
+    // the end nodes, read with wrapping (every node of a row shorter than 3: 0 twice for
+    // nx = 1)
+    for x in [0, nx - 1] {
+        let m = node_moments(&std::array::from_fn(|i| read(i, x)));
         rho[x] = m[0];
         jx[x] = m[1];
         jy[x] = m[2];
         jz[x] = m[3];
-    };
-    if nx < 3 {
-        for x in 0..nx {
-            store(x, node_moments(&std::array::from_fn(|i| read(i, x))));
-        }
-        return;
     }
-    for x in [0, nx - 1] {
-        store(x, node_moments(&std::array::from_fn(|i| read(i, x))));
-    }
-    // the nodes 1 ..= nx − 2 read without wrapping, from slices aligned on x − 1
-    let inner: [&[f64]; Q] = std::array::from_fn(|i| {
-        let start = (1 - sources[i].shift) as usize;
-        &rows[i][start..start + nx - 2]
-    });
-    let out = [rho, jx, jy, jz].map(|o| &mut o[1..nx - 1]);
-    // SAFETY: the level is this CPU's (`detect`)
-    unsafe { inner_moments_variants::run(SimdLevel::detect(), &inner, out) };
 }
 
 /// Nodes per chunk of [`inner_moments`].
