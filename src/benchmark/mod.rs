@@ -27,6 +27,7 @@ pub mod timing;
 use crate::cases::setup::{build_system, initial_positions};
 use crate::cases::{derive, CaseInputs};
 use crate::coupling::{CoupledSystem, PhaseTimes};
+use crate::fluid::parallel::with_workers_awake;
 use crate::fluid::{
     kernel_by_name, FluidKernel, FluidLattice, Forcing, Grid, SchemeParams, YBoundary,
 };
@@ -276,7 +277,8 @@ pub fn coupled_figures(
             system.phase_times = PhaseTimes::default();
             reset = false;
         }
-        system.step(kernel).expect("the base case steps");
+        // as a run steps (`io::run`): the pool's workers polling between the step's loops
+        with_workers_awake(|| system.step(kernel)).expect("the base case steps");
     });
     let ms = step.median_ms;
     let pt = system.phase_times;

@@ -14,6 +14,7 @@ use crate::cases::setup::{build_rank_system, initial_positions};
 use crate::cases::{derive, file::CaseFile};
 use crate::coupling::decomposition::Communicator;
 use crate::coupling::{CoupledSystem, PhaseTimes};
+use crate::fluid::parallel::with_workers_awake;
 use crate::fluid::FastKernel;
 use crate::io::run::{csv_line, CSV_HEADER};
 use crate::statistics::{snapshot, Snapshot};
@@ -207,7 +208,8 @@ pub fn run_on_ranks(
     // (a run continued later samples on the grid only)
     let mut last = None;
     for n in start + 1..=steps {
-        system.step(&kernel).map_err(|e| format!("step {n}: {e}"))?;
+        // as a run steps (`io::run`): the pool's workers polling through the step
+        with_workers_awake(|| system.step(&kernel)).map_err(|e| format!("step {n}: {e}"))?;
         if n % every == 0 || n == steps {
             let snap = sample(&mut system);
             if n % every == 0 {

@@ -32,6 +32,7 @@ use crate::cases::setup::{build_rank_system, initial_positions};
 use crate::cases::{derive, LatticeCase};
 use crate::coupling::CoupledSystem;
 use crate::fluid::kernel_by_name;
+use crate::fluid::parallel::with_workers_awake;
 use crate::provenance::Build;
 use crate::statistics::window::WindowStatistics;
 use crate::statistics::Snapshot;
@@ -463,9 +464,10 @@ pub fn run_case_on_ranks(
         e => e,
     };
     for n in start_step + 1..=steps {
-        let stepped = system
-            .step(kernel.as_ref())
-            .map_err(|e| RunError::Simulation {
+        // the pool's other workers poll through the step instead of sleeping between its
+        // parallel loops (issue #16); the observers and checkpoints below run without them
+        let stepped =
+            with_workers_awake(|| system.step(kernel.as_ref())).map_err(|e| RunError::Simulation {
                 step: n,
                 message: e.to_string(),
             });
