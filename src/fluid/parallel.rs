@@ -34,14 +34,14 @@ pub fn map_collect<R: Send>(
 /// How long a worker kept polling by [`with_workers_awake`] waits for a new work item before
 /// it stops polling (back to the pool's own short spin, then to sleep): longer than the serial
 /// stretches between a coupled step's parallel loops (tens of µs), shorter than the rare long
-/// ones (the particle sort, every 64 steps; a checkpoint between steps).
+/// one (the serial particle sort, every 64 steps, ~5 ms).
 pub const AWAKE_IDLE_LIMIT: Duration = Duration::from_millis(1);
 
 /// Runs `f` on the thread pool while its other workers poll for work instead of going to
 /// sleep between `f`'s parallel loops (issue #16). Left to itself a rayon worker sleeps after
-/// some 30 µs without work, and each parallel loop of a coupled step then waits for it to be
-/// woken: measured with workers that never sleep, the base step took 4% less time at 2 threads
-/// (8.51–8.54 → 8.15–8.17 ms). Each poller executes whatever work it finds (the same items as
+/// 32 rounds of yielding without work (tens of µs), and each parallel loop of a coupled step
+/// then waits for it to be woken: measured with workers that never sleep (a scratch build of
+/// rayon-core), the base step took 4% less time at 2 threads (8.51–8.58 → 8.15–8.17 ms). Each poller executes whatever work it finds (the same items as
 /// the pool would give it), so results do not change; it stops when `f` has returned or after
 /// [`AWAKE_IDLE_LIMIT`] without work, whichever is first.
 ///
