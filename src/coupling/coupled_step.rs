@@ -146,7 +146,6 @@ impl CoupledSystem {
                 acceleration: self.model.options.fluid_acceleration,
                 dt,
                 phi: &w.phi_p,
-                pairs: &w.halo.fill_pairs,
             };
             self.fast.pack(grid, &inputs, &w.halo);
         } else {
@@ -194,10 +193,7 @@ impl CoupledSystem {
             // as the packed values: the x, y halo, and on a slab the top z-halo plane only
             // (all a stencil reads beyond its slab)
             let mut comps = omega.comp.each_mut().map(|c| c.as_mut_slice());
-            for c in comps.iter_mut() {
-                crate::coupling::mapping::fill_halo(c, &w.halo.fill_pairs);
-            }
-            w.halo.fill_planes(grid, 1, &mut comps, Faces::Top);
+            w.halo.fill_wide(grid, 1, &mut comps, Faces::Top);
             self.fast.overwrite_vorticity(&omega);
         } else if let Some(r) = &mut w.reference_fields {
             r.vorticity = omega;
@@ -342,10 +338,9 @@ impl CoupledSystem {
                 u: &w.u_star,
                 dt,
             };
-            let pairs = &w.halo.fill_pairs;
             mass_source_at(
                 grid,
-                pairs,
+                &w.halo,
                 &inputs,
                 level,
                 &mut w.liquid_mean,

@@ -60,10 +60,8 @@ pub fn slab_grid(global: [usize; 3], size: usize, rank: usize) -> Result<Grid, S
 /// neighbours through the communicator.
 #[derive(Clone, Debug)]
 pub struct Halo {
-    /// `(halo, image)` pairs that fill the halo in one pass (the whole halo of a whole box,
-    /// the x and y halo of a slab's interior planes).
-    pub fill_pairs: Vec<(usize, usize)>,
-    /// The x and y halo of the interior planes, for folds.
+    /// `(halo, image)` pairs of the x and y halo of the interior planes, plane by plane
+    /// ([`Grid::xy_halo_pairs`]), for fills and folds.
     pub xy_pairs: Vec<(usize, usize)>,
     /// The other ranks, for a slab.
     pub comm: Option<Arc<dyn Communicator>>,
@@ -87,17 +85,11 @@ impl Halo {
             "a slab of a z-decomposition, and only one, needs a communicator"
         );
         let xy_pairs = grid.xy_halo_pairs();
-        let fill_pairs = if grid.splits_z() {
-            xy_pairs.clone()
-        } else {
-            grid.periodic_halo_pairs()
-        };
         let bounds = match &comm {
             Some(c) => slab_bounds(grid.global()[2], c.size()).expect("the grid is a slab"),
             None => vec![0, grid.n()[2]],
         };
         Self {
-            fill_pairs,
             xy_pairs,
             comm,
             bounds,
@@ -151,22 +143,36 @@ impl Halo {
 
     /// Bytes of heap memory held.
     pub fn heap_bytes(&self) -> usize {
-        (self.fill_pairs.capacity() + self.xy_pairs.capacity())
-            * std::mem::size_of::<(usize, usize)>()
+        self.xy_pairs.capacity() * std::mem::size_of::<(usize, usize)>()
     }
 
     /// Fills the halo of each of `fields` with the periodic images of the interior (a slab's
     /// z-halo planes with its neighbours' boundary planes, x and y halo included).
     pub fn fill(&self, grid: &Grid, fields: &mut [&mut [f64]]) {
-        for f in fields.iter_mut() {
-            super::mapping::fill_halo(f, &self.fill_pairs);
+        self.fill_wide(grid, 1, fields, Faces::Both);
+    }
+
+    /// [`Self::fill`] for fields of `width` values per node, on a slab only the z-halo planes
+    /// `faces`: the x and y halo plane by plane on the thread pool, then on a whole box the
+    /// z-halo planes as copies of whole planes (the values of a node-by-node copy with
+    /// [`Grid::periodic_halo_pairs`]: `super::halo_planes`), on a slab from the neighbours.
+    pub fn fill_wide(&self, grid: &Grid, width: usize, fields: &mut [&mut [f64]], faces: Faces) {
+        self.fill_local(grid, width, fields);
+        self.fill_planes(grid, width, fields, faces);
+    }
+
+    /// The part of [`Self::fill_wide`] that needs no other rank: the x and y halo of the
+    /// interior planes and, on a whole box, the z-halo planes.
+    pub fn fill_local(&self, grid: &Grid, width: usize, fields: &mut [&mut [f64]]) {
+        super::halo_planes::fill_xy(grid, &self.xy_pairs, width, fields);
+        if self.comm.is_none() {
+            super::halo_planes::copy_z_halo(grid, width, fields);
         }
-        self.fill_planes(grid, 1, fields, Faces::Both);
     }
 
     /// On a slab, fills the z-halo planes (`faces`) of each of `fields` (`width` values per
     /// node, x and y halo included) with the neighbours' boundary planes; nothing on a whole
-    /// box (its fill pairs do it).
+    /// box ([`Self::fill_local`] does it).
     pub fn fill_planes(&self, grid: &Grid, width: usize, fields: &mut [&mut [f64]], faces: Faces) {
         if self.comm.is_none() {
             return;
@@ -223,8 +229,9 @@ impl Halo {
             {
                 *v += *add;
             }
-            super::mapping::fold_halo(f, &self.xy_pairs);
         }
+        // the x and y halo plane by plane on the pool (the serial loop's sums: `halo_planes`)
+        super::halo_planes::fold_xy(grid, &self.xy_pairs, fields);
     }
 
     /// The sum over all ranks of per-plane (or per-slab) partial sums, added in order of the

@@ -597,8 +597,9 @@ impl FastParticles {
     /// ([`pack_node_fields`]); [`Self::advance`] samples from it.
     pub fn pack(&mut self, grid: &Grid, inputs: &PackInputs, halo: &Halo) {
         pack_node_fields(grid, inputs, self.level(), &mut self.packed);
-        // a particle's stencil reads its cell's planes z and z + 1: the top halo plane only
-        halo.fill_planes(
+        // a particle's stencil reads its cell's planes z and z + 1: on a slab the top halo
+        // plane only
+        halo.fill_wide(
             grid,
             PACKED,
             &mut [packed_flat_mut(&mut self.packed)],

@@ -309,8 +309,6 @@ pub struct PackInputs<'a> {
     pub dt: f64,
     /// φ_p (halo filled).
     pub phi: &'a ScalarField,
-    /// Periodic halo pairs `(halo node, interior node it images)`.
-    pub pairs: &'a [(usize, usize)],
 }
 
 /// One interior row's inputs of [`pack_node_fields`].
@@ -514,9 +512,9 @@ simd_variants! {
     }
 }
 
-/// `[u*, ω, D_t u, φ_p]` for every allocated node in one pass over the interior (the same
-/// arithmetic as [`vorticity_and_acceleration`], written where the particles read it), then
-/// the halo as copies of the interior nodes it images.
+/// `[u*, ω, D_t u, φ_p]` for every interior node in one pass (the same arithmetic as
+/// [`vorticity_and_acceleration`], written where the particles read it); the halo is the
+/// caller's to fill (`Halo::fill_wide` with [`PACKED`] values per node).
 pub fn pack_node_fields(
     grid: &Grid,
     inp: &PackInputs,
@@ -554,9 +552,6 @@ pub fn pack_node_fields(
         packed.par_chunks_mut(plane).enumerate().for_each(work);
     } else {
         packed.chunks_mut(plane).enumerate().for_each(work);
-    }
-    for &(dst, src) in inp.pairs {
-        packed[dst] = packed[src];
     }
 }
 
@@ -631,11 +626,16 @@ mod tests {
                     acceleration: mode,
                     dt: DT,
                     phi: &phi,
-                    pairs: &pairs,
                 };
                 for level in [SimdLevel::Baseline, SimdLevel::Avx2, SimdLevel::Avx512] {
                     let mut packed = Vec::new();
                     pack_node_fields(&grid, &inputs, level, &mut packed);
+                    crate::coupling::decomposition::Halo::new(&grid, None).fill_wide(
+                        &grid,
+                        PACKED,
+                        &mut [packed_flat_mut(&mut packed)],
+                        crate::coupling::decomposition::Faces::Both,
+                    );
                     let mut checked = 0;
                     let halo: Vec<usize> = pairs.iter().map(|p| p.0).collect();
                     let interior = grid

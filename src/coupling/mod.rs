@@ -8,6 +8,7 @@ pub mod fast_particles;
 pub mod filtered_vorticity;
 pub mod fingerprint;
 pub mod grid_ops;
+mod halo_planes;
 pub mod mapping;
 #[cfg(feature = "mpi")]
 pub mod mpi_ranks;

@@ -515,8 +515,8 @@ impl FastParticles {
         let slabs = self.slab_start.len() - 1;
         // the private copies of the shared planes: one plane per slab but the last
         let shared = slabs - 1;
+        // (each slab zeroes its own copy, in parallel: issue #16)
         let mut tops_buffer = std::mem::take(E::tops(self));
-        tops_buffer.clear();
         tops_buffer.resize(shared * plane, E::default());
         let order = &self.slab_order;
         let starts = &self.slab_start;
@@ -545,6 +545,7 @@ impl FastParticles {
         rest.fill(E::default());
         let spread = |(k, lo, field, top): &mut (usize, usize, &mut [E], &mut [E])| {
             field.fill(E::default());
+            top.fill(E::default());
             let slab = SlabSpread {
                 map,
                 particles,
@@ -556,19 +557,29 @@ impl FastParticles {
             // `FastParticles::advance`
             unsafe { spread_variants::run(level, &slab, field, top) };
         };
-        if particles.len() < PARALLEL_MIN_SPREADS {
-            pieces.iter_mut().for_each(spread);
-        } else {
+        let parallel = particles.len() >= PARALLEL_MIN_SPREADS;
+        if parallel {
             pieces.par_iter_mut().for_each(spread);
+        } else {
+            pieces.iter_mut().for_each(spread);
         }
-        // each private copy onto the first plane of the next slab
-        for k in 0..shared {
-            let (below, above) = pieces.split_at_mut(k + 1);
-            for (f, t) in above[0].2[..plane].iter_mut().zip(below[k].3.iter()) {
+        // each private copy onto the first plane of the next slab (each plane by one task)
+        let (fields, tops): (Vec<&mut [E]>, Vec<&mut [E]>) =
+            pieces.into_iter().map(|(_, _, f, t)| (f, t)).unzip();
+        let add = |(f, t): (&mut &mut [E], &&mut [E])| {
+            for (f, t) in f[..plane].iter_mut().zip(t.iter()) {
                 f.add(t);
             }
+        };
+        let (mut next, copies) = (
+            fields.into_iter().skip(1).collect::<Vec<_>>(),
+            &tops[..shared],
+        );
+        if parallel {
+            next.par_iter_mut().zip(copies.par_iter()).for_each(add);
+        } else {
+            next.iter_mut().zip(copies.iter()).for_each(add);
         }
-        drop(pieces);
         *E::tops(self) = tops_buffer;
     }
 }

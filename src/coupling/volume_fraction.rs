@@ -1,10 +1,12 @@
 //! The particle volume fraction on the grid and the mass source of Eq. (7).
 
+use super::decomposition::Halo;
 use super::grid_ops::{for_rows_mut, half_difference, steps};
-use super::mapping::fill_halo;
 use crate::fluid::fast::SimdLevel;
+use crate::fluid::parallel::PARALLEL_MIN_NODES;
 use crate::fluid::simd::simd_variants;
 use crate::fluid::{Grid, ScalarField, VectorField};
+use rayon::prelude::*;
 
 // φ_p itself, `φ_p(x_j) = Σ_p w_j(x_p) V_p / V_l` with the weights of Eq. (18) and
 // `V_l = h³ = 1` (Sec. II.B), is spread by both paths of the coupled step with
@@ -31,7 +33,7 @@ pub struct MassSourceInputs<'a> {
 /// gives the same bits; the tests compare them).
 pub fn mass_source_at(
     grid: &Grid,
-    pairs: &[(usize, usize)],
+    halo: &Halo,
     inputs: &MassSourceInputs,
     level: SimdLevel,
     work: &mut ScalarField,
@@ -44,15 +46,25 @@ pub fn mass_source_at(
         u,
         dt,
     } = *inputs;
-    // step-average liquid fraction, with halo for the gradient
-    for (w, (a, b)) in work
-        .data
-        .iter_mut()
-        .zip(phi_old.data.iter().zip(&phi_new.data))
-    {
-        *w = 1.0 - 0.5 * (a + b);
+    // step-average liquid fraction, with halo for the gradient (by planes on the pool)
+    let plane = grid.plane_len();
+    let average = |(w, (a, b)): (&mut [f64], (&[f64], &[f64]))| {
+        for (w, (a, b)) in w.iter_mut().zip(a.iter().zip(b)) {
+            *w = 1.0 - 0.5 * (a + b);
+        }
+    };
+    let (old, new) = (&phi_old.data, &phi_new.data);
+    if grid.len() >= PARALLEL_MIN_NODES {
+        let inputs = old.par_chunks(plane).zip(new.par_chunks(plane));
+        work.data
+            .par_chunks_mut(plane)
+            .zip(inputs)
+            .for_each(average);
+    } else {
+        let inputs = old.chunks(plane).zip(new.chunks(plane));
+        work.data.chunks_mut(plane).zip(inputs).for_each(average);
     }
-    fill_halo(&mut work.data, pairs);
+    halo.fill_local(grid, 1, &mut [&mut work.data]);
     let work = &*work;
     let (nx, h) = (grid.n()[0], grid.halo());
     let [_, sy, sz] = steps(grid);
@@ -129,6 +141,7 @@ simd_variants! {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::coupling::mapping::fill_halo;
 
     /// φ_p as the coupled step spreads it (slabs, then the fold) holds exactly the volume
     /// spread, with particles against the periodic seam in z.
@@ -162,7 +175,6 @@ mod tests {
     #[test]
     fn a_uniform_translation_of_a_uniform_fraction_has_no_source() {
         let grid = Grid::periodic_box([4, 4, 4]);
-        let pairs = grid.periodic_halo_pairs();
         let phi = ScalarField::filled(&grid, 0.02);
         let rho = ScalarField::filled(&grid, 1.0);
         let u = VectorField::filled(&grid, [1e-3, 0.0, 2e-3]);
@@ -177,7 +189,7 @@ mod tests {
         };
         mass_source_at(
             &grid,
-            &pairs,
+            &Halo::new(&grid, None),
             &inputs,
             SimdLevel::detect(),
             &mut work,
@@ -196,6 +208,7 @@ mod tests {
         use crate::coupling::grid_ops::gradient_at;
         let grid = Grid::periodic_box([7, 5, 6]);
         let pairs = grid.periodic_halo_pairs();
+        let halo = Halo::new(&grid, None);
         let wave = |x: [usize; 3], a: f64| {
             let [i, j, k] = x.map(|c| c as f64);
             (a * i + 1.3 * j - 0.7 * k).sin()
@@ -223,7 +236,7 @@ mod tests {
         let mut want = ScalarField::filled(&grid, 0.0);
         mass_source_at(
             &grid,
-            &pairs,
+            &halo,
             &inputs,
             SimdLevel::Baseline,
             &mut work,
@@ -241,7 +254,7 @@ mod tests {
         assert!(want.data.iter().any(|&s| s != 0.0));
         for level in [SimdLevel::Avx2, SimdLevel::Avx512] {
             let mut got = ScalarField::filled(&grid, 0.0);
-            mass_source_at(&grid, &pairs, &inputs, level, &mut work, &mut got);
+            mass_source_at(&grid, &halo, &inputs, level, &mut work, &mut got);
             let bits = |f: &ScalarField| f.data.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&got), bits(&want), "{level:?}");
         }
