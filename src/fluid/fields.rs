@@ -250,10 +250,6 @@ pub fn split_rows<'a, const K: usize>(
     let rows_per_plane = grid.alloc()[1];
     let h = grid.halo();
     let [_, ny, nz] = grid.n();
-    let interior = move |r: usize| {
-        let (y, z) = (r % rows_per_plane, r / rows_per_plane);
-        (y >= h && y < ny + h && z >= h && z < nz + h).then(|| [y - h, z - h])
-    };
     for array in &arrays {
         assert_eq!(
             array.len(),
@@ -261,22 +257,28 @@ pub fn split_rows<'a, const K: usize>(
             "arrays must share the grid's layout"
         );
     }
-    let mut chunks = arrays.map(|a| {
-        a.chunks_mut(row_len)
-            .enumerate()
-            .filter_map(move |(r, c)| interior(r).map(|_| c))
-    });
-    (0..grid.len() / row_len)
-        .filter_map(interior)
-        .map(|yz| RowSlices {
-            yz,
-            slices: std::array::from_fn(|k| {
-                chunks[k]
-                    .next()
-                    .expect("every array has the same interior rows")
-            }),
-        })
-        .collect()
+    // the interior rows in allocation order, each reached by skipping the rows before it
+    // (`nth` on the chunks is a slicing, not a walk: issue #16, the serial row lists of every
+    // pass had cost ~0.2 ms of a step)
+    let mut chunks = arrays.map(|a| a.chunks_mut(row_len));
+    let mut next = 0;
+    let mut rows = Vec::with_capacity(ny * nz);
+    for z in 0..nz {
+        for y in 0..ny {
+            let r = (z + h) * rows_per_plane + y + h;
+            let skip = r - next;
+            next = r + 1;
+            rows.push(RowSlices {
+                yz: [y, z],
+                slices: std::array::from_fn(|k| {
+                    chunks[k]
+                        .nth(skip)
+                        .expect("every array has the same interior rows")
+                }),
+            });
+        }
+    }
+    rows
 }
 
 /// The first `K` items of `items` as an array.
