@@ -452,13 +452,15 @@ impl FastParticles {
             ((c[2] * n[1] + c[1]) * n[0] + c[0]) as u64
         };
         let before = |p: usize| self.keys.get(p).copied().unwrap_or(p as u64);
-        // (cell, order before) is unique: sorting it is the stable sort by cell
+        // (cell, order before) is unique: sorting it is the stable sort by cell, in any
+        // number of threads (on the pool: issue #16)
         let mut keyed: Vec<(u64, u32)> = (0..particles.len())
+            .into_par_iter()
             .map(|p| ((key(p) << 32) | before(p), p as u32))
             .collect();
-        keyed.sort_unstable();
-        let order: Vec<u32> = keyed.iter().map(|&(_, p)| p).collect();
-        if order.iter().enumerate().any(|(k, &p)| k as u32 != p) {
+        keyed.par_sort_unstable();
+        let order: Vec<u32> = keyed.par_iter().map(|&(_, p)| p).collect();
+        if order.par_iter().enumerate().any(|(k, &p)| k as u32 != p) {
             particles.permute(&order);
         }
         if let Some(comm) = &halo.comm {

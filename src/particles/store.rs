@@ -6,6 +6,7 @@
 use crate::memory::PlacedArray;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// The Lagrangian particles (Eqs. 15–16), one array per component.
@@ -50,12 +51,16 @@ impl Particles {
             }
             out
         };
-        for a in 0..3 {
-            self.x[a] = gather(&self.x[a]);
-            self.v[a] = gather(&self.v[a]);
-            self.fluid_force[a] = gather(&self.fluid_force[a]);
-        }
-        self.id = order.iter().map(|&i| self.id[i as usize]).collect();
+        // the arrays on the thread pool, each gathered whole
+        let arrays = self
+            .x
+            .iter_mut()
+            .chain(&mut self.v)
+            .chain(&mut self.fluid_force);
+        let mut arrays: Vec<&mut PlacedArray> = arrays.collect();
+        arrays.par_iter_mut().for_each(|a| **a = gather(a));
+        let id = &self.id;
+        self.id = order.par_iter().map(|&i| id[i as usize]).collect();
     }
 
     /// The storage indices of the particles in order of their ids.
