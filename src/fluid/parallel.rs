@@ -33,8 +33,10 @@ pub fn map_collect<R: Send>(
 
 /// How long a worker kept polling by [`with_workers_awake`] waits for a new work item before
 /// it stops polling (back to the pool's own short spin, then to sleep): longer than the serial
-/// stretches between a coupled step's parallel loops (tens of µs), shorter than the rare long
-/// one (the serial particle sort, every 64 steps, ~5 ms).
+/// stretches between a coupled step's parallel loops (tens of µs), and short, since it bounds
+/// how long a poller taken up by a worker that waits inside other work holds that worker (the
+/// particle sort, ~5 ms of serial work every 64 steps when this was chosen, has run on the pool
+/// since cf5a8a6).
 pub const AWAKE_IDLE_LIMIT: Duration = Duration::from_millis(1);
 
 /// Runs `f` on the thread pool while its other workers poll for work instead of going to
