@@ -10,6 +10,7 @@
 //! they image, their x and y halo included: the values that [`Grid::periodic_halo_pairs`]
 //! copies node by node (every value a copy of one interior node's).
 
+use super::mapping::{fill_halo_from, fold_halo_from};
 use crate::fluid::parallel::PARALLEL_MIN_NODES;
 use crate::fluid::Grid;
 use rayon::prelude::*;
@@ -90,7 +91,9 @@ pub fn fill_xy(grid: &Grid, xy_pairs: &[(usize, usize)], width: usize, fields: &
         width,
         fields,
         |pairs, base, slices| match width {
-            1 => fill_plane::<1>(pairs, base, slices),
+            1 => slices
+                .iter_mut()
+                .for_each(|p| fill_halo_from(p, pairs, base)),
             PACKED => fill_plane::<PACKED>(pairs, base, slices),
             w => {
                 for p in slices.iter_mut() {
@@ -110,10 +113,7 @@ pub fn fill_xy(grid: &Grid, xy_pairs: &[(usize, usize)], width: usize, fields: &
 pub fn fold_xy(grid: &Grid, xy_pairs: &[(usize, usize)], fields: &mut [&mut [f64]]) {
     for_each_plane(grid, xy_pairs, 1, fields, |pairs, base, slices| {
         for p in slices.iter_mut() {
-            for &(dst, src) in pairs {
-                p[src - base] += p[dst - base];
-                p[dst - base] = 0.0;
-            }
+            fold_halo_from(p, pairs, base);
         }
     });
 }

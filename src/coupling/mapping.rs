@@ -270,16 +270,28 @@ pub fn self_overlap<R: Real>(w: &[R; 8]) -> R {
 /// Copies the periodic images of the interior into the halo (`pairs` from
 /// [`Grid::periodic_halo_pairs`]).
 pub fn fill_halo(data: &mut [f64], pairs: &[(usize, usize)]) {
+    fill_halo_from(data, pairs, 0);
+}
+
+/// [`fill_halo`] on a piece of an array that starts at index `base` (the pairs' indices are
+/// the whole array's).
+pub fn fill_halo_from(data: &mut [f64], pairs: &[(usize, usize)], base: usize) {
     for &(dst, src) in pairs {
-        data[dst] = data[src];
+        data[dst - base] = data[src - base];
     }
 }
 
 /// Adds every halo value onto the interior node it images and clears the halo.
 pub fn fold_halo(data: &mut [f64], pairs: &[(usize, usize)]) {
+    fold_halo_from(data, pairs, 0);
+}
+
+/// [`fold_halo`] on a piece of an array that starts at index `base` (the pairs' indices are
+/// the whole array's).
+pub fn fold_halo_from(data: &mut [f64], pairs: &[(usize, usize)], base: usize) {
     for &(dst, src) in pairs {
-        data[src] += data[dst];
-        data[dst] = 0.0;
+        data[src - base] += data[dst - base];
+        data[dst - base] = 0.0;
     }
 }
 

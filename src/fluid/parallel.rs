@@ -43,9 +43,10 @@ pub const AWAKE_IDLE_LIMIT: Duration = Duration::from_millis(1);
 /// sleep between `f`'s parallel loops (issue #16). Left to itself a rayon worker sleeps after
 /// 32 rounds of yielding without work (tens of µs), and each parallel loop of a coupled step
 /// then waits for it to be woken: measured with workers that never sleep (a scratch build of
-/// rayon-core), the base step took 4% less time at 2 threads (8.51–8.58 → 8.15–8.17 ms). Each poller executes whatever work it finds (the same items as
-/// the pool would give it), so results do not change; it stops when `f` has returned or after
-/// [`AWAKE_IDLE_LIMIT`] without work, whichever is first.
+/// rayon-core), the base step took 4% less time at 2 threads (8.51–8.58 → 8.15–8.17 ms).
+/// Each poller executes whatever work it finds (the same items as the pool would give it), so
+/// results do not change; it stops when `f` has returned or after [`AWAKE_IDLE_LIMIT`] without
+/// work, whichever is first.
 ///
 /// Call it where `f` is the pool's only work, e.g. a run's step loop: a poller taken up by a
 /// worker that waits inside another parallel item holds that item until `f` returns or the
