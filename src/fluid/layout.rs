@@ -9,7 +9,7 @@
 //! reflected one, `A[x][i]` in the swapped layout.
 
 use super::grid::Grid;
-use super::simd::{simd_variants, SimdLevel};
+use super::simd::{prefetch, simd_variants, SimdLevel, LINE_F64, PREFETCH_AHEAD};
 use super::state::YBoundary;
 use crate::lattice::{opposite, C, Q};
 
@@ -231,6 +231,16 @@ fn inner_moments(inner: &[&[f64]; Q], out: [&mut [f64]; 4]) {
     let whole = n - n % W;
     let mut v = [[0.0; W]; Q];
     for k in (0..whole).step_by(W) {
+        // the 18 streams' lines asked for ahead, once per line (issue #16: as in the fast
+        // kernel's sweeps; the base case's grid phase, two systems stepped in alternation in
+        // one process, 2 threads, 24 Dec 2026: 2.82 → 2.57 ms and 2.59 → 2.42 with the roles
+        // swapped on a machine slowed by its other load, 1.47 → 1.39 and 1.45 → 1.42 at its
+        // usual speed). A hint changes no value.
+        if k % LINE_F64 < W {
+            for row in inner {
+                prefetch(row.as_ptr().wrapping_add(k + PREFETCH_AHEAD));
+            }
+        }
         for (vi, row) in v.iter_mut().zip(inner) {
             vi.copy_from_slice(&row[k..k + W]);
         }

@@ -128,12 +128,22 @@ pub(crate) use simd_variants;
 /// f64 values in one 64-byte cache line.
 pub(crate) const LINE_F64: usize = 8;
 
+/// How far ahead of a chunk, in values along its row, each sweep of the fast kernel (and the
+/// arriving moments' pass, `layout::inner_moments`) asks for the lines of its 18 population
+/// streams ([`prefetch`], once per cache line; past a row's end the hint falls on
+/// the next rows, which the sweep reaches next). Without it the hardware prefetchers, which
+/// follow fewer streams than 18 (or 36 in the B step), left a sweep of 128³ waiting on memory.
+/// Measured alternately at 1 / 2 threads, MLUPS (AVX-512 EPYC, 24 Dec 2026): 128³ 79 / 142
+/// without, 173 / 305 at 128 values ahead (157 / — at 32, 170 / 297 at 64, 168 / — at 256);
+/// 64³ 115 / 227 → 166 / 317; 50³ 158 / 279 → 158 / 302. A hint changes no value.
+pub(crate) const PREFETCH_AHEAD: usize = 128;
+
 /// Asks the CPU to bring the cache line holding `p` into its L1 cache: a hint, which changes
 /// no value and never faults, whatever the address (a no-op off x86-64).
 ///
 /// The fast kernel's sweeps read and write 18 population streams at once, more than the
 /// hardware prefetchers follow: without the hint a sweep of a grid beyond the caches waits on
-/// memory (issue #16; measured at the fast kernel's `PREFETCH_AHEAD`).
+/// memory (issue #16; measured at [`PREFETCH_AHEAD`]).
 #[inline(always)]
 pub(crate) fn prefetch(p: *const f64) {
     #[cfg(target_arch = "x86_64")]

@@ -28,7 +28,7 @@ use super::grid::Grid;
 use super::kernel::FluidKernel;
 use super::layout::Layout;
 use super::parallel::PARALLEL_MIN_NODES;
-use super::simd::{prefetch, simd_variants, LINE_F64};
+use super::simd::{prefetch, simd_variants, LINE_F64, PREFETCH_AHEAD};
 use super::state::{FluidLattice, YBoundary};
 use crate::lattice::{opposite, C, Q};
 use collide::{chunk_forcing, collide_lanes, Coeffs};
@@ -97,14 +97,37 @@ impl StepPointers {
     }
 }
 
-/// How far ahead of a chunk, in values along its row, each sweep asks for the lines of its
-/// 18 population streams ([`prefetch`], once per cache line; past a row's end the hint falls on
-/// the next rows, which the sweep reaches next). Without it the hardware prefetchers, which
-/// follow fewer streams than 18 (or 36 in the B step), left a sweep of 128³ waiting on memory.
-/// Measured alternately at 1 / 2 threads, MLUPS (AVX-512 EPYC, 24 Dec 2026): 128³ 79 / 142
-/// without, 173 / 305 at 128 values ahead (157 / — at 32, 170 / 297 at 64, 168 / — at 256);
-/// 64³ 115 / 227 → 166 / 317; 50³ 158 / 279 → 158 / 302. A hint changes no value.
-const PREFETCH_AHEAD: usize = 128;
+/// The streams besides the populations that a sweep reads or writes at the chunk's own
+/// allocated index, prefetched with them ([`PREFETCH_AHEAD`] values ahead): the forcing's
+/// (three force components, the mass source) and, where written, the node values (ρ, u).
+/// Without the hint the coupled step's sweeps waited on these eight streams too when memory
+/// was contended (issue #16; the base case's fluid phase, two systems stepped in alternation
+/// in one process, 2 threads, 24 Dec 2026: with the machine slowed by its other load 1.30 →
+/// 1.20 ms, and 1.32 → 1.21 with the roles swapped; at its usual speed within the noise,
+/// 0.72 → 0.67 and 0.69 → 0.70). Returns the streams and how many of them there are.
+fn side_streams(
+    forcing: &Forcing,
+    p: &StepPointers,
+    node_values: bool,
+) -> ([*const f64; 8], usize) {
+    let mut out = [std::ptr::null(); 8];
+    let mut n = 0;
+    let mut push = |q: *const f64| {
+        out[n] = q;
+        n += 1;
+    };
+    if node_values {
+        push(p.rho);
+        p.u.iter().for_each(|&c| push(c));
+    }
+    if let Some(f) = forcing.force {
+        f.comp.iter().for_each(|c| push(c.as_ptr()));
+    }
+    if let Some(s) = forcing.mass_source {
+        push(s.data.as_ptr());
+    }
+    (out, n)
+}
 
 /// Stores the node values of a chunk.
 ///
@@ -200,11 +223,17 @@ unsafe fn a_rows<const W: usize, const FMA: bool>(
 ) {
     let [nx, ny, _] = grid.n();
     let full = nx / W * W;
+    let (side, n_side) = side_streams(forcing, &p, node_values);
     for r in rows {
         let first = grid.interior_index(0, r % ny, r / ny);
         for x in (0..full).step_by(W) {
             if x % LINE_F64 < W {
-                for &q in &p.pops {
+                for q in p
+                    .pops
+                    .iter()
+                    .map(|&q| q.cast_const())
+                    .chain(side[..n_side].iter().copied())
+                {
                     prefetch(q.wrapping_add(first + x + PREFETCH_AHEAD));
                 }
             }
@@ -246,6 +275,7 @@ unsafe fn b_rows<const W: usize, const FMA: bool>(
     let split_z = grid.splits_z();
     let (ax, plane) = (grid.alloc()[0], grid.plane_len());
     let h = grid.halo();
+    let (side, n_side) = side_streams(forcing, &p, node_values);
     for r in rows {
         let (y, z) = (r % ny, r / ny);
         let first = grid.interior_index(0, y, z);
@@ -316,6 +346,9 @@ unsafe fn b_rows<const W: usize, const FMA: bool>(
                     // these lines serve the writes too
                     for &q in &srcp {
                         prefetch(q.wrapping_add(x + PREFETCH_AHEAD));
+                    }
+                    for &q in &side[..n_side] {
+                        prefetch(q.wrapping_add(first + x + PREFETCH_AHEAD));
                     }
                 }
                 // SAFETY: offsets x ± 1 stay within the row and its halo cells
