@@ -103,8 +103,9 @@ impl StepPointers {
 /// Without the hint the coupled step's sweeps waited on these eight streams too when memory
 /// was contended (issue #16; the base case's fluid phase, two systems stepped in alternation
 /// in one process, 2 threads, 24 Dec 2026: with the machine slowed by its other load 1.30 →
-/// 1.20 ms, and 1.32 → 1.21 with the roles swapped; at its usual speed within the noise,
-/// 0.72 → 0.67 and 0.69 → 0.70). Returns the streams and how many of them there are.
+/// 1.20 ms, and 1.32 → 1.21 with the roles swapped; at its usual speed mixed, within the
+/// noise: 0.72 → 0.75, 0.74 → 0.77, 0.72 → 0.67, 0.69 → 0.70). Returns the streams and how
+/// many of them there are.
 fn side_streams(
     forcing: &Forcing,
     p: &StepPointers,
