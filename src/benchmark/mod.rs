@@ -271,6 +271,9 @@ pub fn coupled_figures(
 ) -> CoupledFigures {
     let nodes = system.fluid.grid().interior_len();
     let particles = system.particles.len();
+    // as a run takes the steps between its checks, samples and checkpoints (`io::run`):
+    // without storing the collision's node values
+    system.fluid.write_node_values = false;
     let mut reset = true;
     let step = time_steps(sampling, || {
         if reset && system.phase_times.steps as usize == sampling.warmup_steps {

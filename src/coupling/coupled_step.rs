@@ -6,9 +6,7 @@ use super::decomposition::Faces;
 use super::fast_particles::ParticleInputs;
 use super::grid_ops::{vorticity_and_acceleration, PackInputs};
 use super::mapping::stencil;
-use super::step_passes::{
-    compensation_sums, force_density, lagged_velocity, source_sums, LaggedInputs,
-};
+use super::step_passes::{compensation_sums, force_density, lagged_velocity, LaggedInputs};
 use super::system::{
     Compensation, CoupledSystem, CouplingError, CouplingOptions, ReferenceFields, StepBudget,
 };
@@ -100,11 +98,18 @@ impl CoupledSystem {
         self.force_density_and_sources(dt, &mut budget)?;
 
         // 6. the compensating force and the fluid step
-        self.work.uniform = self.compensating_force(&budget);
+        let sums = self.source_sums();
+        self.work.uniform = self.compensating_force(&budget, &sums);
         let nodes = self.work.grid.global_len() as f64;
         budget.compensation = self.work.uniform.map(|c| c * nodes);
+        if self.options.two_way {
+            // Σ f^φ, and Σ u f^φ = A + B F_c with the collision's u (Eq. 10)
+            budget.mass_source = sums[4];
+            budget.source_momentum =
+                std::array::from_fn(|c| sums[c] + sums[3] * self.work.uniform[c]);
+        }
         self.phase_times.sources += lap(&mut clock);
-        self.fluid_step(kernel, &mut budget);
+        self.fluid_step(kernel);
         self.phase_times.fluid += lap(&mut clock);
         self.phase_times.communication = self.work.halo.communication_seconds();
         self.phase_times.steps += 1;
@@ -352,11 +357,29 @@ impl CoupledSystem {
         Ok(())
     }
 
-    /// Step 6: the uniform compensating force of Sec. III ([`Compensation`]), from the step's
-    /// budget so far.
-    fn compensating_force(&self, budget: &StepBudget) -> [f64; 3] {
+    /// Step 6: the totals `[A (3), B, Σ f^φ]` of [`compensation_sums`] over the whole domain
+    /// (zero where the step spreads no mass source: one-way coupling, or the volume-fraction
+    /// terms off, when `f^φ` is zero at every node).
+    fn source_sums(&self) -> [f64; 5] {
         let w = &self.work;
-        let nodes = w.grid.global_len() as f64;
+        if !(self.options.two_way && self.options.volume_fraction_terms) {
+            return [0.0; 5];
+        }
+        let planes = compensation_sums(
+            &w.grid,
+            &w.mass_source,
+            &w.rho_minus,
+            &w.j_minus,
+            &w.force,
+            self.fast.level(),
+        );
+        w.halo.ordered_total(&planes)
+    }
+
+    /// Step 6: the uniform compensating force of Sec. III ([`Compensation`]), from the step's
+    /// budget so far and the mass source's [`Self::source_sums`].
+    fn compensating_force(&self, budget: &StepBudget, ab: &[f64; 5]) -> [f64; 3] {
+        let nodes = self.work.grid.global_len() as f64;
         if !self.options.two_way {
             return [0.0; 3];
         }
@@ -369,15 +392,6 @@ impl CoupledSystem {
             }
             Compensation::TotalMomentum => {
                 // Σ u f^φ with u = (j⁻ + (f + F_c)/2)/ρ⁻ = A + B F_c
-                let planes = compensation_sums(
-                    &w.grid,
-                    &w.mass_source,
-                    &w.rho_minus,
-                    &w.j_minus,
-                    &w.force,
-                    self.fast.level(),
-                );
-                let ab = w.halo.ordered_total(&planes);
                 std::array::from_fn(|c| {
                     let excess = budget.back_coupling[c] - budget.back_coupling_liquid_weighted[c];
                     -(budget.gravity[c] + excess + ab[c]) / (nodes + ab[3])
@@ -386,10 +400,10 @@ impl CoupledSystem {
         }
     }
 
-    /// Step 6: the fluid step with `f`, `F_c` and `f^φ`, the mass source's totals, and the
-    /// fields kept for the next step (u* for the next ∂_t u, not formed with a zero fluid
-    /// acceleration; the new volume fraction).
-    fn fluid_step(&mut self, kernel: &dyn FluidKernel, budget: &mut StepBudget) {
+    /// Step 6: the fluid step with `f`, `F_c` and `f^φ`, and the fields kept for the next step
+    /// (u* for the next ∂_t u, not formed with a zero fluid acceleration; the new volume
+    /// fraction).
+    fn fluid_step(&mut self, kernel: &dyn FluidKernel) {
         let two_way = self.options.two_way;
         let w = &mut self.work;
         let forcing = if two_way {
@@ -409,12 +423,6 @@ impl CoupledSystem {
         };
         kernel.step(&mut self.fluid, &forcing);
         w.halo.exchange_populations(&mut self.fluid);
-        if two_way {
-            let planes = source_sums(&w.grid, &self.fluid.u, &w.mass_source, self.fast.level());
-            let t = w.halo.ordered_total(&planes);
-            budget.mass_source = t[0];
-            budget.source_momentum = [t[1], t[2], t[3]];
-        }
         if self.model.options.fluid_acceleration != FluidAcceleration::Zero {
             match &mut w.u_prev {
                 Some(prev) => std::mem::swap(prev, &mut w.u_star),

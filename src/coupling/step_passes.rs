@@ -199,9 +199,9 @@ struct CompensationRow<'a> {
     f: [&'a [f64]; 3],
 }
 
-/// Adds, node by node in x, `[(j⁻ + f/2)·f^φ/ρ⁻ (3), f^φ/(2ρ⁻)]` of one row to `acc`.
+/// Adds, node by node in x, `[(j⁻ + f/2)·f^φ/ρ⁻ (3), f^φ/(2ρ⁻), f^φ]` of one row to `acc`.
 #[inline(always)]
-fn compensation_row(r: &CompensationRow, acc: &mut [f64; 4]) {
+fn compensation_row(r: &CompensationRow, acc: &mut [f64; 5]) {
     let nx = r.s.len();
     let (rho, j, f) = (&r.rho[..nx], r.j.map(|c| &c[..nx]), r.f.map(|c| &c[..nx]));
     for (x, &s) in r.s.iter().enumerate() {
@@ -209,23 +209,26 @@ fn compensation_row(r: &CompensationRow, acc: &mut [f64; 4]) {
             acc[c] += (j[c][x] + 0.5 * f[c][x]) * s / rho[x];
         }
         acc[3] += 0.5 * s / rho[x];
+        acc[4] += s;
     }
 }
 
 simd_variants! {
     /// [`compensation_row`] compiled for each instruction-set level (the same bits at every
     /// level).
-    compensation_row_variants ['a, 'b] (row: &'a CompensationRow<'a>, acc: &'b mut [f64; 4]) {
+    compensation_row_variants ['a, 'b] (row: &'a CompensationRow<'a>, acc: &'b mut [f64; 5]) {
         baseline: compensation_row(row, acc),
         avx2: compensation_row(row, acc),
         avx512: compensation_row(row, acc),
     }
 }
 
-/// Step 6, the total-momentum compensation (`Compensation::TotalMomentum`): per interior
-/// z-plane `Σ [(j⁻ + f/2)·f^φ/ρ⁻, f^φ/(2ρ⁻)]`, the `A` and `B` of `Σ u f^φ = A + B F_c` with
-/// `u = (j⁻ + (f + F_c)/2)/ρ⁻` (one running sum per plane, node by node); rows at
-/// instruction-set `level`.
+/// Step 6, the mass source's totals: per interior z-plane `Σ [(j⁻ + f/2)·f^φ/ρ⁻, f^φ/(2ρ⁻),
+/// f^φ]`, the `A` and `B` of `Σ u f^φ = A + B F_c` with the node velocity of the collision
+/// `u = (j⁻ + (f + F_c)/2)/ρ⁻` (scheme note §4 step 2), and the mass added (one running sum per
+/// plane, node by node); rows at instruction-set `level`. The total-momentum compensation
+/// solves for `F_c` with them (`Compensation::TotalMomentum`), and the step's budget takes
+/// `Σ u f^φ` from them, so that no pass over the collision's node values is needed.
 pub fn compensation_sums(
     grid: &Grid,
     mass_source: &ScalarField,
@@ -233,7 +236,7 @@ pub fn compensation_sums(
     j_minus: &VectorField,
     force: &VectorField,
     level: SimdLevel,
-) -> Vec<[f64; 4]> {
+) -> Vec<[f64; 5]> {
     let nx = grid.n()[0];
     let level = level.supported_or_baseline();
     plane_running_sums(grid, |first, acc| {
@@ -245,49 +248,6 @@ pub fn compensation_sums(
         };
         // SAFETY: `level` is supported by this CPU (`supported_or_baseline`)
         unsafe { compensation_row_variants::run(level, &r, acc) }
-    })
-}
-
-/// Adds, node by node in x, `[f^φ, u f^φ (3)]` of one row to `acc` (`s` = f^φ, `u` the rows of
-/// the velocity; `nx` values each).
-#[inline(always)]
-fn source_row(s: &[f64], u: [&[f64]; 3], acc: &mut [f64; 4]) {
-    let u = u.map(|c| &c[..s.len()]);
-    for (x, &s) in s.iter().enumerate() {
-        acc[0] += s;
-        for a in 0..3 {
-            acc[1 + a] += u[a][x] * s;
-        }
-    }
-}
-
-simd_variants! {
-    /// [`source_row`] compiled for each instruction-set level (the same bits at every level).
-    source_row_variants ['a, 'b] (s: &'a [f64], u: [&'a [f64]; 3], acc: &'b mut [f64; 4]) {
-        baseline: source_row(s, u, acc),
-        avx2: source_row(s, u, acc),
-        avx512: source_row(s, u, acc),
-    }
-}
-
-/// After the fluid step: per interior z-plane `[Σ f^φ, Σ u f^φ]`, the mass that the source
-/// added and the momentum that came with it (Eq. 10), with `u` the fluid's new velocity; the
-/// sums of [`crate::fluid::diagnostics::source_plane_sums`] for a forcing of the mass source
-/// alone, in its order (one running sum per plane, node by node), rows at instruction-set
-/// `level`.
-pub fn source_sums(
-    grid: &Grid,
-    u: &VectorField,
-    mass_source: &ScalarField,
-    level: SimdLevel,
-) -> Vec<[f64; 4]> {
-    let nx = grid.n()[0];
-    let level = level.supported_or_baseline();
-    plane_running_sums(grid, |first, acc| {
-        let s = row_of(&mass_source.data, first, nx);
-        let u = vector_row(u, first, nx);
-        // SAFETY: `level` is supported by this CPU (`supported_or_baseline`)
-        unsafe { source_row_variants::run(level, s, u, acc) }
     })
 }
 
@@ -438,7 +398,7 @@ mod tests {
         let want = plane_sums(&grid, |i| {
             let (s, r) = (source.data[i], rho.data[i]);
             let a: [f64; 3] = std::array::from_fn(|c| (j.comp[c][i] + 0.5 * f.comp[c][i]) * s / r);
-            [a[0], a[1], a[2], 0.5 * s / r]
+            [a[0], a[1], a[2], 0.5 * s / r, s]
         });
         for level in levels() {
             let got = compensation_sums(&grid, &source, &rho, &j, &f, level);
@@ -446,20 +406,43 @@ mod tests {
         }
     }
 
-    /// The sums of the mass source give, at every level, the bits of
-    /// [`source_plane_sums`] for a forcing of the mass source alone.
+    /// `A + B F_c` from the sums is the mass source's momentum `Σ u f^φ` of
+    /// [`source_plane_sums`] with the collision's node velocity `u = (j⁻ + (f + F_c)/2)/ρ⁻`,
+    /// up to the round-off of the two summation orders, and the fifth sum is `Σ f^φ`.
     #[test]
-    fn source_sums_equal_the_diagnostic_at_every_level() {
-        let (grid, [_, source, _], [u, _]) = fields();
+    fn compensation_sums_give_the_source_momentum_at_every_level() {
+        let (grid, [rho, source, _], [j, f]) = fields();
+        let uniform = [1e-5, -2e-5, 3e-6];
+        let mut u = VectorField::filled(&grid, [0.0; 3]);
+        for i in 0..grid.len() {
+            for c in 0..3 {
+                u.comp[c][i] = (j.comp[c][i] + 0.5 * (f.comp[c][i] + uniform[c])) / rho.data[i];
+            }
+        }
         let forcing = Forcing {
             force: None,
             uniform_force: [0.0; 3],
             mass_source: Some(&source),
         };
-        let want = source_plane_sums(&grid, &u, &forcing);
+        let want: [f64; 4] = source_plane_sums(&grid, &u, &forcing)
+            .iter()
+            .fold([0.0; 4], |t, p| std::array::from_fn(|k| t[k] + p[k]));
+        let scale: f64 = source.data.iter().map(|s| s.abs()).sum();
         for level in levels() {
-            let got = source_sums(&grid, &u, &source, level);
-            assert_eq!(bits(&got.concat()), bits(&want.concat()), "{level:?}");
+            let planes = compensation_sums(&grid, &source, &rho, &j, &f, level);
+            let t: [f64; 5] = planes
+                .iter()
+                .fold([0.0; 5], |t, p| std::array::from_fn(|k| t[k] + p[k]));
+            assert!((t[4] - want[0]).abs() <= 1e-14 * scale, "{level:?}");
+            for c in 0..3 {
+                let got = t[c] + t[3] * uniform[c];
+                // |u| ≲ 2e-3 here: the sums are of terms up to 2e-3 |f^φ|
+                assert!(
+                    (got - want[1 + c]).abs() <= 1e-15 * scale,
+                    "{level:?} {c}: {got} {}",
+                    want[1 + c]
+                );
+            }
         }
     }
 }

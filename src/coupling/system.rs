@@ -441,11 +441,17 @@ impl CoupledSystem {
     /// The fluid velocity at the current time as the particles would sample it,
     /// `(j⁻ + f/2)/ρ⁻` with the force of the last step (interior nodes).
     pub fn fluid_velocity_now(&self) -> VectorField {
+        self.node_values_now().1
+    }
+
+    /// The node density and velocity of the current arriving populations with the lagged
+    /// forcing ([`Self::fluid_velocity_now`] and its density).
+    pub fn node_values_now(&self) -> (ScalarField, VectorField) {
         let lagged = Forcing {
             force: Some(&self.work.force),
             uniform_force: self.work.uniform,
             mass_source: Some(&self.work.mass_source),
         };
-        self.fluid.current_node_values(&lagged).1
+        self.fluid.current_node_values(&lagged)
     }
 }

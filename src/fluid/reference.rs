@@ -195,7 +195,7 @@ impl FluidKernel for ReferenceKernel {
         );
         fill_periodic_halo(parts.scratch, parts.halo_pairs);
         stream(parts.scratch, parts.pops, grid, parts.y_boundary);
-        lattice.advance_time();
+        lattice.advance_time(true); // it always stores the node values
     }
 }
 

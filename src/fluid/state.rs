@@ -47,9 +47,12 @@ pub struct FluidLattice {
     time: u64,
     layout: Layout,
     /// Whether kernels store the node values `rho`, `u` of every collision (default true).
-    /// Runs that never read them may switch it off and save 4 of ~40 doubles of memory traffic
-    /// per node update.
+    /// Steps whose node values nothing reads may switch it off and save 4 of ~40 doubles of
+    /// memory traffic per node update (`sedlbm run` does, except before its checks, samples,
+    /// checkpoints and VTK output); [`Self::node_values_are_current`] tells whether they are.
     pub write_node_values: bool,
+    /// The time whose collision `rho`, `u` are of.
+    node_values_time: u64,
 }
 
 impl FluidLattice {
@@ -78,6 +81,7 @@ impl FluidLattice {
             time: 0,
             layout: Layout::Natural,
             write_node_values: true,
+            node_values_time: 0,
         };
         lattice.initialise(|_| NodeState {
             rho: 1.0,
@@ -197,6 +201,7 @@ impl FluidLattice {
             }
         }
         self.time = 0;
+        self.node_values_time = 0;
     }
 
     /// Overwrites the arriving populations of one interior node (local coordinates), given as
@@ -286,14 +291,26 @@ impl FluidLattice {
         }
     }
 
-    /// Sets the number of completed steps (restoring a checkpoint).
+    /// Sets the number of completed steps (restoring a checkpoint, which holds the node values
+    /// of that step).
     pub(crate) fn set_time(&mut self, time: u64) {
         self.time = time;
+        self.node_values_time = time;
     }
 
-    /// Marks one completed time step (called by kernels at the end of `step`).
-    pub(crate) fn advance_time(&mut self) {
+    /// Marks one completed time step (called by kernels at the end of `step`, saying whether
+    /// they stored its node values).
+    pub(crate) fn advance_time(&mut self, wrote_node_values: bool) {
         self.time += 1;
+        if wrote_node_values {
+            self.node_values_time = self.time;
+        }
+    }
+
+    /// Whether `rho`, `u` are the node values of the last collision (false after a step taken
+    /// with [`Self::write_node_values`] off: they are then of an earlier one).
+    pub fn node_values_are_current(&self) -> bool {
+        self.node_values_time == self.time
     }
 }
 

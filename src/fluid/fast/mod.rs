@@ -498,7 +498,8 @@ impl FluidKernel for FastKernel {
                 lattice.set_layout(Layout::Natural);
             }
         }
-        lattice.advance_time();
+        let wrote = lattice.write_node_values;
+        lattice.advance_time(wrote);
     }
 }
 

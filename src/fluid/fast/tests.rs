@@ -149,3 +149,39 @@ fn simd_levels_agree() {
         assert!((a - b).abs() <= 1e-16, "{a} vs {b}");
     }
 }
+
+/// Steps taken without storing the node values give the same populations, bit for bit, leave
+/// `rho`, `u` as they were and say so; the next step that stores them gives the bits of a run
+/// that stored them every step.
+#[test]
+fn node_values_can_be_skipped_without_changing_the_populations() {
+    let (start, force, source) = forced_state(true);
+    let forcing = Forcing {
+        force: Some(&force),
+        uniform_force: [1e-5, 0.0, -2e-5],
+        mass_source: Some(&source),
+    };
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let mut every = start.clone();
+    let mut skipping = start.clone();
+    for step in 0..5 {
+        FastKernel::new().step(&mut every, &forcing);
+        skipping.write_node_values = step == 4;
+        let before = skipping.u.comp[0].clone();
+        FastKernel::new().step(&mut skipping, &forcing);
+        assert_eq!(skipping.node_values_are_current(), step == 4, "step {step}");
+        if step < 4 {
+            assert_eq!(bits(&skipping.u.comp[0]), bits(&before), "step {step}");
+        }
+        assert_eq!(
+            bits(&skipping.populations().to_direction_major()),
+            bits(&every.populations().to_direction_major()),
+            "step {step}"
+        );
+    }
+    assert!(every.node_values_are_current());
+    assert_eq!(bits(&skipping.rho.data), bits(&every.rho.data));
+    for a in 0..3 {
+        assert_eq!(bits(&skipping.u.comp[a]), bits(&every.u.comp[a]));
+    }
+}

@@ -177,7 +177,8 @@ pub enum RunOutcome {
 pub struct RunOptions<'a> {
     /// Continue from the folder's checkpoint instead of starting.
     pub resume: bool,
-    /// Polled after every step: a signal number stops the run after a checkpoint.
+    /// Polled before every step: a signal number stops the run after that step, with a
+    /// checkpoint.
     pub stop: &'a (dyn Fn() -> Option<i32> + Sync),
     /// Progress reporting.
     pub progress: Progress,
@@ -464,6 +465,14 @@ pub fn run_case_on_ranks(
         e => e,
     };
     for n in start_step + 1..=steps {
+        // polled before the step, so that the step knows whether the run stops after it
+        let signal = ranks.signal(stop());
+        let stopping = signal.is_some();
+        let checkpoint = n % ctx.checkpoint_every == 0 || n == steps || stopping;
+        let observed = observers.all().iter().any(|o| o.due(n, stopping));
+        // the collision's node values ρ, u only for the steps whose checks, VTK output or
+        // checkpoint read them (issue #16: 4 of ~40 doubles per node update)
+        system.fluid.write_node_values = observed || checkpoint;
         // the pool's other workers poll through the step instead of sleeping between its
         // parallel loops (issue #16); the observers and checkpoints below run without them
         let stepped =
@@ -472,10 +481,8 @@ pub fn run_case_on_ranks(
                 message: e.to_string(),
             });
         agree(ranks, stepped.map_err(kept))?;
-        let signal = ranks.signal(stop());
-        let stopping = signal.is_some();
         observers.act(&mut system, n, &ctx, ranks, |o| o.due(n, stopping), &kept)?;
-        if n % ctx.checkpoint_every == 0 || n == steps || stopping {
+        if checkpoint {
             checkpoints.save(&system, &observers.all())?;
         }
         let done = n - start_step;

@@ -13,12 +13,23 @@ pub const STABILITY_CHECK_EVERY: u64 = 10;
 
 /// Checks that the fluid and the particles are finite and below the scheme's stability speed;
 /// says where they are not.
+///
+/// The fluid's node values are those of the last collision; where the step did not store
+/// them ([`crate::fluid::FluidLattice::write_node_values`] off: the run loop switches it on
+/// before every step that a check follows), those of the current populations.
 pub fn check_stability(system: &CoupledSystem, limit: f64) -> Result<(), String> {
     let fluid = &system.fluid;
     let grid = fluid.grid();
+    let now;
+    let (rho, u) = if fluid.node_values_are_current() {
+        (&fluid.rho, &fluid.u)
+    } else {
+        now = system.node_values_now();
+        (&now.0, &now.1)
+    };
     let bad_node = |i: usize| {
-        let rho = fluid.rho.data[i];
-        let u = [0, 1, 2].map(|a| fluid.u.comp[a][i]);
+        let rho = rho.data[i];
+        let u = [0, 1, 2].map(|a| u.comp[a][i]);
         !(rho.is_finite() && rho > 0.0 && u.iter().all(|c| c.abs() <= limit))
     };
     let n = grid.n();
@@ -36,10 +47,10 @@ pub fn check_stability(system: &CoupledSystem, limit: f64) -> Result<(), String>
         return Err(format!(
             "the fluid went unstable at node {:?}: rho = {:e}, u = ({:e}, {:e}, {:e}) (stability speed {limit})",
             grid.global_coordinates([x, y, z]),
-            fluid.rho.data[i],
-            fluid.u.comp[0][i],
-            fluid.u.comp[1][i],
-            fluid.u.comp[2][i]
+            rho.data[i],
+            u.comp[0][i],
+            u.comp[1][i],
+            u.comp[2][i]
         ));
     }
     let p = &system.particles;
@@ -97,16 +108,22 @@ impl Observer for StabilityCheck {
 mod tests {
     use super::*;
     use crate::cases::setup::{build_system, initial_positions};
-    use crate::cases::{derive, CaseInputs};
+    use crate::cases::{derive, CaseInputs, LatticeCase};
 
-    #[test]
-    fn instability_is_found_with_its_place() {
+    /// The base case at L/d_p = 32 before its first step.
+    fn small_base_case() -> (LatticeCase, CoupledSystem) {
         let inputs = CaseInputs {
             l_over_dp: 32.0,
             ..CaseInputs::paper_base()
         };
         let case = derive(&inputs).unwrap();
-        let mut system = build_system(&inputs, &case, &initial_positions(&inputs, &case));
+        let system = build_system(&inputs, &case, &initial_positions(&inputs, &case));
+        (case, system)
+    }
+
+    #[test]
+    fn instability_is_found_with_its_place() {
+        let (case, mut system) = small_base_case();
         assert!(check_stability(&system, case.stability_speed).is_ok());
         let grid = system.fluid.grid().clone();
         let i = grid.interior_index(3, 5, 7);
@@ -120,5 +137,26 @@ mod tests {
             err.contains(&format!("particle {}", system.particles.id[10])),
             "{err}"
         );
+    }
+
+    /// After a step that did not store the node values, the check reads the current state:
+    /// stale node values, poisoned here, do not fail it, and an unstable current state does.
+    #[test]
+    fn stale_node_values_are_not_read() {
+        let (case, mut system) = small_base_case();
+        let kernel = crate::fluid::kernel_by_name("fast").unwrap();
+        let grid = system.fluid.grid().clone();
+        let i = grid.interior_index(3, 5, 7);
+        system.fluid.write_node_values = false;
+        system.step(kernel.as_ref()).unwrap();
+        assert!(!system.fluid.node_values_are_current());
+        system.fluid.u.comp[1][i] = f64::NAN;
+        assert!(check_stability(&system, case.stability_speed).is_ok());
+        // a population far beyond the stability speed at the node
+        let mut n = [0.0; crate::lattice::Q];
+        n[1] = 10.0;
+        system.fluid.set_node_populations([3, 5, 7], &n);
+        let err = check_stability(&system, case.stability_speed).unwrap_err();
+        assert!(err.contains("node [3, 5, 7]"), "{err}");
     }
 }
