@@ -125,7 +125,8 @@ pub struct StepBudget {
     pub back_coupling_liquid_weighted: [f64; 3],
     /// `Σ_j f^φ_j` (mass added to the fluid).
     pub mass_source: f64,
-    /// `Σ_j u_j f^φ_j` (momentum that comes with the added mass, Eq. 10).
+    /// `Σ_j u_j f^φ_j` (momentum that comes with the added mass, Eq. 10), formed as `A + B F_c`
+    /// from the step's compensation sums (`step_passes::compensation_sums`).
     pub source_momentum: [f64; 3],
 }
 
