@@ -48,9 +48,9 @@ pub struct FluidLattice {
     layout: Layout,
     /// Whether the fast kernel stores the node values `rho`, `u` of every collision (default
     /// true; the reference kernel always does). Steps whose node values nothing reads may
-    /// switch it off and save 4 of ~40 doubles of
-    /// memory traffic per node update (`sedlbm run` does, except before its checks, samples,
-    /// checkpoints and VTK output); [`Self::node_values_are_current`] tells whether they are.
+    /// switch it off and save 4 of ~40 doubles of memory traffic per node update (`sedlbm run`
+    /// does, except before its checks, samples, checkpoints and VTK output);
+    /// [`Self::node_values_are_current`] tells whether they are.
     pub write_node_values: bool,
     /// The time whose collision `rho`, `u` are of.
     node_values_time: u64,
