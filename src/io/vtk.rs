@@ -54,9 +54,10 @@ pub struct FluidPicture {
     pub n: [usize; 3],
     /// Completed steps.
     pub step: u64,
-    /// Density.
+    /// Density at the current time ([`CoupledSystem::node_values_now`]: the current
+    /// populations, whether or not the last step stored its node values).
     pub rho: Vec<f64>,
-    /// Fluid velocity at the current time ([`CoupledSystem::fluid_velocity_now`]).
+    /// Fluid velocity at the current time ([`CoupledSystem::node_values_now`]).
     pub u: [Vec<f64>; 3],
     /// Particle volume fraction.
     pub phi_p: Vec<f64>,
@@ -66,12 +67,12 @@ impl FluidPicture {
     /// The fields of `system` now (collective on a decomposed run).
     pub fn of(system: &CoupledSystem) -> Self {
         let grid = system.fluid.grid();
-        let u = system.fluid_velocity_now();
+        let (rho, u) = system.node_values_now();
         let whole = |data: &[f64]| system.gather(&interior(grid, data));
         Self {
             n: grid.global(),
             step: system.fluid.time(),
-            rho: whole(&system.fluid.rho.data),
+            rho: whole(&rho.data),
             u: [0, 1, 2].map(|a| whole(&u.comp[a])),
             phi_p: whole(&system.volume_fraction().data),
         }
@@ -221,17 +222,41 @@ mod tests {
             .unwrap_or_else(|| panic!("no array {name}"))
     }
 
-    /// What is written reads back (vtkio's XML reader) with the values of the system.
-    #[test]
-    fn written_files_read_back_with_their_values() {
+    /// A paper-like system of box `l_over_dp` (φ_p = 0.02, 20 steps per τ_s) before its first
+    /// step, and its case.
+    fn small_system(l_over_dp: f64) -> (CoupledSystem, crate::cases::LatticeCase) {
         let inputs = CaseInputs {
-            l_over_dp: 24.0,
+            l_over_dp,
             phi: 0.02,
             steps_per_stokes: 20.0,
             ..CaseInputs::paper_base()
         };
         let case = derive(&inputs).unwrap();
-        let mut system = build_system(&inputs, &case, &initial_positions(&inputs, &case));
+        let system = build_system(&inputs, &case, &initial_positions(&inputs, &case));
+        (system, case)
+    }
+
+    /// The picture is of the current populations: the same whether or not the last steps
+    /// stored the collision's node values (the run loop stores them only where read).
+    #[test]
+    fn a_picture_does_not_depend_on_the_stored_node_values() {
+        let (mut stored, mut skipped) = (small_system(16.0).0, small_system(16.0).0);
+        skipped.fluid.write_node_values = false;
+        for _ in 0..3 {
+            stored.step(&FastKernel::default()).unwrap();
+            skipped.step(&FastKernel::default()).unwrap();
+        }
+        assert!(stored.fluid.node_values_are_current());
+        assert!(!skipped.fluid.node_values_are_current());
+        let picture = FluidPicture::of(&stored);
+        assert!(picture.rho.iter().any(|&r| r != 1.0));
+        assert_eq!(picture, FluidPicture::of(&skipped));
+    }
+
+    /// What is written reads back (vtkio's XML reader) with the values of the system.
+    #[test]
+    fn written_files_read_back_with_their_values() {
+        let (mut system, case) = small_system(24.0);
         for _ in 0..5 {
             system.step(&FastKernel::default()).unwrap();
         }
@@ -246,9 +271,10 @@ mod tests {
             DataSet::ImageData { pieces, .. } => {
                 let piece = pieces[0].load_piece_data(None).unwrap();
                 let rho = point_array(&piece.data, "rho");
-                assert_eq!(rho, interior(&grid, &system.fluid.rho.data));
+                let (rho_now, u_now) = system.node_values_now();
+                assert_eq!(rho, interior(&grid, &rho_now.data));
                 let u = point_array(&piece.data, "u");
-                assert_eq!(u, interleaved(&grid, &system.fluid_velocity_now()));
+                assert_eq!(u, interleaved(&grid, &u_now));
                 assert!(u.iter().any(|&v| v != 0.0));
                 let phi = point_array(&piece.data, "phi_p");
                 assert_eq!(phi, interior(&grid, &system.volume_fraction().data));
