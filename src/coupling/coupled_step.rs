@@ -6,11 +6,10 @@ use super::decomposition::Faces;
 use super::fast_particles::ParticleInputs;
 use super::grid_ops::{vorticity_and_acceleration, PackInputs};
 use super::mapping::stencil;
-use super::step_passes::{compensation_sums, force_density, lagged_velocity, LaggedInputs};
+use super::step_passes::{lagged_velocity, source_sweep, LaggedInputs, SweepInputs};
 use super::system::{
     Compensation, CoupledSystem, CouplingError, CouplingOptions, ReferenceFields, StepBudget,
 };
-use super::volume_fraction::{mass_source_at, MassSourceInputs};
 use super::SelfInteraction;
 use crate::fluid::{FluidKernel, Forcing, VectorField};
 use crate::particles::closures::FluidAcceleration;
@@ -95,10 +94,9 @@ impl CoupledSystem {
         w.halo.fold(&w.grid, &mut [&mut w.phi_next.data]);
         w.halo.fill(&w.grid, &mut [&mut w.phi_next.data]);
         self.phase_times.spreading += lap(&mut clock);
-        self.force_density_and_sources(dt, &mut budget)?;
+        let sums = self.force_density_and_sources(dt, &mut budget)?;
 
         // 6. the compensating force and the fluid step
-        let sums = self.source_sums();
         self.work.uniform = self.compensating_force(&budget, &sums);
         let nodes = self.work.grid.global_len() as f64;
         budget.compensation = self.work.uniform.map(|c| c * nodes);
@@ -118,7 +116,7 @@ impl CoupledSystem {
     }
 
     /// Step 1: `u*` with the lagged half force from the arriving moments `ρ⁻, j⁻`, halo
-    /// filled.
+    /// filled (its density `ρ*` is formed where read, by the mass source).
     fn node_velocity(&mut self) {
         let level = self.fast.level();
         let w = &mut self.work;
@@ -128,10 +126,9 @@ impl CoupledSystem {
             rho_minus: &w.rho_minus,
             j_minus: &w.j_minus,
             force: &w.force,
-            mass_source: &w.mass_source,
             uniform: w.uniform,
         };
-        lagged_velocity(&w.grid, &inputs, level, &mut w.rho_star, &mut w.u_star);
+        lagged_velocity(&w.grid, &inputs, level, &mut w.u_star);
         w.halo.fill(
             &w.grid,
             &mut w.u_star.comp.each_mut().map(|c| c.as_mut_slice()),
@@ -300,19 +297,32 @@ impl CoupledSystem {
         Ok(())
     }
 
-    /// Steps 4–5: the force density `f = F/φ_l` with its sums (φ_l = 1 without the
-    /// volume-fraction terms; reading P11), the external body force, and the mass source of
-    /// Eq. (7) over the step.
+    /// Steps 4–6 in one sweep ([`source_sweep`]): the force density `f = F/φ_l` with its sums
+    /// (φ_l = 1 without the volume-fraction terms; reading P11), the external body force, the
+    /// mass source of Eq. (7) over the step, and the totals `[A (3), B, Σ f^φ]` of the
+    /// compensation sums over the whole domain, which are returned (zero where the step
+    /// spreads no mass source: one-way coupling, or the volume-fraction terms off, when `f^φ`
+    /// is zero at every node).
     fn force_density_and_sources(
         &mut self,
         dt: f64,
         budget: &mut StepBudget,
-    ) -> Result<(), CouplingError> {
+    ) -> Result<[f64; 5], CouplingError> {
         let vf = self.options.two_way && self.options.volume_fraction_terms;
         let level = self.fast.level();
         let w = &mut self.work;
         let grid = &w.grid;
-        let planes = force_density(grid, &w.phi_p, vf, level, &mut w.force);
+        let inputs = SweepInputs {
+            phi_old: &w.phi_p,
+            phi_new: &w.phi_next,
+            rho_minus: &w.rho_minus,
+            j_minus: &w.j_minus,
+            u: &w.u_star,
+            body: self.body_force.as_ref(),
+            vf,
+            dt,
+        };
+        let planes = source_sweep(grid, &inputs, level, &mut w.force, &mut w.mass_source);
         let sums = w.halo.ordered_total(&planes);
         if sums[6] != 0.0 {
             // the flag is global; the node is on one rank
@@ -325,59 +335,15 @@ impl CoupledSystem {
                 phi: found.map_or(f64::NAN, |(_, p)| p),
             });
         }
+        // (the body force is added after the force density's sums, which are the particles')
         budget.back_coupling_liquid_weighted = [sums[0], sums[1], sums[2]];
         budget.back_coupling = [sums[3], sums[4], sums[5]];
-        // the external body force (after the budget's sums, which are the particles')
-        if let Some(body) = &self.body_force {
-            for (f, b) in w.force.comp.iter_mut().zip(&body.comp) {
-                for (fi, bi) in f.iter_mut().zip(b.iter()) {
-                    *fi += bi;
-                }
-            }
-        }
-        if vf {
-            let inputs = MassSourceInputs {
-                phi_old: &w.phi_p,
-                phi_new: &w.phi_next,
-                rho: &w.rho_star,
-                u: &w.u_star,
-                dt,
-            };
-            mass_source_at(
-                grid,
-                &w.halo,
-                &inputs,
-                level,
-                &mut w.liquid_mean,
-                &mut w.mass_source,
-            );
-        } else {
-            w.mass_source.data.fill(0.0);
-        }
-        Ok(())
-    }
-
-    /// Step 6: the totals `[A (3), B, Σ f^φ]` of [`compensation_sums`] over the whole domain
-    /// (zero where the step spreads no mass source: one-way coupling, or the volume-fraction
-    /// terms off, when `f^φ` is zero at every node).
-    fn source_sums(&self) -> [f64; 5] {
-        let w = &self.work;
-        if !(self.options.two_way && self.options.volume_fraction_terms) {
-            return [0.0; 5];
-        }
-        let planes = compensation_sums(
-            &w.grid,
-            &w.mass_source,
-            &w.rho_minus,
-            &w.j_minus,
-            &w.force,
-            self.fast.level(),
-        );
-        w.halo.ordered_total(&planes)
+        Ok(std::array::from_fn(|k| sums[7 + k]))
     }
 
     /// Step 6: the uniform compensating force of Sec. III ([`Compensation`]), from the step's
-    /// budget so far and the mass source's [`Self::source_sums`].
+    /// budget so far and the mass source's compensation sums `ab`
+    /// ([`Self::force_density_and_sources`]).
     fn compensating_force(&self, budget: &StepBudget, ab: &[f64; 5]) -> [f64; 3] {
         let nodes = self.work.grid.global_len() as f64;
         if !self.options.two_way {

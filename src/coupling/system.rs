@@ -17,7 +17,8 @@
 //! 6. the uniform compensating force (Sec. III, [`Compensation`]; by default recomputed so that
 //!    the total momentum is conserved exactly) and one fluid step with `f`, `F_c` and `f^φ`.
 //!
-//! The step is in `coupled_step.rs`, phase by phase; its grid passes in [`super::step_passes`].
+//! The step is in `coupled_step.rs`, phase by phase; its grid passes in [`super::step_passes`]
+//! (steps 4–6 in one sweep over the grid, [`super::step_passes::source_sweep`]).
 
 use super::decomposition::{Communicator, Halo};
 use super::fast_particles::FastParticles;
@@ -126,7 +127,7 @@ pub struct StepBudget {
     /// `Σ_j f^φ_j` (mass added to the fluid).
     pub mass_source: f64,
     /// `Σ_j u_j f^φ_j` (momentum that comes with the added mass, Eq. 10), formed as `A + B F_c`
-    /// from the step's compensation sums (`step_passes::compensation_sums`).
+    /// from the step's compensation sums (`step_passes::source_sweep`).
     pub source_momentum: [f64; 3],
 }
 
@@ -136,7 +137,6 @@ pub(super) struct Work {
     pub(super) grid: Grid,
     /// Halo operations (on a slab, with the neighbouring ranks).
     pub(super) halo: Halo,
-    pub(super) rho_star: ScalarField,
     pub(super) rho_minus: ScalarField,
     pub(super) j_minus: VectorField,
     pub(super) u_star: VectorField,
@@ -146,7 +146,6 @@ pub(super) struct Work {
     pub(super) reference_fields: Option<ReferenceFields>,
     pub(super) phi_p: ScalarField,
     pub(super) phi_next: ScalarField,
-    pub(super) liquid_mean: ScalarField,
     pub(super) force: VectorField,
     pub(super) mass_source: ScalarField,
     pub(super) uniform: [f64; 3],
@@ -263,7 +262,6 @@ impl CoupledSystem {
         let zero_v = VectorField::filled(&grid, [0.0; 3]);
         let zero_s = ScalarField::filled(&grid, 0.0);
         let work = Work {
-            rho_star: zero_s.clone(),
             rho_minus: zero_s.clone(),
             j_minus: zero_v.clone(),
             u_star: zero_v.clone(),
@@ -271,7 +269,6 @@ impl CoupledSystem {
             reference_fields: None,
             phi_next: phi_p.clone(),
             phi_p,
-            liquid_mean: zero_s.clone(),
             force: zero_v,
             mass_source: zero_s,
             uniform: [0.0; 3],
@@ -388,14 +385,7 @@ impl CoupledSystem {
     /// Bytes of heap memory held: `(fluid and coupling fields, particles and their buffers)`.
     pub fn heap_bytes(&self) -> (usize, usize) {
         let w = &self.work;
-        let scalars = [
-            &w.rho_star,
-            &w.rho_minus,
-            &w.phi_p,
-            &w.phi_next,
-            &w.liquid_mean,
-            &w.mass_source,
-        ];
+        let scalars = [&w.rho_minus, &w.phi_p, &w.phi_next, &w.mass_source];
         let vectors = [
             Some(&w.j_minus),
             Some(&w.u_star),
