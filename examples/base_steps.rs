@@ -9,6 +9,8 @@
 //! `RAYON_NUM_THREADS=1 valgrind --tool=cachegrind --cache-sim=no target/release/examples/base_steps 4`
 //!
 //! A second argument, `self_correction`, counts the base case with `self_correction = true`.
+//! The steps are the bench's: without the collision's node values (since the 20th session;
+//! the README's earlier counts stored them every step).
 
 use sedlbm::benchmark::{base_case_variant, BaseVariant};
 use sedlbm::fluid::kernel_by_name;
@@ -32,6 +34,9 @@ fn main() {
     };
     let kernel = kernel_by_name("fast").expect("the fast kernel is registered");
     let mut system = base_case_variant(200.0, variant);
+    // as `sedlbm bench` times the step, and a run takes nine steps in ten: without storing the
+    // collision's node values
+    system.fluid.write_node_values = false;
     let start = std::time::Instant::now();
     for _ in 0..steps {
         if let Err(e) = system.step(kernel.as_ref()) {
