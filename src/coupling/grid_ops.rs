@@ -84,38 +84,6 @@ pub(super) fn steps(grid: &Grid) -> [usize; 3] {
     [1, grid.alloc()[0], grid.plane_len()]
 }
 
-/// Runs `f` on every interior row of `arrays` (rows in parallel) and returns per interior
-/// z-plane the sum of its rows' results, added in row order: the sum over the whole domain
-/// adds these in plane order, on any decomposition.
-pub fn plane_sums_rows_mut<const N: usize, const K: usize>(
-    grid: &Grid,
-    arrays: [&mut [f64]; N],
-    f: impl Fn(&mut RowSlices<N>, usize) -> [f64; K] + Sync + Send,
-) -> Vec<[f64; K]> {
-    let rows = split_rows(arrays, grid);
-    let work = |mut row: RowSlices<N>| {
-        let first = grid.interior_index(0, row.yz[0], row.yz[1]);
-        f(&mut row, first)
-    };
-    let parts: Vec<[f64; K]> = if grid.len() >= PARALLEL_MIN_NODES {
-        rows.into_par_iter().map(work).collect()
-    } else {
-        rows.into_iter().map(work).collect()
-    };
-    parts
-        .chunks(grid.n()[1])
-        .map(|plane| {
-            let mut total = [0.0; K];
-            for p in plane {
-                for k in 0..K {
-                    total[k] += p[k];
-                }
-            }
-            total
-        })
-        .collect()
-}
-
 /// Writes `value(i)` (a vector) at every interior node `i` of `out`, rows in
 /// parallel.
 fn fill_vector(grid: &Grid, out: &mut VectorField, value: impl Fn(usize) -> [f64; 3] + Sync) {

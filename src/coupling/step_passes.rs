@@ -294,7 +294,6 @@ pub fn source_sweep(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::coupling::grid_ops::plane_sums_rows_mut;
     use crate::fluid::diagnostics::{plane_sums, source_plane_sums};
     use crate::fluid::Forcing;
 
@@ -410,36 +409,42 @@ mod tests {
         }
     }
 
-    /// The per-node force density and its sums (the step's former loop), for comparison.
+    /// The per-node force density and its sums (the step's former loop), for comparison:
+    /// serial, node by node in x, each row's sums added to its plane's in y order.
     fn force_density_by_node(
         grid: &Grid,
         phi_p: &ScalarField,
         vf: bool,
         force: &mut VectorField,
     ) -> Vec<[f64; 7]> {
-        let (nx, h) = (grid.n()[0], grid.halo());
-        plane_sums_rows_mut(
-            grid,
-            force.comp.each_mut().map(|c| c.as_mut_slice()),
-            |row, first| {
-                let mut acc = [0.0f64; 7];
-                for x in 0..nx {
-                    let phi_l = 1.0 - phi_p.data[first + x];
-                    if phi_l.is_nan() || phi_l <= 0.0 {
-                        acc[6] = 1.0;
-                        continue;
+        let [nx, ny, nz] = grid.n();
+        (0..nz)
+            .map(|z| {
+                let mut plane = [0.0f64; 7];
+                for y in 0..ny {
+                    let mut acc = [0.0f64; 7];
+                    for x in 0..nx {
+                        let i = grid.interior_index(x, y, z);
+                        let phi_l = 1.0 - phi_p.data[i];
+                        if phi_l.is_nan() || phi_l <= 0.0 {
+                            acc[6] = 1.0;
+                            continue;
+                        }
+                        for a in 0..3 {
+                            let raw = force.comp[a][i];
+                            acc[a] += raw;
+                            let f = if vf { raw / phi_l } else { raw };
+                            force.comp[a][i] = f;
+                            acc[3 + a] += f;
+                        }
                     }
-                    for a in 0..3 {
-                        let raw = row.slices[a][h + x];
-                        acc[a] += raw;
-                        let f = if vf { raw / phi_l } else { raw };
-                        row.slices[a][h + x] = f;
-                        acc[3 + a] += f;
+                    for (p, r) in plane.iter_mut().zip(acc) {
+                        *p += r;
                     }
                 }
-                acc
-            },
-        )
+                plane
+            })
+            .collect()
     }
 
     /// The sweep's force density and its sums give, at every level, with and without the
