@@ -61,24 +61,25 @@ pub(super) struct SourceRow<'a> {
 fn source_row(r: &SourceRow, s: &mut [f64]) {
     let nx = s.len();
     let (o, n) = (&r.phi_old, &r.phi_new);
-    let (ox, nxr) = (&o.x[..nx + 2], &n.x[..nx + 2]);
+    let (old_x, new_x) = (&o.x[..nx + 2], &n.x[..nx + 2]);
     let (oyp, oym, ozp, ozm) = (&o.y.0[..nx], &o.y.1[..nx], &o.z.0[..nx], &o.z.1[..nx]);
     let (nyp, nym, nzp, nzm) = (&n.y.0[..nx], &n.y.1[..nx], &n.z.0[..nx], &n.z.1[..nx]);
     let rho_minus = &r.rho_minus[..nx];
     let [u0, u1, u2] = r.u.map(|c| &c[..nx]);
     for x in 0..nx {
+        // ρ* with the last step's f^φ, read before the node's new one is written
         let rho = rho_minus[x] + 0.5 * s[x];
-        let dphi_l_dt = -(nxr[x + 1] - ox[x + 1]) / r.dt;
+        let dphi_l_dt = -(new_x[x + 1] - old_x[x + 1]) / r.dt;
         let grad = [
             half_difference(
-                liquid_mean(ox[x + 2], nxr[x + 2]),
-                liquid_mean(ox[x], nxr[x]),
+                liquid_mean(old_x[x + 2], new_x[x + 2]),
+                liquid_mean(old_x[x], new_x[x]),
             ),
             half_difference(liquid_mean(oyp[x], nyp[x]), liquid_mean(oym[x], nym[x])),
             half_difference(liquid_mean(ozp[x], nzp[x]), liquid_mean(ozm[x], nzm[x])),
         ];
         let advect = u0[x] * grad[0] + u1[x] * grad[1] + u2[x] * grad[2];
-        s[x] = -rho / liquid_mean(ox[x + 1], nxr[x + 1]) * (dphi_l_dt + advect);
+        s[x] = -rho / liquid_mean(old_x[x + 1], new_x[x + 1]) * (dphi_l_dt + advect);
     }
 }
 
