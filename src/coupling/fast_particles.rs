@@ -328,16 +328,22 @@ fn advance_chunk<const AVX2: bool>(
 /// particle's repeated in a partial batch's padding.
 #[inline(always)]
 fn batch_lanes(c: &[f64], batch: usize) -> Lanes {
-    let mut out = Lanes::default();
-    // (a whole batch as one array, where the slice copy compiled to piecewise moves: 2
-    // instructions per particle fewer over the batch's reads, as counted)
+    // a whole batch as one vector load; the chunk's partial last batch out of line (issue #16:
+    // with both forms inline the compiler merged them into eight scalar loads and stores per
+    // slice and batch, reassembled into a vector later, ~18 instructions per particle)
     match c.get(batch..batch + WIDTH).map(<&[f64; WIDTH]>::try_from) {
-        Some(Ok(whole)) => out.0 = *whole,
-        _ => {
-            for (lane, v) in out.0.iter_mut().enumerate() {
-                *v = c[(batch + lane).min(c.len() - 1)];
-            }
-        }
+        Some(Ok(whole)) => Lanes(*whole),
+        _ => padded_lanes(c, batch),
+    }
+}
+
+/// [`batch_lanes`] of a partial batch: the lanes past the slice's end repeat its last value.
+#[cold]
+#[inline(never)]
+fn padded_lanes(c: &[f64], batch: usize) -> Lanes {
+    let mut out = Lanes::default();
+    for (lane, v) in out.0.iter_mut().enumerate() {
+        *v = c[(batch + lane).min(c.len() - 1)];
     }
     out
 }
