@@ -22,7 +22,7 @@ use super::mapping::{Stencil, StencilBatch, StencilMap};
 use super::self_interaction::{Own, SelfInteraction};
 use super::slab_spreading::Interleaved;
 use crate::fluid::fast::SimdLevel;
-use crate::fluid::simd::simd_variants;
+use crate::fluid::simd::{prefetch, simd_variants, PREFETCH_AHEAD};
 use crate::fluid::Grid;
 use crate::memory::PlacedArray;
 use crate::particles::lanes::{Lanes, Mask, Real, WIDTH};
@@ -250,6 +250,21 @@ fn advance_chunk<const AVX2: bool>(
     let mut x_next = x_next.map(|c| &mut c[..len]);
     for batch in (0..len).step_by(WIDTH) {
         let filled = (len - batch).min(WIDTH);
+        // the particle streams the batches read and write, asked for `PREFETCH_AHEAD` values
+        // ahead, once per cache line (a batch's [`WIDTH`] values; the gravity's three): with
+        // the packed nodes' walk, more streams than the hardware prefetchers follow (issue #16)
+        let ahead = batch + PREFETCH_AHEAD;
+        for c in pos
+            .iter()
+            .copied()
+            .chain(v.iter().chain(&f).chain(&x_next).map(|c| &**c))
+        {
+            prefetch(c.as_ptr().wrapping_add(ahead));
+        }
+        let g = gravity.as_ptr().wrapping_add(ahead).cast::<f64>();
+        for line in 0..3 {
+            prefetch(g.wrapping_add(line * WIDTH));
+        }
         let mut sample = FluidSample::<Lanes>::default();
         let mut weights = [Lanes::default(); 8];
         // the batch's positions and velocities as whole vectors (one bounds test each)
