@@ -252,7 +252,8 @@ fn advance_chunk<const AVX2: bool>(
         let filled = (len - batch).min(WIDTH);
         // the particle streams the batches read and write, asked for `PREFETCH_AHEAD` values
         // ahead, once per cache line (a batch's [`WIDTH`] values; the gravity's three): with
-        // the packed nodes' walk, more streams than the hardware prefetchers follow (issue #16)
+        // the packed nodes' walk ~16 streams, as the fluid kernel's 18 that needed the hint
+        // (issue #16: particle phase 0.91× at 1 thread, 0.97× at 2, alternated builds)
         let ahead = batch + PREFETCH_AHEAD;
         for c in pos
             .iter()
@@ -719,6 +720,18 @@ impl FastParticles {
 mod tests {
     use super::*;
     use crate::coupling::mapping::stencil;
+
+    /// A whole batch's lanes are the slice's values; a partial batch's (the chunk's last)
+    /// repeat its last value in the padding, which is what every lane of a chunk's last batch
+    /// then computes with (its results dropped).
+    #[test]
+    fn batch_lanes_pad_a_partial_batch_with_its_last_value() {
+        let c: Vec<f64> = (0..2 * WIDTH + 3).map(|i| 0.5 + i as f64).collect();
+        assert_eq!(batch_lanes(&c, WIDTH).0[..], c[WIDTH..2 * WIDTH]);
+        let last = batch_lanes(&c, 2 * WIDTH).0;
+        assert_eq!(last[..3], c[2 * WIDTH..]);
+        assert!(last[3..].iter().all(|&v| v == c[c.len() - 1]));
+    }
 
     /// The AVX2 stencil walk gives the scalar walk's bits for every packed value (issue #16:
     /// the same unfused products and sums in the same order), on values of mixed signs and
