@@ -236,12 +236,47 @@ unsafe fn add_weighted<const AVX2: bool, E: NodeValue>(nodes: &mut [E], at: usiz
 
 /// The distribution slab (of [`SLAB`] cell planes) of a particle at height `z`: its cell
 /// plane, the position truncated (the floor: positions lie in `[0, L)`) and clamped to
-/// `[0, last]`, a NaN at 0 as in a conversion to an integer; in f64 and through i32, which the
-/// compiler turns into SIMD instructions (issue #16: the saturating conversion to usize is a
-/// dozen scalar instructions). `origin`: the subdomain's lowest plane, `last = nz − 1`.
+/// `[0, last]`, a NaN at 0 as in a conversion to an integer. `origin`: the subdomain's lowest
+/// plane, `last = nz − 1`. In f64 and through i32 without saturation, so that a loop of it
+/// becomes SIMD instructions ([`find_slabs`]; issue #16: the conversion to usize, then the
+/// saturating one to i32, kept it scalar): `max` and `min` return the other operand for a NaN,
+/// so the height clamped to `[0, last]`, then to `[0, i32::MAX]`, is finite and in range for
+/// any arguments, and for `0 ≤ last ≤ i32::MAX` it converts as the saturating conversion would.
 #[inline(always)]
 fn slab_of_height(z: f64, origin: f64, last: f64) -> u32 {
-    ((z - origin).max(0.0).min(last) as i32 as u32) / SLAB as u32
+    let height = (z - origin)
+        .max(0.0)
+        .min(last)
+        .min(i32::MAX as f64)
+        .max(0.0);
+    // SAFETY: `height` is finite and in [0, i32::MAX] (above)
+    (unsafe { height.to_int_unchecked::<i32>() } as u32) / SLAB as u32
+}
+
+/// Writes each particle's slab, [`slab_of_height`] of its height `z`, into `slabs`, and says
+/// whether any of them differs from what `slabs` held (the flag an integer or-ed over the
+/// particles, so that the loop becomes SIMD instructions; before, with the saturating
+/// conversion and the flag a `bool`, ~20 scalar instructions per particle, 3% of the base
+/// case's step; issue #16).
+#[inline(always)]
+fn find_slabs(z: &[f64], slabs: &mut [u32], origin: f64, last: f64) -> bool {
+    let mut differs = 0u32;
+    for (s, &zp) in slabs.iter_mut().zip(z) {
+        let new = slab_of_height(zp, origin, last);
+        differs |= new ^ *s;
+        *s = new;
+    }
+    differs != 0
+}
+
+simd_variants! {
+    /// [`find_slabs`] compiled for each instruction-set level (no arithmetic beyond a
+    /// subtraction and comparisons: the same values at every level).
+    find_slabs_variants [] (z: &[f64], slabs: &mut [u32], origin: f64, last: f64) -> bool {
+        baseline: find_slabs(z, slabs, origin, last),
+        avx2: find_slabs(z, slabs, origin, last),
+        avx512: find_slabs(z, slabs, origin, last),
+    }
 }
 
 simd_variants! {
@@ -306,20 +341,17 @@ impl FastParticles {
         let origin = grid.origin()[2] as f64;
         let z = &particles.x[2];
         let last = (nz - 1) as f64;
-        let slab_of = |zp: f64| slab_of_height(zp, origin, last);
+        let level = self.level();
         let same_particles = self.slab_of.len() == particles.len()
             && self.slab_order.len() == particles.len()
             && self.slab_start.len() == slabs + 1;
         self.slab_of.resize(particles.len(), 0);
         // whether any slab in the chunk changed (every chunk is written: no short cut)
         let find = |(c, out): (usize, &mut [u32])| {
-            let mut changed = false;
-            for (s, &zp) in out.iter_mut().zip(&z[c * CHUNK..]) {
-                let new = slab_of(zp);
-                changed |= new != *s;
-                *s = new;
-            }
-            changed
+            let heights = &z[c * CHUNK..c * CHUNK + out.len()];
+            // SAFETY: `level` is detected or checked against this CPU (`set_level`), as in
+            // `FastParticles::advance`
+            unsafe { find_slabs_variants::run(level, heights, out, origin, last) }
         };
         let changed = if particles.len() < PARALLEL_MIN_BUCKETING {
             self.slab_of

@@ -1,6 +1,7 @@
 //! Tests of the slab spreading (`super`): split from `slab_spreading.rs` to keep it short.
 
 use super::*;
+use crate::fluid::simd::SimdLevel;
 
 /// The bucketing is the particle indices stably sorted by slab, with each slab's start,
 /// on the serial and the parallel path; so is the kept order after an unchanged bucketing,
@@ -157,11 +158,29 @@ fn the_slab_of_a_height_is_that_of_the_integer_truncation() {
         3.999_999_999,
     ]);
     zs.extend((0..900).map(|k| k as f64 * 0.01));
-    for z in zs {
+    for &z in &zs {
         assert_eq!(slab_of_height(z, 0.0, last), old(z), "z = {z}");
     }
     // a subdomain's origin
     assert_eq!(slab_of_height(13.5, 10.0, last), old(3.5));
+    // the loop over particles, at each instruction-set level: the same slabs, and the flag
+    // set exactly where one of them changed
+    let want: Vec<u32> = zs.iter().map(|&z| old(z)).collect();
+    for level in [SimdLevel::Baseline, SimdLevel::Avx2, SimdLevel::Avx512] {
+        let level = level.supported_or_baseline();
+        let mut slabs = want.clone();
+        // SAFETY: a level this CPU supports (`supported_or_baseline`)
+        let run =
+            |z: &[f64], s: &mut [u32]| unsafe { find_slabs_variants::run(level, z, s, 0.0, last) };
+        assert!(!run(&zs, &mut slabs), "{level:?}: nothing changed");
+        assert_eq!(slabs, want, "{level:?}");
+        slabs[5] += 1;
+        assert!(run(&zs, &mut slabs), "{level:?}: one slab changed");
+        assert_eq!(slabs, want, "{level:?}");
+        let mut fresh = vec![0; zs.len()];
+        run(&zs, &mut fresh);
+        assert_eq!(fresh, want, "{level:?}");
+    }
 }
 
 /// A slab spread puts each particle's value on its own stencil's corners, with its weights:
@@ -247,6 +266,64 @@ fn a_slab_spread_puts_each_particle_on_its_stencil() {
                 vector[a][i],
                 want[a][i]
             );
+        }
+    }
+}
+
+/// The slab sums are each slab's sums over its particles in storage order, added one particle
+/// at a time from zero, bit for bit (what makes them those of any rank count); for an odd and an even
+/// number of slabs, on the serial and the parallel path, and with the non-finite flag in the
+/// first slab only.
+#[test]
+fn slab_sums_are_each_slabs_sums_in_storage_order() {
+    for (nz, n) in [(7, 300), (8, 300), (7, 6000), (10, 6000)] {
+        let grid = Grid::periodic_box([4, 5, nz]);
+        let pos: Vec<[f64; 3]> = (0..n)
+            .map(|p| {
+                let t = p as f64;
+                // more particles low in the box: slabs of unequal sizes
+                let z = (t * 0.913) % nz as f64;
+                [(t * 1.37) % 4.0, (t * 2.71) % 5.0, z * z / nz as f64]
+            })
+            .collect();
+        let mut particles = Particles::at_rest(&pos, [4.0, 5.0, nz as f64]);
+        for p in 0..n {
+            let t = p as f64;
+            for a in 0..3 {
+                particles.fluid_force[a][p] = (t * (1.1 + a as f64)).sin() * 10f64.powi(a as i32);
+            }
+        }
+        let mut fast = FastParticles {
+            gravity: (0..n)
+                .map(|p| {
+                    let t = p as f64;
+                    [1e-3 * (t * 0.3).cos(), -1.0 / (1.0 + t), (t * 0.7).sin()]
+                })
+                .collect(),
+            ..FastParticles::default()
+        };
+        fast.bucket(&grid, &particles);
+        let slabs = nz.div_ceil(SLAB);
+        for non_finite in [false, true] {
+            let got = fast.slab_sums(&particles, non_finite);
+            assert_eq!(got.len(), slabs, "nz {nz}");
+            for (k, sums) in got.iter().enumerate() {
+                let mut want = [0.0; 7];
+                for p in (0..n)
+                    .filter(|&p| slab_of_height(pos[p][2], 0.0, (nz - 1) as f64) as usize == k)
+                {
+                    for a in 0..3 {
+                        want[a] += fast.gravity[p][a];
+                        want[3 + a] -= particles.fluid_force[a][p];
+                    }
+                }
+                want[6] = if non_finite && k == 0 { 1.0 } else { 0.0 };
+                assert_eq!(
+                    sums.map(f64::to_bits),
+                    want.map(f64::to_bits),
+                    "nz {nz}, {n} particles, slab {k}"
+                );
+            }
         }
     }
 }
