@@ -99,14 +99,16 @@ struct ChunkOutputs<'a> {
 }
 
 /// Eq. (17) over the packed node values: each value's sum over the 8 corners, in corner order,
-/// starting from zero (the scalar form, for any instruction set).
+/// starting from zero, each term added with one rounding (`w.mul_add(v, sum)`: a fused
+/// multiply-add, which issue #16 allows on the fast path; the C library's correctly rounded
+/// `fma` where the CPU has none), for any instruction set.
 #[inline(always)]
 fn gather_scalar(packed: &[PackedNode], st: &Stencil) -> [f64; PACKED] {
     let mut acc = [0.0; PACKED];
     for corner in 0..8 {
         let node = &packed[st.idx[corner]].0;
         let w = st.w[corner];
-        acc = std::array::from_fn(|q| acc[q] + w * node[q]);
+        acc = std::array::from_fn(|q| w.mul_add(node[q], acc[q]));
     }
     acc
 }
@@ -136,15 +138,15 @@ impl CornerBytes {
 }
 
 /// [`gather_scalar`] of particle `j` of a batch of stencils, as three 4-wide AVX2 vectors per
-/// corner (issue #16): the same products and sums in the same order, unfused, so the same bits,
-/// in a third of the instructions (left to itself the compiler splits the sums into ten scalar
+/// corner (issue #16): the same fused multiply-adds in the same order, so the same bits, in a
+/// third of the instructions (left to itself the compiler splits the sums into ten scalar
 /// chains); the corners and weights read from the batch rather than from a formed [`Stencil`],
 /// and one test of the last corner for all eight (the offsets grow with the corner).
 ///
 /// # Safety
-/// The CPU supports AVX2.
+/// The CPU supports AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 #[inline]
 unsafe fn gather_avx2(
     packed: &[PackedNode],
@@ -153,8 +155,7 @@ unsafe fn gather_avx2(
     bytes: &CornerBytes,
 ) -> [f64; PACKED] {
     use std::arch::x86_64::{
-        _mm256_add_pd, _mm256_load_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_setzero_pd,
-        _mm256_store_pd,
+        _mm256_fmadd_pd, _mm256_load_pd, _mm256_set1_pd, _mm256_setzero_pd, _mm256_store_pd,
     };
     let mut acc = [_mm256_setzero_pd(); 3];
     let first = b.first(j);
@@ -179,7 +180,7 @@ unsafe fn gather_avx2(
         for (v, part) in acc.iter_mut().enumerate() {
             // SAFETY: `PackedNode` is 32-byte aligned and holds 3·4 doubles
             let values = unsafe { _mm256_load_pd(node.0.as_ptr().add(4 * v)) };
-            *part = _mm256_add_pd(*part, _mm256_mul_pd(w, values));
+            *part = _mm256_fmadd_pd(w, values, *part);
         }
     }
     let mut out = PackedNode::default();
@@ -202,7 +203,8 @@ fn sample_particle<const AVX2: bool>(
 ) -> FluidSample {
     #[cfg(target_arch = "x86_64")]
     let acc = if AVX2 {
-        // SAFETY: `AVX2` is set only in the variants compiled for, and run on, AVX2 CPUs
+        // SAFETY: `AVX2` is set only in the variants compiled for, and run on, CPUs with AVX2
+        // and FMA
         unsafe { gather_avx2(packed, stencils, j, bytes) }
     } else {
         gather_scalar(packed, &stencils.get(j))
@@ -734,13 +736,15 @@ mod tests {
     }
 
     /// The AVX2 stencil walk gives the scalar walk's bits for every packed value (issue #16:
-    /// the same unfused products and sums in the same order), on values of mixed signs and
+    /// the same fused multiply-adds in the same order), on values of mixed signs and
     /// magnitudes and stencils with zero weights.
     #[test]
     fn vector_gather_equals_the_scalar_gather_bit_for_bit() {
         #[cfg(target_arch = "x86_64")]
         {
-            if !std::arch::is_x86_feature_detected!("avx2") {
+            if !(std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma"))
+            {
                 return;
             }
             let grid = Grid::periodic_box([5, 4, 6]);
@@ -769,7 +773,7 @@ mod tests {
             let bytes = CornerBytes::new(&map);
             for (j, x) in positions.into_iter().enumerate() {
                 let scalar = gather_scalar(&packed, &stencil(&grid, x));
-                // SAFETY: AVX2 was detected above
+                // SAFETY: AVX2 and FMA were detected above
                 let vector = unsafe { gather_avx2(&packed, &batch, j, &bytes) };
                 assert_eq!(
                     scalar.map(f64::to_bits),

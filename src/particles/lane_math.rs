@@ -15,12 +15,16 @@
 //!
 //! Measured maximum errors against the C library over the ranges used (`tests` below):
 //! `exp` and `expm1` within 2 units in the last place, `ln` within 1 (absolute error `2^−53`
-//! near `x = 1`, where `ln x → 0`), `powf` within `2 + 2 |e ln x|` units (the rounding of `ln x` and of the product, scaled
-//! by `e^y`'s condition `|y|`). Each lane is a pure
-//! function of its own input, so a particle's bits do not depend on the other particles of its
-//! batch, nor on the instruction-set level (no product and sum are fused). Arguments outside
-//! the polynomial ranges (`|x| > 708` for `exp`, a `ln` argument that is not a positive normal
-//! number, NaN, infinities) take the C library's value in that lane.
+//! near `x = 1`, where `ln x → 0`), `powf` within `2 + 2 |e ln x|` units (the rounding of
+//! `ln x` and of the product, scaled by `e^y`'s condition `|y|`).
+//!
+//! The polynomials' steps `a·b + c` are fused multiply-adds (`f64::mul_add`, one rounding;
+//! issue #16 allows it on the fast path): the FMA instruction in the AVX2 and AVX-512 builds,
+//! which all have it, and the C library's correctly rounded `fma` in the x86-64 baseline's
+//! (slower, the same bits). Each lane is a pure function of its own input, so a particle's bits
+//! depend neither on the other particles of its batch nor on the instruction-set level.
+//! Arguments outside the polynomial ranges (`|x| > 708` for `exp`, a `ln` argument that is not
+//! a positive normal number, NaN, infinities) take the C library's value in that lane.
 
 use super::lanes::{each_lane, WIDTH};
 
@@ -91,15 +95,15 @@ fn any(x: V, f: impl Fn(f64) -> bool) -> bool {
 /// `(2^n, e^r − 1)` with `x = n ln 2 + r` (valid for `|x| ≤ EXP_LIMIT`).
 #[inline(always)]
 fn reduced(x: V) -> (V, V) {
-    let t = map(x, |x| x * LOG2_E + ROUND);
+    let t = map(x, |x| x.mul_add(LOG2_E, ROUND));
     let n = map(t, |t| t - ROUND);
-    let r = zip(x, n, |x, n| (x - n * LN2_HI) - n * LN2_LO);
+    let r = zip(x, n, |x, n| (-n).mul_add(LN2_LO, (-n).mul_add(LN2_HI, x)));
     // r + r² (1/2 + r/6 + … + r^11/13!)
     let mut q = [INV_FACTORIAL[0]; WIDTH];
     for c in &INV_FACTORIAL[1..] {
-        q = zip(q, r, |q, r| q * r + c);
+        q = zip(q, r, |q, r| q.mul_add(r, *c));
     }
-    let p = zip(r, q, |r, q| r + r * r * q);
+    let p = zip(r, q, |r, q| (r * r).mul_add(q, r));
     let scale = map(t, |t| {
         let n_int = t.to_bits().wrapping_sub(ROUND.to_bits()) as i64;
         f64::from_bits(((n_int + 1023) as u64) << 52)
@@ -127,13 +131,13 @@ fn from_reduced(x: V, combine: impl Fn(f64, f64) -> f64, library: fn(f64) -> f64
 /// `e^x` per lane.
 #[inline(always)]
 pub fn exp(x: V) -> V {
-    from_reduced(x, |scale, p| scale + scale * p, f64::exp)
+    from_reduced(x, |scale, p| scale.mul_add(p, scale), f64::exp)
 }
 
 /// `e^x − 1` per lane, accurate near 0.
 #[inline(always)]
 pub fn exp_m1(x: V) -> V {
-    from_reduced(x, |scale, p| (scale - 1.0) + scale * p, f64::exp_m1)
+    from_reduced(x, |scale, p| scale.mul_add(p, scale - 1.0), f64::exp_m1)
 }
 
 /// Whether `x` is a positive normal finite number (the domain of the polynomial `ln`).
@@ -161,16 +165,16 @@ pub fn ln(x: V) -> V {
     let s = map(f, |f| f / (2.0 + f));
     let z = map(s, |s| s * s);
     let w = map(z, |z| z * z);
-    let t1 = map(w, |w| w * (LG[1] + w * (LG[3] + w * LG[5])));
+    let t1 = map(w, |w| w * w.mul_add(w.mul_add(LG[5], LG[3]), LG[1]));
     let t2 = zip(z, w, |z, w| {
-        z * (LG[0] + w * (LG[2] + w * (LG[4] + w * LG[6])))
+        z * w.mul_add(w.mul_add(w.mul_add(LG[6], LG[4]), LG[2]), LG[0])
     });
     let r = zip(t2, t1, |t2, t1| t2 + t1);
     let hfsq = map(f, |f| 0.5 * f * f);
     let inner = zip(s, zip(hfsq, r, |h, r| h + r), |s, hr| s * hr);
-    let lo = zip(inner, k, |inner, k| inner + k * LN2_LO);
+    let lo = zip(inner, k, |inner, k| k.mul_add(LN2_LO, inner));
     let hi = zip(hfsq, lo, |h, lo| h - lo);
-    let mut out: V = each_lane(|i| k[i] * LN2_HI - (hi[i] - f[i]));
+    let mut out: V = each_lane(|i| k[i].mul_add(LN2_HI, -(hi[i] - f[i])));
     if any(x, |x| !ln_domain(x)) {
         library_where(&mut out, x, |x| !ln_domain(x), f64::ln);
     }
