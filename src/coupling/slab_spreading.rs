@@ -256,8 +256,8 @@ fn slab_of_height(z: f64, origin: f64, last: f64) -> u32 {
 /// Writes each particle's slab, [`slab_of_height`] of its height `z`, into `slabs`, and says
 /// whether any of them differs from what `slabs` held (the flag an integer or-ed over the
 /// particles, so that the loop becomes SIMD instructions; before, with the saturating
-/// conversion and the flag a `bool`, ~20 scalar instructions per particle, 3% of the base
-/// case's step; issue #16).
+/// conversion and the flag a `bool`, ~20 scalar instructions per particle and 3.2% of the
+/// samples of a `perf` profile of the base case, 0.9–1.1% after; issue #16).
 #[inline(always)]
 fn find_slabs(z: &[f64], slabs: &mut [u32], origin: f64, last: f64) -> bool {
     let mut differs = 0u32;

@@ -271,9 +271,9 @@ fn a_slab_spread_puts_each_particle_on_its_stencil() {
 }
 
 /// The slab sums are each slab's sums over its particles in storage order, added one particle
-/// at a time from zero, bit for bit (what makes them those of any rank count); for an odd and an even
-/// number of slabs, on the serial and the parallel path, and with the non-finite flag in the
-/// first slab only.
+/// at a time from zero, bit for bit (what makes them those of any rank count); for an odd and
+/// an even number of slabs, on the serial and the parallel path, and with the non-finite flag
+/// in the first slab only.
 #[test]
 fn slab_sums_are_each_slabs_sums_in_storage_order() {
     for (nz, n) in [(7, 300), (8, 300), (7, 6000), (10, 6000)] {
