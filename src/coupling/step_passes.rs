@@ -13,7 +13,10 @@
 //! CPU has). Timed alone on the base case's 50³ grid (1 thread), u* took 1.2–1.5 ms against
 //! 1.5–2.1 for the per-node loop, the force density ~0.95 against ~1.0; the sums, bound by
 //! their reads of eight arrays, took the same time either way (their quotients vectorised in
-//! blocks, then added lane by lane, ran slower and are not kept).
+//! blocks, then added lane by lane, ran slower and are not kept). Nor did summing each row in
+//! eight interleaved chains, which made the quotients and the sums 8-wide vectors, nor asking
+//! for the sweep's 17 streams ahead as in the fluid kernel: the sources phase took the same
+//! time (23rd session, alternated builds; see the README's performance section).
 
 use super::grid_ops::{for_rows_mut, steps};
 use super::volume_fraction::{source_row_at, RowNeighbourhood, SourceRow};
