@@ -49,6 +49,9 @@ pub trait NodeValue: Copy + Default + Send + Sync {
 }
 
 impl NodeValue for f64 {
+    // (the compiler pairs a stencil row's two corners into one 16-byte access; single 8-byte
+    // accesses, tried in the 23rd session so that the next particle's pair, one node on,
+    // would not overlap this store in part, made the spread slower: README, performance)
     #[inline(always)]
     fn add_weighted(&mut self, w: f64, v: &f64) {
         *self += w * v;
