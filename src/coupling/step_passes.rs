@@ -15,8 +15,9 @@
 //! their reads of eight arrays, took the same time either way (their quotients vectorised in
 //! blocks, then added lane by lane, ran slower and are not kept). Nor did summing each row in
 //! eight interleaved chains, which made the quotients and the sums 8-wide vectors, nor asking
-//! for the sweep's 17 streams ahead as in the fluid kernel: the sources phase took the same
-//! time (23rd session, alternated builds; see the README's performance section).
+//! for the sweep's 17 streams ahead as in the fluid kernel: neither made the sources phase
+//! faster (23rd session, alternated builds: the chains 1.03–1.18× against ~1.06 for the
+//! unchanged phases; see the README's performance section).
 
 use super::grid_ops::{for_rows_mut, steps};
 use super::volume_fraction::{source_row_at, RowNeighbourhood, SourceRow};
