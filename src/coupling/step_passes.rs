@@ -16,8 +16,9 @@
 //! blocks, then added lane by lane, ran slower and are not kept). Nor did summing each row in
 //! eight interleaved chains, which made the quotients and the sums 8-wide vectors, nor asking
 //! for the sweep's 17 streams ahead as in the fluid kernel: neither made the sources phase
-//! faster (23rd session, alternated builds: the chains 1.03–1.18× against ~1.06 for the
-//! unchanged phases; see the README's performance section).
+//! faster (23rd session, alternated builds: the chains 1.18× and, in a second form, 1.03×,
+//! against 0.96–0.99× and 1.05–1.08× for the unchanged phases in the same alternations; see
+//! the README's performance section).
 
 use super::grid_ops::{for_rows_mut, steps};
 use super::volume_fraction::{source_row_at, RowNeighbourhood, SourceRow};
