@@ -208,7 +208,7 @@ fn check(name: &'static str, value: f64, ok: bool, why: &str) -> Result<(), Case
 /// (`memory_figures_bound_a_built_system`).
 const HELD_BYTES_PER_NODE: f64 = 520.0;
 /// Heap bytes per particle held (the fast path's buffers included).
-const HELD_BYTES_PER_PARTICLE: f64 = 139.0;
+const HELD_BYTES_PER_PARTICLE: f64 = 123.0;
 /// Bytes per allocated node of a checkpoint's copy of the state (`saved_state.rs`: 30 doubles).
 const CHECKPOINT_BYTES_PER_NODE: f64 = 240.0;
 /// Bytes per particle of a checkpoint's copy (9 doubles and an id).
@@ -507,9 +507,10 @@ mod tests {
         }
         // measured: 508 B per allocated node with the reference kernel at this 27³ allocation
         // (528 until the sweep of the sources dropped the ρ* and step-average liquid fraction
-        // fields; the fast path's slab copies of the shared spreading planes add ~12), 138 B per
-        // particle (4 KiB of placement padding per array; each particle's F_G of the step is
-        // kept for the slab sums, and the bucketing's chunk orders; its chunk offsets add
+        // fields; the fast path's slab copies of the shared spreading planes add ~12), 122 B per
+        // particle (4 KiB of placement padding per array; each particle's net weight of the step
+        // is kept for the slab sums (138 B while its F_G was, three doubles), and the
+        // bucketing's chunk orders; its chunk offsets add
         // (n_z/2 + 1)·8/512 B, 0.2 here, 4 at n_z = 512, inside the estimate's 10%), 76 B per
         // particle in a checkpoint
         let larger = held[0].max(held[1]);

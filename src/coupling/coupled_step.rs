@@ -220,7 +220,9 @@ impl CoupledSystem {
         };
         let non_finite = self.fast.advance(&inputs, &mut self.particles, dt);
         self.fast.bucket(grid, &self.particles);
-        let sums = self.fast.slab_sums(&self.particles, non_finite.is_some());
+        let sums = self
+            .fast
+            .slab_sums(&self.particles, self.model.g, non_finite.is_some());
         let total = w.halo.ordered_total(&sums);
         if total[6] != 0.0 {
             return Err(CouplingError::NonFinite {

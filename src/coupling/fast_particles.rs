@@ -50,8 +50,10 @@ pub struct FastParticles {
     /// swapped into the particles by [`Self::move_particles`] once the step's spreading at the
     /// old positions is done (issue #16: no separate pass over the displacements).
     pub(super) x_next: Option<[PlacedArray; 3]>,
-    /// Each particle's `F_G` of the step (summed by slab, [`Self::slab_sums`]).
-    pub(super) gravity: Vec<[f64; 3]>,
+    /// Each particle's net weight per unit gravity of the step, `F_G = w g` (one value per
+    /// particle where `F_G` took three and a transposition out of the lanes; `F_G` is formed
+    /// from it, with the same bits, in [`Self::slab_sums`]).
+    pub(super) weight: Vec<f64>,
     pub(super) slab_of: Vec<u32>,
     pub(super) slab_order: Vec<u32>,
     pub(super) slab_start: Vec<usize>,
@@ -93,7 +95,7 @@ struct ChunkOutputs<'a> {
     first: usize,
     /// The chunk's slices of the positions at the step's end.
     x_next: [&'a mut [f64]; 3],
-    gravity: &'a mut [[f64; 3]],
+    weight: &'a mut [f64],
     v: [&'a mut [f64]; 3],
     fluid_force: [&'a mut [f64]; 3],
 }
@@ -235,12 +237,12 @@ fn advance_chunk<const AVX2: bool>(
     let ChunkOutputs {
         first,
         x_next,
-        gravity,
+        weight,
         v,
         fluid_force: f,
     } = out;
     let mut non_finite = None;
-    let len = gravity.len();
+    let len = weight.len();
     let map = StencilMap::new(inp.grid);
     let bytes = CornerBytes::new(&map);
     let box_length = inp.grid.global().map(|n| n as f64);
@@ -250,23 +252,36 @@ fn advance_chunk<const AVX2: bool>(
     let mut f = f.map(|c| &mut c[..len]);
     let mut v = v.map(|c| &mut c[..len]);
     let mut x_next = x_next.map(|c| &mut c[..len]);
+    // the particle streams the batches read and write: the positions, velocities, forces, new
+    // positions and weights (addresses only, formed once per chunk: issue #16, an iterator
+    // chain over the slices cost ~20 instructions per particle)
+    let streams: [*const f64; 13] = {
+        let s = |c: &[f64]| c.as_ptr();
+        [
+            s(pos[0]),
+            s(pos[1]),
+            s(pos[2]),
+            s(v[0]),
+            s(v[1]),
+            s(v[2]),
+            s(f[0]),
+            s(f[1]),
+            s(f[2]),
+            s(x_next[0]),
+            s(x_next[1]),
+            s(x_next[2]),
+            s(weight),
+        ]
+    };
     for batch in (0..len).step_by(WIDTH) {
         let filled = (len - batch).min(WIDTH);
-        // the particle streams the batches read and write, asked for `PREFETCH_AHEAD` values
-        // ahead, once per cache line (a batch's [`WIDTH`] values; the gravity's three): with
-        // the packed nodes' walk ~16 streams, as the fluid kernel's 18 that needed the hint
-        // (issue #16: particle phase 0.91× at 1 thread, 0.97× at 2, alternated builds)
+        // each stream asked for `PREFETCH_AHEAD` values ahead, once per cache line (a batch's
+        // [`WIDTH`] values): with the packed nodes' walk ~14 streams, as the fluid kernel's 18
+        // that needed the hint (issue #16: particle phase 0.91× at 1 thread, 0.97× at 2,
+        // alternated builds)
         let ahead = batch + PREFETCH_AHEAD;
-        for c in pos
-            .iter()
-            .copied()
-            .chain(v.iter().chain(&f).chain(&x_next).map(|c| &**c))
-        {
-            prefetch(c.as_ptr().wrapping_add(ahead));
-        }
-        let g = gravity.as_ptr().wrapping_add(ahead).cast::<f64>();
-        for line in 0..3 {
-            prefetch(g.wrapping_add(line * WIDTH));
+        for c in streams {
+            prefetch(c.wrapping_add(ahead));
         }
         let mut sample = FluidSample::<Lanes>::default();
         let mut weights = [Lanes::default(); 8];
@@ -329,7 +344,7 @@ fn advance_chunk<const AVX2: bool>(
             v: &mut v,
             f: &mut f,
             x_next: &mut x_next,
-            gravity: &mut gravity[..],
+            weight: &mut weight[..],
             x,
             box_length,
         };
@@ -372,7 +387,7 @@ struct BatchOutputs<'c, 'o> {
     v: &'c mut [&'o mut [f64]; 3],
     f: &'c mut [&'o mut [f64]; 3],
     x_next: &'c mut [&'o mut [f64]; 3],
-    gravity: &'c mut [[f64; 3]],
+    weight: &'c mut [f64],
     x: [Lanes; 3],
     box_length: [f64; 3],
 }
@@ -407,9 +422,7 @@ fn store_batch(
             }
         }
     }
-    for (lane, g) in out.gravity[at].iter_mut().enumerate() {
-        *g = step.gravity.map(|c| c.0[lane]);
-    }
+    out.weight[at].copy_from_slice(&step.weight.0[..filled]);
 }
 
 simd_variants! {
@@ -439,7 +452,7 @@ impl FastParticles {
             + self.slab_start.capacity() * std::mem::size_of::<usize>();
         let next = self.x_next.iter().flatten().map(|c| c.heap_bytes());
         let particles = next.sum::<usize>()
-            + self.gravity.capacity() * std::mem::size_of::<[f64; 3]>()
+            + self.weight.capacity() * 8
             + self.keys.capacity() * 8
             + (self.slab_order.capacity() + self.slab_of.capacity() + self.bucket_local.capacity())
                 * std::mem::size_of::<u32>()
@@ -657,7 +670,7 @@ impl FastParticles {
         if self.x_next.as_ref().is_none_or(|x| x[0].len() != n) {
             self.x_next = Some([0; 3].map(|_| PlacedArray::new(n, 0.0)));
         }
-        self.gravity.resize(n, [0.0; 3]);
+        self.weight.resize(n, 0.0);
         let packed = &self.packed;
         let volume = inp.model.sphere.volume();
         let level = self.level();
@@ -669,7 +682,7 @@ impl FastParticles {
             .chunks_mut(CHUNK)
             .zip(n1.chunks_mut(CHUNK))
             .zip(n2.chunks_mut(CHUNK))
-            .zip(self.gravity.chunks_mut(CHUNK))
+            .zip(self.weight.chunks_mut(CHUNK))
             .zip(
                 v0.chunks_mut(CHUNK)
                     .zip(v1.chunks_mut(CHUNK))
@@ -685,11 +698,11 @@ impl FastParticles {
         let non_finite: Vec<Option<usize>> = work
             .into_par_iter()
             .map(
-                |(c, (((((n0, n1), n2), gravity), ((v0, v1), v2)), ((f0, f1), f2)))| {
+                |(c, (((((n0, n1), n2), weight), ((v0, v1), v2)), ((f0, f1), f2)))| {
                     let chunk = ChunkOutputs {
                         first: c * CHUNK,
                         x_next: [n0, n1, n2],
-                        gravity,
+                        weight,
                         v: [v0, v1, v2],
                         fluid_force: [f0, f1, f2],
                     };

@@ -299,24 +299,25 @@ simd_variants! {
 
 impl FastParticles {
     /// Per slab, in slab order: `[Σ F_G (3), Σ I/Δt received by the particles (3), a flag]`
-    /// over its particles in storage order (after [`Self::bucket`] at the positions of the
+    /// over its particles in storage order (`F_G = w g` formed here from each particle's weight
+    /// [`FastParticles::weight`] and the gravity `g`, with the bits of the particle step's) (after [`Self::bucket`] at the positions of the
     /// step's start); the flag is 1 in the first slab where `non_finite` (this subdomain's
     /// particle phase found a velocity that is not finite, [`Self::advance`]), 0 elsewhere.
     /// Added in slab order over all ranks, these are the step's sums on any decomposition, and
     /// the flag's sum is nonzero where any rank found one.
-    pub fn slab_sums(&self, particles: &Particles, non_finite: bool) -> Vec<[f64; 7]> {
+    pub fn slab_sums(&self, particles: &Particles, g: [f64; 3], non_finite: bool) -> Vec<[f64; 7]> {
         let slabs = self.slab_start.len() - 1;
-        let (order, starts, fg) = (&self.slab_order, &self.slab_start, &self.gravity);
+        let (order, starts, weight) = (&self.slab_order, &self.slab_start, &self.weight);
         // the per-particle arrays cut to one length (one bounds check per particle and array)
         let n = particles.len();
-        let fg = &fg[..n];
+        let weight = &weight[..n];
         let ff = components(&particles.fluid_force, n);
         let sum = |k: usize| {
             let mut acc = [0.0; 7];
             for &p in &order[starts[k]..starts[k + 1]] {
                 let p = p as usize;
                 for a in 0..3 {
-                    acc[a] += fg[p][a];
+                    acc[a] += weight[p] * g[a];
                     acc[3 + a] -= ff[a][p];
                 }
             }

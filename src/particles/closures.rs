@@ -391,8 +391,13 @@ impl SpherePhysics {
         let root_beta = beta.sqrt();
         // Mei's correction: the Re ≤ 40 branch and the one above
         let f_low = (T::splat(1.0) - root_beta * 0.3314) * exponent.exp() + root_beta * 0.3314;
-        let f_high = (beta * re).sqrt() * 0.0524;
-        let f_cl = T::select(re.cmp_le(T::splat(40.0)), f_low, f_high);
+        // (the Re > 40 branch only where a lane takes it: the same bits, a root fewer)
+        let low = re.cmp_le(T::splat(40.0));
+        let f_cl = if low.all() {
+            f_low
+        } else {
+            T::select(low, f_low, (beta * re).sqrt() * 0.0524)
+        };
         let mut c_l = T::splat(4.1126) / re_s.sqrt() * f_cl;
         if options.lift == LiftModel::MclaughlinMei {
             // ε = √(|ω|ν)/|w| = √Re_s/Re (McLaughlin 1991, Eq. 2.7)
@@ -409,11 +414,18 @@ impl SpherePhysics {
         (T::splat(1.0) - phi) * self.rho_l + phi * self.rho_p
     }
 
+    /// The net weight per unit gravity `(ρ_p − ρ̄) V_p`, `F_G` over `g` (Table I), for the
+    /// mixture volume fraction `phi`.
+    #[inline(always)]
+    pub fn net_weight<T: Real>(&self, phi: T) -> T {
+        (T::splat(self.rho_p) - self.mixture_density(phi)) * self.volume()
+    }
+
     /// Net gravity `F_G = (ρ_p − ρ̄) V_p g` (Table I) for the mixture volume fraction `phi`.
     #[inline(always)]
     pub fn gravity_force<T: Real>(&self, g: [f64; 3], phi: T) -> [T; 3] {
-        let pre = (T::splat(self.rho_p) - self.mixture_density(phi)) * self.volume();
-        map3(g, |ga| pre * ga)
+        let w = self.net_weight(phi);
+        map3(g, |ga| w * ga)
     }
 
     /// Stress-gradient force `F_S = ρ_l V_p D_t u + φ_S (ρ_p − ρ_l) V_p g` (Table I, Eq. B5),

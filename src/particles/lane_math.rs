@@ -189,7 +189,9 @@ pub fn powf(x: V, e: f64) -> V {
     let y = map(l, |l| e * l);
     let mut out = exp(y);
     let special = |i: usize| !ln_domain(x[i]) || !exp_domain(y[i]);
-    if (0..WIDTH).any(special) {
+    // (the test over all lanes as two whole-batch reductions, not one that stops at the first
+    // special lane: that compiled to ~7 instructions per particle, issue #16)
+    if any(x, |x| !ln_domain(x)) | any(y, |y| !exp_domain(y)) {
         for (i, o) in out.iter_mut().enumerate() {
             if special(i) {
                 *o = x[i].powf(e);

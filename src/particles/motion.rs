@@ -72,6 +72,8 @@ pub struct Step<T = f64> {
     pub impulse: [T; 3],
     /// The net gravity `F_G` used in the step (Table I).
     pub gravity: [T; 3],
+    /// Its net weight per unit gravity `w`: `F_G = w g`, component by component.
+    pub weight: T,
 }
 
 impl ParticleModel {
@@ -80,14 +82,21 @@ impl ParticleModel {
         self.sphere.mass() + self.options.added_mass * self.sphere.rho_l * self.sphere.volume()
     }
 
-    /// `F_G` at a particle seeing `sample` (Table I).
+    /// The net weight per unit gravity at a particle seeing `sample`: `F_G = w g` (Table I).
     #[inline(always)]
-    pub fn gravity_force<T: Real>(&self, sample: &FluidSample<T>) -> [T; 3] {
+    pub fn net_weight<T: Real>(&self, sample: &FluidSample<T>) -> T {
         let phi = match self.options.gravity_mixture {
             MixtureDensity::Local => sample.phi,
             MixtureDensity::DomainAverage => T::splat(self.phi_domain),
         };
-        self.sphere.gravity_force(self.g, phi)
+        self.sphere.net_weight(phi)
+    }
+
+    /// `F_G` at a particle seeing `sample` (Table I).
+    #[inline(always)]
+    pub fn gravity_force<T: Real>(&self, sample: &FluidSample<T>) -> [T; 3] {
+        let w = self.net_weight(sample);
+        map3(self.g, |ga| w * ga)
     }
 
     /// The lift closure `F_L` (Table I) at `slip` and `omega`; with
@@ -162,7 +171,8 @@ impl ParticleModel {
         sample: &FluidSample<T>,
         dt: f64,
     ) -> Step<T> {
-        let fg = self.gravity_force(sample);
+        let weight = self.net_weight(sample);
+        let fg = map3(self.g, |ga| weight * ga);
         let fixed = self.velocity_independent_forces(sample, fg);
         let (v1, dx) = match integrator {
             Integrator::ExplicitRk2 => {
@@ -180,6 +190,7 @@ impl ParticleModel {
             dx,
             impulse: each3(|k| (v1[k] - v0[k]) * mp - fg[k] * dt),
             gravity: fg,
+            weight,
         }
     }
 

@@ -294,18 +294,20 @@ fn slab_sums_are_each_slabs_sums_in_storage_order() {
             }
         }
         let mut fast = FastParticles {
-            gravity: (0..n)
+            weight: (0..n)
                 .map(|p| {
                     let t = p as f64;
-                    [1e-3 * (t * 0.3).cos(), -1.0 / (1.0 + t), (t * 0.7).sin()]
+                    1e-3 * (t * 0.3).cos() - 1.0 / (1.0 + t)
                 })
                 .collect(),
             ..FastParticles::default()
         };
         fast.bucket(&grid, &particles);
         let slabs = nz.div_ceil(SLAB);
+        // a tilted gravity: each component of F_G = w g formed and summed on its own
+        let g = [0.3e-5, -0.7e-6, -1.5e-5];
         for non_finite in [false, true] {
-            let got = fast.slab_sums(&particles, non_finite);
+            let got = fast.slab_sums(&particles, g, non_finite);
             assert_eq!(got.len(), slabs, "nz {nz}");
             for (k, sums) in got.iter().enumerate() {
                 let mut want = [0.0; 7];
@@ -313,7 +315,7 @@ fn slab_sums_are_each_slabs_sums_in_storage_order() {
                     .filter(|&p| slab_of_height(pos[p][2], 0.0, (nz - 1) as f64) as usize == k)
                 {
                     for a in 0..3 {
-                        want[a] += fast.gravity[p][a];
+                        want[a] += fast.weight[p] * g[a];
                         want[3 + a] -= particles.fluid_force[a][p];
                     }
                 }
