@@ -255,24 +255,14 @@ fn advance_chunk<const AVX2: bool>(
     // the particle streams the batches read and write: the positions, velocities, forces, new
     // positions and weights (addresses only, formed once per chunk: issue #16, an iterator
     // chain over the slices cost ~20 instructions per particle)
-    let streams: [*const f64; 13] = {
-        let s = |c: &[f64]| c.as_ptr();
-        [
-            s(pos[0]),
-            s(pos[1]),
-            s(pos[2]),
-            s(v[0]),
-            s(v[1]),
-            s(v[2]),
-            s(f[0]),
-            s(f[1]),
-            s(f[2]),
-            s(x_next[0]),
-            s(x_next[1]),
-            s(x_next[2]),
-            s(weight),
-        ]
-    };
+    let mut streams = [std::ptr::null::<f64>(); 13];
+    let slices = pos
+        .iter()
+        .copied()
+        .chain(v.iter().chain(&f).chain(&x_next).map(|c| &**c));
+    for (s, c) in streams.iter_mut().zip(slices.chain([&weight[..]])) {
+        *s = c.as_ptr();
+    }
     for batch in (0..len).step_by(WIDTH) {
         let filled = (len - batch).min(WIDTH);
         // each stream asked for `PREFETCH_AHEAD` values ahead, once per cache line (a batch's
