@@ -276,7 +276,10 @@ impl TableReal for f64 {
         let mut m = [[0.0; 4]; 3];
         for (c, w) in [0, 1, COLUMN_TABLE, COLUMN_TABLE + 1].into_iter().zip(w) {
             for (row, t) in m.iter_mut().zip(&corners[c]) {
-                // `m += w·c` a row at a time (one 4-wide product and sum, the same bits)
+                // `m += w·c` a row at a time (written 4-wide; the compiler emits nine scalar
+                // products and sums per corner instead, the rows' fourth entries being unread:
+                // 72 instructions per particle in the lanes' path, callgrind, 24th session —
+                // explicit 4-wide vectors, the same unfused operations, would take 24)
                 for (x, &y) in row.iter_mut().zip(t) {
                     *x += w * y;
                 }

@@ -299,9 +299,10 @@ simd_variants! {
 
 impl FastParticles {
     /// Per slab, in slab order: `[Σ F_G (3), Σ I/Δt received by the particles (3), a flag]`
-    /// over its particles in storage order (`F_G = w g` formed here from each particle's weight
-    /// [`FastParticles::weight`] and the gravity `g`, with the bits of the particle step's) (after [`Self::bucket`] at the positions of the
-    /// step's start); the flag is 1 in the first slab where `non_finite` (this subdomain's
+    /// over its particles in storage order (after [`Self::bucket`] at the positions of the
+    /// step's start), each `F_G = w g` formed here from the particle's net weight per unit
+    /// gravity `w` (kept by [`Self::advance`]) and the gravity `g`, with the bits of the
+    /// particle step's own `F_G`; the flag is 1 in the first slab where `non_finite` (this subdomain's
     /// particle phase found a velocity that is not finite, [`Self::advance`]), 0 elsewhere.
     /// Added in slab order over all ranks, these are the step's sums on any decomposition, and
     /// the flag's sum is nonzero where any rank found one.

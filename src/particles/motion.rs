@@ -95,7 +95,12 @@ impl ParticleModel {
     /// `F_G` at a particle seeing `sample` (Table I).
     #[inline(always)]
     pub fn gravity_force<T: Real>(&self, sample: &FluidSample<T>) -> [T; 3] {
-        let w = self.net_weight(sample);
+        self.gravity_of(self.net_weight(sample))
+    }
+
+    /// `F_G = w g` for the net weight per unit gravity `w`.
+    #[inline(always)]
+    fn gravity_of<T: Real>(&self, w: T) -> [T; 3] {
         map3(self.g, |ga| w * ga)
     }
 
@@ -172,7 +177,7 @@ impl ParticleModel {
         dt: f64,
     ) -> Step<T> {
         let weight = self.net_weight(sample);
-        let fg = map3(self.g, |ga| weight * ga);
+        let fg = self.gravity_of(weight);
         let fixed = self.velocity_independent_forces(sample, fg);
         let (v1, dx) = match integrator {
             Integrator::ExplicitRk2 => {
