@@ -302,8 +302,9 @@ impl FastParticles {
     /// over its particles in storage order (after [`Self::bucket`] at the positions of the
     /// step's start), each `F_G = w g` formed here from the particle's net weight per unit
     /// gravity `w` (kept by [`Self::advance`]) and the gravity `g`, with the bits of the
-    /// particle step's own `F_G`; the flag is 1 in the first slab where `non_finite` (this subdomain's
-    /// particle phase found a velocity that is not finite, [`Self::advance`]), 0 elsewhere.
+    /// particle step's own `F_G`; the flag is 1 in the first slab where `non_finite` (this
+    /// subdomain's particle phase found a velocity that is not finite, [`Self::advance`]), 0
+    /// elsewhere.
     /// Added in slab order over all ranks, these are the step's sums on any decomposition, and
     /// the flag's sum is nonzero where any rank found one.
     pub fn slab_sums(&self, particles: &Particles, g: [f64; 3], non_finite: bool) -> Vec<[f64; 7]> {
